@@ -1,0 +1,2 @@
+//! The `magswarm` binary (SKELETON, being written).
+fn main() {}

@@ -1,0 +1,1 @@
+//! logio (SKELETON, being written).

@@ -1,0 +1,1 @@
+//! report (SKELETON, being written).
