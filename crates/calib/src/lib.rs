@@ -1,5 +1,43 @@
 //! Magnetometer calibration: the sensor error model, the paper's per-sample
 //! PSO, the well-posed fits, metrics and heading.
+//!
+//! Module owners while the crate is being written (issues 4 and 5):
+//! `model`, `metrics`, `heading`, `reference`, `per_sample`, `ellipsoid`,
+//! `quality` (core); `lm`, `batch`, `vector`, `window`, `auto` (well-posed fits).
 
+pub mod auto;
+pub mod batch;
+pub mod ellipsoid;
+pub mod heading;
+pub mod lm;
+pub mod metrics;
 pub mod model;
+pub mod per_sample;
+pub mod quality;
+pub mod reference;
+pub mod vector;
+pub mod window;
+
 pub use model::Calibration;
+
+/// What a calibration method sees of a log, one entry per sample (all slices
+/// the same length). Units: the magnetometer's own (`mag`, `f_ref`,
+/// `field_ned`), m/s^2 (`accel`), degrees, m/s, seconds.
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs<'a> {
+    /// Raw magnetometer, sensor frame.
+    pub mag: &'a [[f64; 3]],
+    /// Reference magnitude |me| per sample (the model's F, or the sphere radius).
+    pub f_ref: &'a [f64],
+    /// The model's field vector per sample in the local NED frame, when the
+    /// reference is a model (None for `--reference sphere`).
+    pub field_ned: Option<&'a [[f64; 3]]>,
+    /// Accelerometer, sensor frame, m/s^2 including gravity (specific force).
+    pub accel: Option<&'a [[f64; 3]]>,
+    /// GPS course over ground, degrees from true north; NaN where absent.
+    pub course_deg: Option<&'a [f64]>,
+    /// GPS ground speed, m/s; NaN where absent.
+    pub speed_mps: Option<&'a [f64]>,
+    /// Time of each sample, seconds, increasing.
+    pub t_s: &'a [f64],
+}

@@ -1,2 +1,49 @@
-//! The `magswarm` binary (SKELETON, being written).
-fn main() {}
+//! The `magswarm` binary: argument parsing, progress and exit codes. The work
+//! is done by the library crates; each subcommand lives in its own module.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod field;
+
+/// Calibrate low-cost three-axis magnetometers against the IGRF field with an
+/// improved particle swarm optimizer.
+#[derive(Debug, Parser)]
+#[command(name = "magswarm", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The geomagnetic field (IGRF-14, WMM2025 or a coefficient file) at one point or a CSV of points.
+    Field(field::FieldArgs),
+}
+
+/// Exit code 1: the job ran but a quality check failed.
+pub const EXIT_QUALITY: u8 = 1;
+/// Exit code 2: bad usage or bad input.
+pub const EXIT_BAD_INPUT: u8 = 2;
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_BAD_INPUT } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Field(args) => field::run(&args),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("magswarm: error: {e:#}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
+}
