@@ -8,6 +8,7 @@
 pub mod auto;
 pub mod batch;
 pub mod ellipsoid;
+pub mod error;
 pub mod heading;
 pub mod lm;
 pub mod metrics;
@@ -18,6 +19,7 @@ pub mod reference;
 pub mod vector;
 pub mod window;
 
+pub use error::CalibError;
 pub use model::Calibration;
 
 /// What a calibration method sees of a log, one entry per sample (all slices

@@ -1,6 +1,7 @@
 //! The sensor error model `m = S me + b` (paper eq. 2), kept in the inverse
 //! form the tools use: `m_cal = W (m - b)`, with `W = S^-1`.
 
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// A calibration: bias `b` and soft-iron matrix `W` (row-major), both in the
@@ -34,14 +35,114 @@ impl Calibration {
         Calibration { bias, soft_iron }
     }
 
+    /// The general form from the forward model `m = S me + b` with a full 3x3
+    /// `S` (row-major): `W = S^-1`. `None` when `S` is singular or not finite.
+    ///
+    /// ```
+    /// let s = [[1.1, 0.05, 0.0], [0.05, 0.9, 0.0], [0.0, 0.0, 1.0]];
+    /// let c = calib::Calibration::from_forward(s, [0.1, -0.2, 0.05]).unwrap();
+    /// let me = [0.2, -0.1, 0.5];
+    /// let back = c.apply(c.simulate(me).unwrap());
+    /// for j in 0..3 { assert!((back[j] - me[j]).abs() < 1e-12); }
+    /// ```
+    pub fn from_forward(scale: [[f64; 3]; 3], bias: [f64; 3]) -> Option<Calibration> {
+        let w = invert(&scale)?;
+        Some(Calibration {
+            bias,
+            soft_iron: w,
+        })
+    }
+
     /// Applies the calibration to one raw sample.
     pub fn apply(&self, m: [f64; 3]) -> [f64; 3] {
         let d = [m[0] - self.bias[0], m[1] - self.bias[1], m[2] - self.bias[2]];
-        let w = &self.soft_iron;
-        [
-            w[0][0] * d[0] + w[0][1] * d[1] + w[0][2] * d[2],
-            w[1][0] * d[0] + w[1][1] * d[1] + w[1][2] * d[2],
-            w[2][0] * d[0] + w[2][1] * d[1] + w[2][2] * d[2],
-        ]
+        mat_vec(&self.soft_iron, d)
     }
+
+    /// The forward (sensor) model: the raw reading `m = W^-1 me + b` that a
+    /// true field `me` (sensor frame) produces. `None` when `W` is singular.
+    /// For many samples, take [`Calibration::forward_matrix`] once instead.
+    pub fn simulate(&self, me: [f64; 3]) -> Option<[f64; 3]> {
+        let s = self.forward_matrix()?;
+        let v = mat_vec(&s, me);
+        Some([v[0] + self.bias[0], v[1] + self.bias[1], v[2] + self.bias[2]])
+    }
+
+    /// `S = W^-1` (row-major), the paper's "scale factor" matrix. `None` when
+    /// `W` is singular or not finite.
+    pub fn forward_matrix(&self) -> Option<[[f64; 3]; 3]> {
+        invert(&self.soft_iron)
+    }
+
+    /// Condition number of `W`: largest over smallest singular value
+    /// (1 for a pure rotation or scaling; +inf when singular or not finite).
+    /// A large value means the fit stretched one axis to absorb something else.
+    ///
+    /// ```
+    /// let c = calib::Calibration::from_bias_scale([0.0; 3], [1.0, 2.0, 0.5]);
+    /// assert!((c.condition_number() - 4.0).abs() < 1e-12);
+    /// ```
+    pub fn condition_number(&self) -> f64 {
+        let w = to_matrix(&self.soft_iron);
+        if !w.iter().all(|v| v.is_finite()) {
+            return f64::INFINITY;
+        }
+        let sv = w.singular_values();
+        let (lo, hi) = (sv.min(), sv.max());
+        if lo > 0.0 {
+            hi / lo
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// `|b|`, same unit as the data.
+    pub fn bias_norm(&self) -> f64 {
+        norm3(self.bias)
+    }
+
+    /// True when every number of the calibration is finite.
+    pub fn is_finite(&self) -> bool {
+        self.bias.iter().chain(self.soft_iron.iter().flatten()).all(|v| v.is_finite())
+    }
+}
+
+/// Euclidean norm of a 3-vector.
+pub(crate) fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+pub(crate) fn mat_vec(w: &[[f64; 3]; 3], d: [f64; 3]) -> [f64; 3] {
+    [
+        w[0][0] * d[0] + w[0][1] * d[1] + w[0][2] * d[2],
+        w[1][0] * d[0] + w[1][1] * d[1] + w[1][2] * d[2],
+        w[2][0] * d[0] + w[2][1] * d[1] + w[2][2] * d[2],
+    ]
+}
+
+pub(crate) fn to_matrix(w: &[[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::from_fn(|r, c| w[r][c])
+}
+
+pub(crate) fn from_matrix(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    let mut out = [[0.0; 3]; 3];
+    for (r, row) in out.iter_mut().enumerate() {
+        for (c, v) in row.iter_mut().enumerate() {
+            *v = m[(r, c)];
+        }
+    }
+    out
+}
+
+pub(crate) fn to_vector(v: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+fn invert(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let m = to_matrix(a);
+    if !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let inv = m.try_inverse()?;
+    inv.iter().all(|v| v.is_finite()).then(|| from_matrix(&inv))
 }
