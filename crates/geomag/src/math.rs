@@ -1,0 +1,45 @@
+//! The few float functions the model needs, from `std` when it is there and
+//! from `libm` otherwise, so results do not depend on the platform's C library.
+
+#[cfg(feature = "std")]
+mod imp {
+    #[inline]
+    pub fn sqrt(x: f64) -> f64 {
+        x.sqrt()
+    }
+    #[inline]
+    pub fn sin_cos(x: f64) -> (f64, f64) {
+        x.sin_cos()
+    }
+    #[inline]
+    pub fn atan2(y: f64, x: f64) -> f64 {
+        y.atan2(x)
+    }
+    #[inline]
+    pub fn floor(x: f64) -> f64 {
+        x.floor()
+    }
+}
+
+#[cfg(not(feature = "std"))]
+mod imp {
+    #[inline]
+    pub fn sqrt(x: f64) -> f64 {
+        libm::sqrt(x)
+    }
+    #[inline]
+    pub fn sin_cos(x: f64) -> (f64, f64) {
+        libm::sincos(x)
+    }
+    #[inline]
+    pub fn atan2(y: f64, x: f64) -> f64 {
+        libm::atan2(y, x)
+    }
+    #[inline]
+    pub fn floor(x: f64) -> f64 {
+        libm::floor(x)
+    }
+}
+
+#[allow(unused_imports)]
+pub use imp::{atan2, floor, sin_cos, sqrt};
