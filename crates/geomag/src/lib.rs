@@ -530,7 +530,7 @@ impl Model {
     /// epochs, valid from the first to the last epoch). Named `shc`.
     ///
     /// ```
-    /// let text = "2 1 2 2 1\n 2020.0 2025.0\n1 0 -29000 -28950\n1 1 -1500 -1450\n1 -1 4600 4500\n";
+    /// let text = "1 1 2 2 5\n 2020.0 2025.0\n1 0 -29000 -28950\n1 1 -1500 -1450\n1 -1 4600 4500\n";
     /// let m = geomag::Model::parse_shc(text).unwrap();
     /// assert_eq!((m.validity(), m.degree()), ((2020.0, 2025.0), 1));
     /// ```
