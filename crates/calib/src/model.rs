@@ -1,7 +1,7 @@
 //! The sensor error model `m = S me + b` (paper eq. 2), kept in the inverse
 //! form the tools use: `m_cal = W (m - b)`, with `W = S^-1`.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 /// A calibration: bias `b` and soft-iron matrix `W` (row-major), both in the
@@ -132,10 +132,6 @@ pub(crate) fn from_matrix(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
         }
     }
     out
-}
-
-pub(crate) fn to_vector(v: [f64; 3]) -> Vector3<f64> {
-    Vector3::new(v[0], v[1], v[2])
 }
 
 fn invert(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {

@@ -1,1 +1,275 @@
-//! (being written)
+//! The reference field per sample: the model evaluated once per GPS fix (or
+//! at a fixed place at the first and last time), then interpolated linearly
+//! in time to every sample, so a 50 Hz log costs one model evaluation per fix,
+//! not one per sample.
+//!
+//! Linear interpolation over one fix interval is far below the sensor noise:
+//! along a car route the field changes by a few nT per kilometre.
+
+use geomag::{DecimalYear, Geodetic, MagneticField, Model};
+use serde::{Deserialize, Serialize};
+
+use crate::error::CalibError;
+
+/// One GPS fix (or a fixed location at one time).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixTime {
+    /// The log's time of the fix, seconds (the `t_s` axis samples use).
+    pub t_s: f64,
+    /// The fix's UTC time, seconds since the Unix epoch.
+    pub unix_s: f64,
+    /// Where the fix is.
+    pub position: Geodetic,
+}
+
+/// The reference field at one instant, geodetic NED frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ReferencePoint {
+    /// Field vector (north, east, down), nT.
+    pub ned_nt: [f64; 3],
+    /// Total intensity F, nT (interpolated from the model's F at the fixes).
+    pub f_nt: f64,
+    /// Declination, degrees east of north (from the interpolated vector).
+    pub d_deg: f64,
+    /// Inclination, degrees, positive down (from the interpolated vector).
+    pub i_deg: f64,
+}
+
+impl ReferencePoint {
+    fn from_field(f: &MagneticField) -> ReferencePoint {
+        ReferencePoint {
+            ned_nt: [f.x_nt, f.y_nt, f.z_nt],
+            f_nt: f.f_nt,
+            d_deg: f.d_deg,
+            i_deg: f.i_deg,
+        }
+    }
+}
+
+/// The model's field at a sequence of fixes, for interpolation in time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceTrack {
+    t_s: Vec<f64>,
+    ned_nt: Vec<[f64; 3]>,
+    f_nt: Vec<f64>,
+}
+
+impl ReferenceTrack {
+    /// Evaluates `model` once per fix. Fixes must be in increasing `t_s`
+    /// (equal times are merged, the first kept); a date outside the model
+    /// comes back as [`CalibError::Model`].
+    ///
+    /// ```no_run
+    /// use calib::reference::{FixTime, ReferenceTrack};
+    /// use geomag::{Geodetic, Model};
+    /// let here = Geodetic::new(45.5, -73.57, 0.05)?;
+    /// let t0 = 1_432_562_400.0; // 2015-05-25T14:00:00Z
+    /// let fixes = [FixTime { t_s: 0.0, unix_s: t0, position: here },
+    ///              FixTime { t_s: 600.0, unix_s: t0 + 600.0, position: here }];
+    /// let track = ReferenceTrack::from_fixes(&Model::igrf14(), &fixes)?;
+    /// let mut cursor = track.interpolator();
+    /// let p = cursor.at(300.0);
+    /// assert!((p.f_nt - 54_900.0).abs() < 500.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn from_fixes(model: &Model, fixes: &[FixTime]) -> Result<ReferenceTrack, CalibError> {
+        let mut points = Vec::with_capacity(fixes.len());
+        for (index, fix) in fixes.iter().enumerate() {
+            if !(fix.t_s.is_finite() && fix.unix_s.is_finite()) {
+                return Err(CalibError::NotFinite { what: "gps fix time", index });
+            }
+            let field = model.field(&fix.position, DecimalYear::from_unix_seconds(fix.unix_s)?)?;
+            points.push((fix.t_s, ReferencePoint::from_field(&field)));
+        }
+        ReferenceTrack::from_points(&points)
+    }
+
+    /// A fixed location: the model at the first and the last time only.
+    pub fn fixed_location(
+        model: &Model,
+        position: Geodetic,
+        (t0_s, unix0_s): (f64, f64),
+        (t1_s, unix1_s): (f64, f64),
+    ) -> Result<ReferenceTrack, CalibError> {
+        let fixes = [
+            FixTime { t_s: t0_s, unix_s: unix0_s, position },
+            FixTime { t_s: t1_s, unix_s: unix1_s, position },
+        ];
+        ReferenceTrack::from_fixes(model, &fixes)
+    }
+
+    /// From field values already known at times `t_s` (any source).
+    pub fn from_points(points: &[(f64, ReferencePoint)]) -> Result<ReferenceTrack, CalibError> {
+        if points.is_empty() {
+            return Err(CalibError::TooFewSamples { what: "gps fixes for the reference field", needed: 1, got: 0 });
+        }
+        let mut track = ReferenceTrack {
+            t_s: Vec::with_capacity(points.len()),
+            ned_nt: Vec::with_capacity(points.len()),
+            f_nt: Vec::with_capacity(points.len()),
+        };
+        for (index, (t, p)) in points.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(CalibError::NotFinite { what: "gps fix time", index });
+            }
+            if !(p.f_nt.is_finite() && p.ned_nt.iter().all(|v| v.is_finite())) {
+                return Err(CalibError::NotFinite { what: "reference field", index });
+            }
+            match track.t_s.last() {
+                Some(&last) if *t < last => {
+                    return Err(CalibError::TimeNotIncreasing { what: "gps fixes", index, t_s: *t });
+                }
+                Some(&last) if *t == last => continue,
+                _ => {}
+            }
+            track.t_s.push(*t);
+            track.ned_nt.push(p.ned_nt);
+            track.f_nt.push(p.f_nt);
+        }
+        Ok(track)
+    }
+
+    /// Number of distinct fix times.
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// Never true: construction needs at least one fix.
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The field at `t_s` by binary search, O(log n). Before the first fix or
+    /// after the last, the nearest fix's field is held.
+    pub fn at(&self, t_s: f64) -> ReferencePoint {
+        let k = self.t_s.partition_point(|&t| t <= t_s).saturating_sub(1);
+        self.interpolate(k, t_s)
+    }
+
+    /// A cursor for samples in increasing time: O(1) amortised per sample.
+    pub fn interpolator(&self) -> Interpolator<'_> {
+        Interpolator { track: self, k: 0 }
+    }
+
+    /// Interpolates on the interval starting at fix `k`.
+    fn interpolate(&self, k: usize, t_s: f64) -> ReferencePoint {
+        let last = self.t_s.len() - 1;
+        let (ned, f) = if k >= last || t_s <= self.t_s[k] {
+            let k = if t_s <= self.t_s[0] { 0 } else { k.min(last) };
+            (self.ned_nt[k], self.f_nt[k])
+        } else {
+            let u = ((t_s - self.t_s[k]) / (self.t_s[k + 1] - self.t_s[k])).clamp(0.0, 1.0);
+            let (a, b) = (self.ned_nt[k], self.ned_nt[k + 1]);
+            let lerp = |x: f64, y: f64| x + u * (y - x);
+            (
+                [lerp(a[0], b[0]), lerp(a[1], b[1]), lerp(a[2], b[2])],
+                lerp(self.f_nt[k], self.f_nt[k + 1]),
+            )
+        };
+        let h = ned[0].hypot(ned[1]);
+        ReferencePoint {
+            ned_nt: ned,
+            f_nt: f,
+            d_deg: ned[1].atan2(ned[0]).to_degrees(),
+            i_deg: ned[2].atan2(h).to_degrees(),
+        }
+    }
+}
+
+/// A forward-moving cursor over a [`ReferenceTrack`]. Times that go
+/// backwards are still answered correctly (by a search), just not in O(1).
+#[derive(Debug, Clone)]
+pub struct Interpolator<'a> {
+    track: &'a ReferenceTrack,
+    k: usize,
+}
+
+impl Interpolator<'_> {
+    /// The field at `t_s`.
+    pub fn at(&mut self, t_s: f64) -> ReferencePoint {
+        let t = &self.track.t_s;
+        if t_s < t[self.k] {
+            self.k = t.partition_point(|&x| x <= t_s).saturating_sub(1);
+        }
+        while self.k + 1 < t.len() && t[self.k + 1] <= t_s {
+            self.k += 1;
+        }
+        self.track.interpolate(self.k, t_s)
+    }
+}
+
+/// `--reference sphere`: a constant field magnitude for logs with no location,
+/// in the data's unit, and no field vector.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SphereReference {
+    /// The constant magnitude, data unit.
+    pub radius: f64,
+}
+
+impl SphereReference {
+    /// The radius of the data's own best-fitting ellipsoid (Li & Griffiths),
+    /// taken as the geometric mean of its semi-axes, so that the calibrated
+    /// field keeps the volume the raw data spanned. Needs orientations that
+    /// cover the sphere well; see [`crate::ellipsoid`].
+    pub fn fit(mag: &[[f64; 3]]) -> Result<SphereReference, CalibError> {
+        let radius = crate::ellipsoid::fit_quadric(mag)?.mean_radius();
+        Ok(SphereReference { radius })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TOL_NT: f64 = 1e-9;
+
+    fn point(x: f64, y: f64, z: f64) -> ReferencePoint {
+        let f = (x * x + y * y + z * z).sqrt();
+        ReferencePoint { ned_nt: [x, y, z], f_nt: f, d_deg: 0.0, i_deg: 0.0 }
+    }
+
+    fn track() -> ReferenceTrack {
+        ReferenceTrack::from_points(&[
+            (0.0, point(17_000.0, -4_000.0, 51_000.0)),
+            (1.0, point(17_010.0, -4_000.0, 51_020.0)),
+            (1.0, point(0.0, 0.0, 0.0)), // repeated time: merged, first kept
+            (3.0, point(17_030.0, -4_010.0, 51_000.0)),
+        ])
+        .unwrap()
+    }
+
+    #[test]
+    fn interpolates_linearly_and_holds_outside() {
+        let tr = track();
+        assert_eq!(tr.len(), 3);
+        let p = tr.at(2.0);
+        assert!((p.ned_nt[0] - 17_020.0).abs() < TOL_NT);
+        assert!((p.ned_nt[1] + 4_005.0).abs() < TOL_NT);
+        assert!((p.ned_nt[2] - 51_010.0).abs() < TOL_NT);
+        assert!((tr.at(-5.0).ned_nt[0] - 17_000.0).abs() < TOL_NT);
+        assert!((tr.at(99.0).ned_nt[0] - 17_030.0).abs() < TOL_NT);
+        let d = (-4_005.0f64).atan2(17_020.0).to_degrees();
+        assert!((p.d_deg - d).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cursor_matches_search_forwards_and_backwards() {
+        let tr = track();
+        let mut c = tr.interpolator();
+        for t in [-1.0, 0.0, 0.5, 1.0, 1.5, 2.9, 3.0, 4.0, 0.25, 2.0] {
+            assert_eq!(c.at(t), tr.at(t), "t = {t}");
+        }
+    }
+
+    #[test]
+    fn rejects_bad_fixes() {
+        assert!(matches!(ReferenceTrack::from_points(&[]), Err(CalibError::TooFewSamples { .. })));
+        let back = [(1.0, point(1.0, 0.0, 0.0)), (0.5, point(1.0, 0.0, 0.0))];
+        assert!(matches!(
+            ReferenceTrack::from_points(&back),
+            Err(CalibError::TimeNotIncreasing { index: 1, .. })
+        ));
+        let nan = [(0.0, point(f64::NAN, 0.0, 0.0))];
+        assert!(matches!(ReferenceTrack::from_points(&nan), Err(CalibError::NotFinite { .. })));
+    }
+}
