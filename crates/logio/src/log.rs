@@ -1,0 +1,572 @@
+//! A whole sensor log in compact column storage, for `calibrate`.
+//!
+//! Memory per row: `t_s` 8 B, `mag` 24 B, accelerometer 12 B (f32),
+//! speed and course 4 B each (f32), section 2 B, plus 24 B per kept GPS fix
+//! (runs of an identical fix keep only their first and last row): 54 B a
+//! row with every column, so a 10,000,000-row log with a fix on every fifth
+//! row holds about 590 MB ([`SensorLog::heap_bytes`] gives the figure of a
+//! given log). The storage is sized from the file length, not doubled.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::LogError;
+use crate::reader::{GpsCell, LogReader};
+use crate::source::SensorLogSource;
+use crate::unit::{infer_unit, MagUnit};
+
+/// Options of a read (the CLI's flags).
+#[derive(Debug, Clone, Default)]
+pub struct ReadOptions {
+    /// `--mag-unit`; None to take it from the header or infer it.
+    pub mag_unit: Option<MagUnit>,
+    /// `--start`: Unix seconds (UTC) of `t_s = 0`.
+    pub start_unix_s: Option<f64>,
+    /// `--lat --lon --height-m`: a fixed location for a log without GPS fixes.
+    pub fixed_location: Option<Position>,
+    /// `--skip-bad-rows`: write rejected rows with their reasons to this CSV
+    /// and go on, instead of stopping at the first bad row.
+    pub skip_bad_rows: Option<PathBuf>,
+}
+
+/// A geodetic WGS84 position.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Position {
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees, -180..=180.
+    pub lon_deg: f64,
+    /// Height above the WGS84 ellipsoid, metres.
+    pub height_m: f64,
+}
+
+/// A GPS fix at a row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fix {
+    /// Row index (into the log's columns).
+    pub row: u32,
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Height above the WGS84 ellipsoid, metres.
+    pub height_m: f32,
+}
+
+/// Where a row lies between two fixes: interpolate anything evaluated at the
+/// fixes (the model field) as `(1 - weight_after) * v[before] + weight_after * v[after]`.
+/// Before the first fix and after the last, both indices are that fix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixBracket {
+    /// Index into [`SensorLog::fixes`] of the fix at or before the row.
+    pub before: usize,
+    /// Index of the fix after the row (equal to `before` at the ends).
+    pub after: usize,
+    /// Weight of `after`, 0..=1, linear in time.
+    pub weight_after: f64,
+}
+
+/// Counts of what the read saw: nothing is dropped without being counted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogCounts {
+    /// Data rows kept (the rows of the columns and of the calibrated output).
+    pub rows: u64,
+    /// Data rows rejected into the `skip_bad_rows` file.
+    pub rejected_rows: u64,
+    /// Rows with a valid GPS fix.
+    pub fix_rows: u64,
+    /// Rows with GPS exactly 0, 0 (a receiver's "no fix"): counted, not used.
+    pub no_fix_zero_rows: u64,
+    /// Rows of a log with an accelerometer whose accelerometer cells are empty.
+    pub accel_missing_rows: u64,
+}
+
+/// How each row's UTC time is known.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeBase {
+    /// `"t_s"` or `"utc"`: the column that gives each row's time.
+    pub column: &'static str,
+    /// Unix seconds of `t_s = 0` (`--start`, or the first row's `utc`); None
+    /// when the log carries no date.
+    pub unix_s0: Option<f64>,
+    /// How it was chosen, for the CLI to print.
+    pub note: String,
+}
+
+/// A sensor log read into columns. All vectors have one entry per kept row,
+/// in input order, unless stated otherwise.
+#[derive(Debug)]
+pub struct SensorLog {
+    /// The input, for the calibrated writer's second pass.
+    pub source: SensorLogSource,
+    /// Header names, trimmed.
+    pub headers: Vec<String>,
+    /// The magnetometer unit (all magnetometer data stay in it).
+    pub unit: MagUnit,
+    /// How the unit was chosen, for the CLI to print.
+    pub unit_note: String,
+    /// How each row's UTC is known.
+    pub time: TimeBase,
+    /// Seconds: the `t_s` column as given, or `utc` minus `time.unix_s0`;
+    /// strictly increasing.
+    pub t_s: Vec<f64>,
+    /// Magnetometer, sensor frame, in `unit`.
+    pub mag: Vec<[f64; 3]>,
+    /// Accelerometer, sensor frame, m/s^2; NaN where the row's cells are empty.
+    pub accel: Option<Vec<[f32; 3]>>,
+    /// GPS ground speed, m/s; NaN where empty.
+    pub speed_mps: Option<Vec<f32>>,
+    /// GPS course over ground, degrees from true north; NaN where empty.
+    pub course_deg: Option<Vec<f32>>,
+    /// GPS fixes in row order (only rows with a fix; of a run of identical
+    /// consecutive fixes only the first and last row).
+    pub fixes: Vec<Fix>,
+    /// The fixed location (`ReadOptions::fixed_location`) when the log has no fixes.
+    pub fixed_location: Option<Position>,
+    /// Section index per row into `section_labels`; None without a `section` column.
+    pub section: Option<Vec<u16>>,
+    /// Section labels; index 0 is the empty label (no section).
+    pub section_labels: Vec<String>,
+    /// What the read counted.
+    pub counts: LogCounts,
+    /// Remarks for the user (assumptions made, rows set aside).
+    pub notes: Vec<String>,
+}
+
+/// After this many rows the column storage is sized from the file length.
+const ROWS_BEFORE_RESERVE: u64 = 1024;
+
+impl SensorLog {
+    /// Reads a log from a path, or `-` for stdin.
+    ///
+    /// ```
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let path = dir.path().join("log.csv");
+    /// std::fs::write(&path, "t_s,mx_uT,my_uT,mz_uT\n0,20,0,45\n0.02,19.9,1.2,45\n").unwrap();
+    /// let log = logio::SensorLog::read(&path, &logio::ReadOptions::default()).unwrap();
+    /// assert_eq!(log.unit, logio::MagUnit::MicroTesla);
+    /// assert_eq!(log.mag.len(), 2);
+    /// ```
+    pub fn read(path: &Path, options: &ReadOptions) -> Result<SensorLog, LogError> {
+        SensorLog::from_source(SensorLogSource::open(path)?, options)
+    }
+
+    /// Reads a log from a source (see [`SensorLogSource::from_bytes`]).
+    pub fn from_source(
+        mut source: SensorLogSource,
+        options: &ReadOptions,
+    ) -> Result<SensorLog, LogError> {
+        if let Some(p) = options.fixed_location {
+            check_fixed_location(&p)?;
+        }
+        let file = source.name().to_string();
+        let len_bytes = source.len_bytes();
+        let mut reader = LogReader::new(&source, options.start_unix_s)?;
+        let headers = reader.headers().to_vec();
+        let mut rejects = match &options.skip_bad_rows {
+            Some(path) => Some(RejectWriter::create(path, reader.header_record())?),
+            None => None,
+        };
+        let mut rejected: Vec<u64> = Vec::new();
+
+        let mut counts = LogCounts::default();
+        let mut t_s = Vec::new();
+        let mut mag = Vec::new();
+        let mut accel = reader.has_accel().then(Vec::new);
+        let mut speed = reader.has_speed().then(Vec::new);
+        let mut course = reader.has_course().then(Vec::new);
+        let mut section = reader.has_section().then(Vec::new);
+        let mut fixes: Vec<Fix> = Vec::new();
+        let mut pending_fix: Option<Fix> = None;
+
+        loop {
+            let row = match reader.next_row() {
+                Ok(Some(row)) => row,
+                Ok(None) => break,
+                Err(e) if e.is_row_error() && rejects.is_some() => {
+                    let w = rejects.as_mut().expect("checked above");
+                    w.write(&e, reader.record())?;
+                    rejected.push(reader.current_record_index());
+                    counts.rejected_rows += 1;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
+            let Ok(index) = u32::try_from(counts.rows) else {
+                return Err(LogError::TooManyRows {
+                    file,
+                    line: row.line,
+                });
+            };
+            if counts.rows == ROWS_BEFORE_RESERVE {
+                if let Some(total) = len_bytes {
+                    let per_row = (reader.byte_offset() as f64 / counts.rows as f64).max(1.0);
+                    let extra = ((total as f64 / per_row) * 1.02) as usize;
+                    t_s.reserve(extra);
+                    mag.reserve(extra);
+                    accel.as_mut().map(|v| v.reserve(extra));
+                    speed.as_mut().map(|v| v.reserve(extra));
+                    course.as_mut().map(|v| v.reserve(extra));
+                    section.as_mut().map(|v| v.reserve(extra));
+                }
+            }
+            counts.rows += 1;
+            t_s.push(row.t_s);
+            mag.push(row.mag);
+            if let Some(v) = accel.as_mut() {
+                let a = row.accel.unwrap_or_else(|| {
+                    counts.accel_missing_rows += 1;
+                    [f64::NAN; 3]
+                });
+                v.push([a[0] as f32, a[1] as f32, a[2] as f32]);
+            }
+            if let Some(v) = speed.as_mut() {
+                v.push(row.speed_mps as f32);
+            }
+            if let Some(v) = course.as_mut() {
+                v.push(row.course_deg as f32);
+            }
+            if let Some(v) = section.as_mut() {
+                v.push(row.section);
+            }
+            match row.gps {
+                GpsCell::Absent => {}
+                GpsCell::Zero => counts.no_fix_zero_rows += 1,
+                GpsCell::Fix {
+                    lat_deg,
+                    lon_deg,
+                    height_m,
+                } => {
+                    counts.fix_rows += 1;
+                    let fix = Fix {
+                        row: index,
+                        lat_deg,
+                        lon_deg,
+                        height_m: height_m as f32,
+                    };
+                    let same = fixes.last().is_some_and(|f| {
+                        f.lat_deg == lat_deg && f.lon_deg == lon_deg && f.height_m == fix.height_m
+                    });
+                    if same {
+                        pending_fix = Some(fix);
+                    } else {
+                        fixes.extend(pending_fix.take());
+                        fixes.push(fix);
+                    }
+                }
+            }
+        }
+        fixes.extend(pending_fix.take());
+        if let Some(w) = rejects {
+            w.finish()?;
+        }
+
+        let has_gps = reader.has_gps();
+        let has_height = reader.has_height();
+        let has_utc = reader.has_utc();
+        let header_unit = reader.header_unit();
+        let section_labels = reader.section_labels().to_vec();
+        let time_column = reader.time_column();
+        let unix_s0 = reader.unix_s0();
+        drop(reader);
+
+        if counts.rows == 0 {
+            return Err(if counts.rejected_rows > 0 {
+                LogError::NoRowsKept {
+                    file,
+                    rejected: counts.rejected_rows,
+                }
+            } else {
+                LogError::HeaderOnly { file }
+            });
+        }
+        t_s.shrink_to_fit();
+        mag.shrink_to_fit();
+        accel.as_mut().map(Vec::shrink_to_fit);
+        speed.as_mut().map(Vec::shrink_to_fit);
+        course.as_mut().map(Vec::shrink_to_fit);
+        section.as_mut().map(Vec::shrink_to_fit);
+        fixes.shrink_to_fit();
+
+        let (unit, unit_note) = match (options.mag_unit, header_unit) {
+            (Some(u), None) => (u, format!("unit {u} from --mag-unit")),
+            (Some(u), Some(h)) if u == h => (u, format!("unit {u} from --mag-unit and the header")),
+            (Some(u), Some(h)) => (
+                u,
+                format!("unit {u} from --mag-unit, overriding the header's {h}"),
+            ),
+            (None, Some(h)) => (h, format!("unit {h} from the header's column names")),
+            (None, None) => infer_unit(&mag, &file)?,
+        };
+
+        let mut notes = Vec::new();
+        let fixed_location = match options.fixed_location {
+            Some(_) if !fixes.is_empty() => {
+                return Err(LogError::FixedLocationWithGps {
+                    file,
+                    column: "lat_deg".into(),
+                })
+            }
+            Some(p) => {
+                if has_gps {
+                    notes.push(
+                        "the GPS columns hold no fix; using the fixed location given".to_string(),
+                    );
+                }
+                Some(p)
+            }
+            None => None,
+        };
+        if has_gps && !has_height && !fixes.is_empty() {
+            notes.push(
+                "no height_m column: GPS fixes are taken at 0 m above the WGS84 ellipsoid"
+                    .to_string(),
+            );
+        }
+        if counts.no_fix_zero_rows > 0 {
+            notes.push(format!(
+                "{} rows have GPS 0, 0 (no fix): not used as positions",
+                counts.no_fix_zero_rows
+            ));
+        }
+        if counts.accel_missing_rows > 0 {
+            notes.push(format!(
+                "{} rows have empty accelerometer cells",
+                counts.accel_missing_rows
+            ));
+        }
+        if counts.rejected_rows > 0 {
+            notes.push(format!(
+                "{} rows rejected and written to {}",
+                counts.rejected_rows,
+                options
+                    .skip_bad_rows
+                    .as_ref()
+                    .map_or(String::new(), |p| p.display().to_string())
+            ));
+        }
+        let time_note = match (options.start_unix_s, time_column, has_utc) {
+            (Some(_), _, true) => "the date from --start (the utc column is not used for it)",
+            (Some(_), _, false) => "the date from --start",
+            (None, "utc", _) => "times from the utc column; t_s counts from its first row",
+            (None, _, true) => "times from t_s; the date from the first row's utc",
+            (None, _, false) => "times from t_s; no date (give --start if the model needs one)",
+        }
+        .to_string();
+
+        source.rejected = rejected;
+        source.kept = counts.rows;
+        Ok(SensorLog {
+            source,
+            headers,
+            unit,
+            unit_note,
+            time: TimeBase {
+                column: time_column,
+                unix_s0,
+                note: time_note,
+            },
+            t_s,
+            mag,
+            accel,
+            speed_mps: speed,
+            course_deg: course,
+            fixes,
+            fixed_location,
+            section,
+            section_labels,
+            counts,
+            notes,
+        })
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// True if the log has no rows (never, for a log that was read).
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The UTC of `t_s = 0` in Unix seconds, or the error asking for `--start`.
+    pub fn require_date(&self) -> Result<f64, LogError> {
+        self.time.unix_s0.ok_or_else(|| LogError::NoDate {
+            file: self.source.name().to_string(),
+        })
+    }
+
+    /// A row's UTC time in Unix seconds (or the error asking for `--start`).
+    pub fn unix_s(&self, row: usize) -> Result<f64, LogError> {
+        Ok(self.require_date()? + self.t_s[row])
+    }
+
+    /// True if rows have a location: GPS fixes or a fixed location.
+    pub fn has_location(&self) -> bool {
+        !self.fixes.is_empty() || self.fixed_location.is_some()
+    }
+
+    /// A row's section label, `""` for none.
+    pub fn section_label(&self, row: usize) -> &str {
+        self.section
+            .as_ref()
+            .map_or("", |s| &self.section_labels[s[row] as usize])
+    }
+
+    /// The accelerometer of a row in f64, None where absent or empty.
+    pub fn accel_f64(&self, row: usize) -> Option<[f64; 3]> {
+        let a = self.accel.as_ref()?[row];
+        a.iter().all(|v| v.is_finite()).then(|| a.map(f64::from))
+    }
+
+    /// The fixes around a row (None when the log has no fix).
+    ///
+    /// ```
+    /// let csv = "t_s,mx,my,mz,lat_deg,lon_deg,height_m\n0,20,0,45,45,-73,10\n1,20,0,45,,,\n2,20,0,45,46,-73,30\n";
+    /// let options = logio::ReadOptions { mag_unit: Some(logio::MagUnit::MicroTesla), ..Default::default() };
+    /// let log = logio::SensorLog::from_source(logio::SensorLogSource::from_bytes("g.csv", csv.into()), &options).unwrap();
+    /// let b = log.fix_bracket(1).unwrap();
+    /// assert_eq!((b.before, b.after, b.weight_after), (0, 1, 0.5));
+    /// assert_eq!(log.position(1).unwrap().height_m, 20.0);
+    /// ```
+    pub fn fix_bracket(&self, row: usize) -> Option<FixBracket> {
+        self.fixes.first()?;
+        let after = self.fixes.partition_point(|f| (f.row as usize) <= row);
+        if after == 0 {
+            return Some(FixBracket {
+                before: 0,
+                after: 0,
+                weight_after: 0.0,
+            });
+        }
+        let before = after - 1;
+        if after == self.fixes.len() || self.fixes[before].row as usize == row {
+            return Some(FixBracket {
+                before,
+                after: before,
+                weight_after: 0.0,
+            });
+        }
+        let t0 = self.t_s[self.fixes[before].row as usize];
+        let t1 = self.t_s[self.fixes[after].row as usize];
+        Some(FixBracket {
+            before,
+            after,
+            weight_after: (self.t_s[row] - t0) / (t1 - t0),
+        })
+    }
+
+    /// A row's position: the fixes interpolated linearly in time (longitude
+    /// across the antimeridian the short way), held before the first and after
+    /// the last; or the fixed location; None without either.
+    pub fn position(&self, row: usize) -> Option<Position> {
+        let Some(b) = self.fix_bracket(row) else {
+            return self.fixed_location;
+        };
+        let (f0, f1, w) = (self.fixes[b.before], self.fixes[b.after], b.weight_after);
+        let mut dlon = f1.lon_deg - f0.lon_deg;
+        if dlon > 180.0 {
+            dlon -= 360.0;
+        } else if dlon < -180.0 {
+            dlon += 360.0;
+        }
+        let mut lon_deg = f0.lon_deg + w * dlon;
+        if lon_deg > 180.0 {
+            lon_deg -= 360.0;
+        } else if lon_deg < -180.0 {
+            lon_deg += 360.0;
+        }
+        Some(Position {
+            lat_deg: f0.lat_deg + w * (f1.lat_deg - f0.lat_deg),
+            lon_deg,
+            height_m: f64::from(f0.height_m) + w * f64::from(f1.height_m - f0.height_m),
+        })
+    }
+
+    /// Heap bytes held by the columns: the figure behind the memory budget.
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.t_s.capacity() * size_of::<f64>()
+            + self.mag.capacity() * size_of::<[f64; 3]>()
+            + self
+                .accel
+                .as_ref()
+                .map_or(0, |v| v.capacity() * size_of::<[f32; 3]>())
+            + self.speed_mps.as_ref().map_or(0, |v| v.capacity() * 4)
+            + self.course_deg.as_ref().map_or(0, |v| v.capacity() * 4)
+            + self.section.as_ref().map_or(0, |v| v.capacity() * 2)
+            + self.fixes.capacity() * size_of::<Fix>()
+    }
+}
+
+fn check_fixed_location(p: &Position) -> Result<(), LogError> {
+    let bad = |what: String| Err(LogError::BadFixedLocation { what });
+    if !(p.lat_deg.is_finite() && p.lon_deg.is_finite() && p.height_m.is_finite()) {
+        return bad("--lat, --lon and --height-m must be finite numbers".into());
+    }
+    if !(-90.0..=90.0).contains(&p.lat_deg) {
+        return bad(format!("--lat {} is outside -90 to 90", p.lat_deg));
+    }
+    if !(-180.0..=180.0).contains(&p.lon_deg) {
+        return bad(format!("--lon {} is outside -180 to 180", p.lon_deg));
+    }
+    Ok(())
+}
+
+/// The `skip_bad_rows` file: `line,column,reason`, then the row's own fields
+/// under the input's header.
+struct RejectWriter {
+    path: String,
+    out: csv::Writer<std::io::BufWriter<std::fs::File>>,
+}
+
+impl RejectWriter {
+    fn create(path: &Path, header: &csv::ByteRecord) -> Result<RejectWriter, LogError> {
+        let name = path.display().to_string();
+        let file = std::fs::File::create(path).map_err(|e| LogError::io(&name, e))?;
+        let mut out = csv::WriterBuilder::new()
+            .flexible(true)
+            .from_writer(std::io::BufWriter::new(file));
+        let mut record = csv::ByteRecord::new();
+        record.push_field(b"line");
+        record.push_field(b"column");
+        record.push_field(b"reason");
+        for field in header.iter() {
+            record.push_field(field);
+        }
+        out.write_byte_record(&record)
+            .map_err(|e| crate::reader::csv_error(&name, e))?;
+        Ok(RejectWriter { path: name, out })
+    }
+
+    fn write(&mut self, error: &LogError, raw: &csv::ByteRecord) -> Result<(), LogError> {
+        let line = match error {
+            LogError::FieldCount { line, .. }
+            | LogError::Unparsable { line, .. }
+            | LogError::NotFinite { line, .. }
+            | LogError::InvalidUtf8 { line, .. }
+            | LogError::TimeNotIncreasing { line, .. }
+            | LogError::LatitudeOutOfRange { line, .. }
+            | LogError::LongitudeOutOfRange { line, .. }
+            | LogError::IncompleteFix { line, .. } => *line,
+            _ => crate::reader::record_line(raw),
+        };
+        let mut record = csv::ByteRecord::new();
+        record.push_field(line.to_string().as_bytes());
+        record.push_field(error.column().unwrap_or("").as_bytes());
+        record.push_field(error.to_string().as_bytes());
+        for field in raw.iter() {
+            record.push_field(field);
+        }
+        self.out
+            .write_byte_record(&record)
+            .map_err(|e| crate::reader::csv_error(&self.path, e))
+    }
+
+    fn finish(mut self) -> Result<(), LogError> {
+        self.out.flush().map_err(|e| LogError::io(&self.path, e))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,526 @@
+//! The streaming row reader: one validated [`Row`] at a time, memory
+//! independent of the log's length. [`crate::SensorLog`] collects its rows
+//! into columns; `apply` can use it directly.
+
+use std::collections::HashMap;
+use std::io::Read;
+
+use csv::ByteRecord;
+
+use crate::columns::Columns;
+use crate::error::LogError;
+use crate::source::SensorLogSource;
+use crate::unit::MagUnit;
+
+/// The GPS cells of one row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GpsCell {
+    /// No GPS columns, or all GPS cells of the row empty.
+    Absent,
+    /// Latitude and longitude exactly 0, 0: a receiver's "no fix", not used.
+    Zero,
+    /// A valid fix.
+    Fix {
+        /// Geodetic WGS84 latitude, degrees.
+        lat_deg: f64,
+        /// Longitude, degrees.
+        lon_deg: f64,
+        /// Height above the WGS84 ellipsoid, metres (0 when the log has no `height_m`).
+        height_m: f64,
+    },
+}
+
+/// One validated data row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Line of the row in the file (1-based, the header is line 1).
+    pub line: u64,
+    /// Index of the data record (0-based, header excluded, rejected rows counted).
+    pub record_index: u64,
+    /// Seconds: the `t_s` column, or `utc` minus the time of `t_s = 0`.
+    pub t_s: f64,
+    /// Magnetometer, sensor frame, in the file's unit; finite.
+    pub mag: [f64; 3],
+    /// Accelerometer, sensor frame, m/s^2; None when the log has none or a cell is empty.
+    pub accel: Option<[f64; 3]>,
+    /// GPS ground speed, m/s; NaN when absent.
+    pub speed_mps: f64,
+    /// GPS course over ground, degrees from true north; NaN when absent.
+    pub course_deg: f64,
+    /// The row's GPS cells.
+    pub gps: GpsCell,
+    /// Index into [`LogReader::section_labels`]; 0 means no label.
+    pub section: u16,
+}
+
+pub(crate) fn csv_reader<'a>(input: Box<dyn Read + 'a>) -> csv::Reader<Box<dyn Read + 'a>> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .buffer_capacity(1 << 16)
+        .from_reader(input)
+}
+
+pub(crate) fn csv_error(file: &str, e: csv::Error) -> LogError {
+    match e.into_kind() {
+        csv::ErrorKind::Io(source) => LogError::io(file, source),
+        other => LogError::io(file, std::io::Error::other(format!("{other:?}"))),
+    }
+}
+
+pub(crate) fn record_line(record: &ByteRecord) -> u64 {
+    record.position().map_or(0, |p| p.line())
+}
+
+/// Reads the header: the raw record (BOM removed) and the trimmed names.
+pub(crate) fn read_header(
+    csv: &mut csv::Reader<Box<dyn Read + '_>>,
+    file: &str,
+) -> Result<(ByteRecord, Vec<String>), LogError> {
+    let mut record = ByteRecord::new();
+    if !csv
+        .read_byte_record(&mut record)
+        .map_err(|e| csv_error(file, e))?
+    {
+        return Err(LogError::Empty {
+            file: file.to_string(),
+        });
+    }
+    let line = record_line(&record);
+    if record
+        .get(0)
+        .is_some_and(|f| f.starts_with(b"\xEF\xBB\xBF"))
+    {
+        let position = record.position().cloned();
+        let mut stripped = ByteRecord::new();
+        for (i, field) in record.iter().enumerate() {
+            stripped.push_field(if i == 0 { &field[3..] } else { field });
+        }
+        stripped.set_position(position);
+        record = stripped;
+    }
+    let mut names = Vec::with_capacity(record.len());
+    for field in record.iter() {
+        let text = std::str::from_utf8(field).map_err(|_| LogError::NotText {
+            file: file.to_string(),
+            line,
+        })?;
+        if text.chars().any(|c| c.is_control() && c != '\t') {
+            return Err(LogError::NotText {
+                file: file.to_string(),
+                line,
+            });
+        }
+        names.push(text.trim().to_string());
+    }
+    if names.iter().all(|n| n.is_empty()) {
+        return Err(LogError::Empty {
+            file: file.to_string(),
+        });
+    }
+    Ok((record, names))
+}
+
+/// Reads a log row by row, validating each. A row error (see
+/// [`LogError::is_row_error`]) leaves the reader ready for the next row, so a
+/// caller may set the row aside and go on.
+///
+/// ```
+/// let source = logio::SensorLogSource::from_bytes("log.csv", b"t_s,mx,my,mz\n0,1,2,3\n0.5,1,2,4\n".to_vec());
+/// let mut reader = logio::LogReader::new(&source, None).unwrap();
+/// let mut n = 0;
+/// while let Some(row) = reader.next_row().unwrap() {
+///     assert_eq!(row.mag[0], 1.0);
+///     n += 1;
+/// }
+/// assert_eq!(n, 2);
+/// ```
+pub struct LogReader<'a> {
+    csv: csv::Reader<Box<dyn Read + 'a>>,
+    file: String,
+    cols: Columns,
+    header: ByteRecord,
+    record: ByteRecord,
+    next_index: u64,
+    /// Unix seconds of `t_s = 0`, once known.
+    unix_s0: Option<f64>,
+    prev_time: Option<(f64, u64)>,
+    prev_text: String,
+    labels: Vec<String>,
+    label_ids: HashMap<String, u16>,
+}
+
+impl<'a> LogReader<'a> {
+    /// Opens `source` and reads its header. `start_unix_s` (`--start`) is the
+    /// UTC of `t_s = 0` in Unix seconds; it overrides a `utc` column's date.
+    pub fn new(
+        source: &'a SensorLogSource,
+        start_unix_s: Option<f64>,
+    ) -> Result<LogReader<'a>, LogError> {
+        let file = source.name().to_string();
+        if let Some(value) = start_unix_s.filter(|s| !s.is_finite()) {
+            return Err(LogError::BadStart { value });
+        }
+        let mut csv = csv_reader(source.reader()?);
+        let (header, names) = read_header(&mut csv, &file)?;
+        let cols = Columns::from_header(names, &file)?;
+        Ok(LogReader {
+            csv,
+            file,
+            cols,
+            header,
+            record: ByteRecord::new(),
+            next_index: 0,
+            unix_s0: start_unix_s,
+            prev_time: None,
+            prev_text: String::new(),
+            labels: vec![String::new()],
+            label_ids: HashMap::new(),
+        })
+    }
+
+    /// The file's name as used in messages.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+    /// The header's names, trimmed, BOM removed.
+    pub fn headers(&self) -> &[String] {
+        &self.cols.names
+    }
+    /// The header as read (BOM removed, fields untrimmed), for writers.
+    pub fn header_record(&self) -> &ByteRecord {
+        &self.header
+    }
+    /// The raw record of the row last read (also after a row error).
+    pub fn record(&self) -> &ByteRecord {
+        &self.record
+    }
+    /// Data-record index of the row last read.
+    pub fn current_record_index(&self) -> u64 {
+        self.next_index.saturating_sub(1)
+    }
+    /// Byte offset reached in the input.
+    pub fn byte_offset(&self) -> u64 {
+        self.csv.position().byte()
+    }
+    /// The unit the magnetometer headers name (`mx_uT`), if they do.
+    pub fn header_unit(&self) -> Option<MagUnit> {
+        self.cols.mag_unit
+    }
+    /// Section labels by index; index 0 is the empty label (no section).
+    pub fn section_labels(&self) -> &[String] {
+        &self.labels
+    }
+    /// Unix seconds of `t_s = 0`: `--start`, or from the first kept row's `utc`.
+    pub fn unix_s0(&self) -> Option<f64> {
+        self.unix_s0
+    }
+    /// `"t_s"` or `"utc"`: the column that gives each row's time.
+    pub fn time_column(&self) -> &'static str {
+        if self.cols.t_s.is_some() {
+            "t_s"
+        } else {
+            "utc"
+        }
+    }
+    /// True if the log has a `utc` column.
+    pub fn has_utc(&self) -> bool {
+        self.cols.utc.is_some()
+    }
+    /// True if the log has `lat_deg` and `lon_deg` columns.
+    pub fn has_gps(&self) -> bool {
+        self.cols.gps.is_some()
+    }
+    /// True if the log has GPS columns with `height_m`.
+    pub fn has_height(&self) -> bool {
+        self.cols.gps.is_some_and(|g| g.height.is_some())
+    }
+    /// True if the log has `ax, ay, az`.
+    pub fn has_accel(&self) -> bool {
+        self.cols.accel.is_some()
+    }
+    /// True if the log has `speed_mps`.
+    pub fn has_speed(&self) -> bool {
+        self.cols.speed.is_some()
+    }
+    /// True if the log has `course_deg`.
+    pub fn has_course(&self) -> bool {
+        self.cols.course.is_some()
+    }
+    /// True if the log has `section`.
+    pub fn has_section(&self) -> bool {
+        self.cols.section.is_some()
+    }
+
+    /// The next row: `Ok(None)` at the end, `Err` for a bad row (the reader
+    /// can go on) or a read failure.
+    pub fn next_row(&mut self) -> Result<Option<Row>, LogError> {
+        if !self
+            .csv
+            .read_byte_record(&mut self.record)
+            .map_err(|e| csv_error(&self.file, e))?
+        {
+            return Ok(None);
+        }
+        let record_index = self.next_index;
+        self.next_index += 1;
+        self.parse(record_index).map(Some)
+    }
+
+    fn parse(&mut self, record_index: u64) -> Result<Row, LogError> {
+        let line = record_line(&self.record);
+        let cells = Cells {
+            record: &self.record,
+            names: &self.cols.names,
+            file: &self.file,
+            line,
+        };
+        if self.record.len() != self.header.len() {
+            return Err(LogError::FieldCount {
+                file: self.file.clone(),
+                line,
+                found: self.record.len(),
+                expected: self.header.len(),
+            });
+        }
+        let cols = &self.cols;
+
+        // Time: the key that must increase, t_s, and the anchor of t_s = 0.
+        let (time_column, key, t_s, unix_s0) = if let Some(i) = cols.t_s {
+            let t = cells.finite(i)?;
+            let unix_s0 = match (self.unix_s0, cols.utc) {
+                (Some(s0), _) => Some(s0),
+                (None, Some(u)) => Some(cells.utc(u)? - t),
+                (None, None) => None,
+            };
+            (i, t, t, unix_s0)
+        } else {
+            let i = cols.utc.expect("columns require t_s or utc");
+            let u = cells.utc(i)?;
+            let s0 = self.unix_s0.unwrap_or(u);
+            (i, u, u - s0, Some(s0))
+        };
+        if let Some((previous, previous_line)) = self.prev_time {
+            if !(key > previous) {
+                return Err(LogError::TimeNotIncreasing {
+                    file: self.file.clone(),
+                    line,
+                    column: cols.names[time_column].clone(),
+                    value: cells.text(time_column)?.to_string(),
+                    previous: self.prev_text.clone(),
+                    previous_line,
+                });
+            }
+        }
+
+        let mag = [
+            cells.finite(cols.mag[0])?,
+            cells.finite(cols.mag[1])?,
+            cells.finite(cols.mag[2])?,
+        ];
+
+        let gps = match cols.gps {
+            None => GpsCell::Absent,
+            Some(g) => {
+                let lat = cells.number(g.lat)?;
+                let lon = cells.number(g.lon)?;
+                let height = match g.height {
+                    Some(h) => cells.number(h)?,
+                    None => Some(0.0),
+                };
+                match (lat, lon, height) {
+                    (None, None, _) if g.height.is_none() => GpsCell::Absent,
+                    (None, None, None) => GpsCell::Absent,
+                    (Some(lat), Some(lon), Some(height)) => {
+                        cells.check_finite(g.lat, lat)?;
+                        cells.check_finite(g.lon, lon)?;
+                        if let Some(h) = g.height {
+                            cells.check_finite(h, height)?;
+                        }
+                        if !(-90.0..=90.0).contains(&lat) {
+                            return Err(LogError::LatitudeOutOfRange {
+                                file: self.file.clone(),
+                                line,
+                                column: cols.names[g.lat].clone(),
+                                value: lat,
+                            });
+                        }
+                        if !(-180.0..=180.0).contains(&lon) {
+                            return Err(LogError::LongitudeOutOfRange {
+                                file: self.file.clone(),
+                                line,
+                                column: cols.names[g.lon].clone(),
+                                value: lon,
+                            });
+                        }
+                        if lat == 0.0 && lon == 0.0 {
+                            GpsCell::Zero
+                        } else {
+                            GpsCell::Fix {
+                                lat_deg: lat,
+                                lon_deg: lon,
+                                height_m: height,
+                            }
+                        }
+                    }
+                    (lat, lon, _) => {
+                        let empty = if lat.is_none() {
+                            g.lat
+                        } else if lon.is_none() {
+                            g.lon
+                        } else {
+                            g.height.expect("height empty only when the column exists")
+                        };
+                        return Err(LogError::IncompleteFix {
+                            file: self.file.clone(),
+                            line,
+                            column: cols.names[empty].clone(),
+                        });
+                    }
+                }
+            }
+        };
+
+        let accel = match cols.accel {
+            None => None,
+            Some([x, y, z]) => {
+                let a = [cells.optional(x)?, cells.optional(y)?, cells.optional(z)?];
+                a.iter().all(|v| !v.is_nan()).then_some(a)
+            }
+        };
+        let speed_mps = cols.speed.map_or(Ok(f64::NAN), |i| cells.optional(i))?;
+        let course_deg = cols.course.map_or(Ok(f64::NAN), |i| cells.optional(i))?;
+
+        let section = match cols.section {
+            None => 0,
+            Some(i) => {
+                let label = cells.text(i)?;
+                if label.is_empty() {
+                    0
+                } else if let Some(&id) = self.label_ids.get(label) {
+                    id
+                } else {
+                    let Ok(id) = u16::try_from(self.labels.len()) else {
+                        return Err(LogError::TooManySections {
+                            file: self.file.clone(),
+                            line,
+                            column: cols.names[i].clone(),
+                        });
+                    };
+                    self.labels.push(label.to_string());
+                    self.label_ids.insert(label.to_string(), id);
+                    id
+                }
+            }
+        };
+
+        // The row is good: commit the reader's state.
+        self.prev_text.clear();
+        self.prev_text.push_str(
+            std::str::from_utf8(&self.record[time_column])
+                .unwrap_or("")
+                .trim(),
+        );
+        self.prev_time = Some((key, line));
+        self.unix_s0 = unix_s0;
+        Ok(Row {
+            line,
+            record_index,
+            t_s,
+            mag,
+            accel,
+            speed_mps,
+            course_deg,
+            gps,
+            section,
+        })
+    }
+}
+
+/// Cell access for one record, with errors that name file, line and column.
+struct Cells<'r> {
+    record: &'r ByteRecord,
+    names: &'r [String],
+    file: &'r str,
+    line: u64,
+}
+
+/// Cells quoted in messages are cut to this many characters.
+const QUOTED_CELL_CHARS: usize = 40;
+
+impl<'r> Cells<'r> {
+    fn text(&self, i: usize) -> Result<&'r str, LogError> {
+        std::str::from_utf8(&self.record[i])
+            .map(str::trim)
+            .map_err(|_| LogError::InvalidUtf8 {
+                file: self.file.to_string(),
+                line: self.line,
+                column: self.names[i].clone(),
+            })
+    }
+
+    fn unparsable(&self, i: usize, text: &str, expected: &'static str) -> LogError {
+        LogError::Unparsable {
+            file: self.file.to_string(),
+            line: self.line,
+            column: self.names[i].clone(),
+            text: text.chars().take(QUOTED_CELL_CHARS).collect(),
+            expected,
+        }
+    }
+
+    /// A number, or None for an empty cell; NaN and infinities pass through.
+    fn number(&self, i: usize) -> Result<Option<f64>, LogError> {
+        let text = self.text(i)?;
+        if text.is_empty() {
+            return Ok(None);
+        }
+        text.parse::<f64>()
+            .map(Some)
+            .map_err(|_| self.unparsable(i, text, "a number"))
+    }
+
+    fn check_finite(&self, i: usize, value: f64) -> Result<f64, LogError> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(LogError::NotFinite {
+                file: self.file.to_string(),
+                line: self.line,
+                column: self.names[i].clone(),
+                text: self
+                    .text(i)
+                    .unwrap_or("")
+                    .chars()
+                    .take(QUOTED_CELL_CHARS)
+                    .collect(),
+            })
+        }
+    }
+
+    /// A required finite number.
+    fn finite(&self, i: usize) -> Result<f64, LogError> {
+        match self.number(i)? {
+            Some(v) => self.check_finite(i, v),
+            None => Err(self.unparsable(i, "", "a number")),
+        }
+    }
+
+    /// An optional number: empty or NaN give NaN, an infinity is an error.
+    fn optional(&self, i: usize) -> Result<f64, LogError> {
+        match self.number(i)? {
+            Some(v) if v.is_nan() => Ok(f64::NAN),
+            Some(v) => self.check_finite(i, v),
+            None => Ok(f64::NAN),
+        }
+    }
+
+    /// An RFC 3339 UTC time, in Unix seconds.
+    fn utc(&self, i: usize) -> Result<f64, LogError> {
+        let text = self.text(i)?;
+        match geomag::parse_rfc3339_unix_seconds(text) {
+            Ok(t) if t.is_finite() => Ok(t),
+            _ => Err(self.unparsable(i, text, "an RFC 3339 UTC time such as 2015-05-25T14:00:00Z")),
+        }
+    }
+}

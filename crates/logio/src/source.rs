@@ -1,0 +1,103 @@
+//! Where a log's bytes come from, kept so that the calibrated writer can read
+//! them a second time (stdin is spooled to a temporary file for that).
+
+use std::fs::File;
+use std::io::{self, Read};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::error::LogError;
+
+/// The input of a read, re-readable for the writer's second pass.
+#[derive(Debug)]
+pub struct SensorLogSource {
+    name: String,
+    kind: Kind,
+    /// Data-record indices (0-based, header excluded) rejected by the read.
+    pub(crate) rejected: Vec<u64>,
+    /// Data records kept by the read.
+    pub(crate) kept: u64,
+}
+
+#[derive(Debug)]
+enum Kind {
+    File(PathBuf),
+    Spooled(tempfile::NamedTempFile),
+    Memory(Arc<[u8]>),
+}
+
+impl SensorLogSource {
+    /// A file, or `-` for stdin, which is copied to a temporary file (deleted
+    /// when the source is dropped) so that it can be read twice.
+    ///
+    /// ```
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let path = dir.path().join("log.csv");
+    /// std::fs::write(&path, "t_s,mx,my,mz\n0,1,2,3\n").unwrap();
+    /// let source = logio::SensorLogSource::open(&path).unwrap();
+    /// assert!(source.name().ends_with("log.csv"));
+    /// ```
+    pub fn open(path: &Path) -> Result<SensorLogSource, LogError> {
+        if path == Path::new("-") {
+            let mut spool = tempfile::NamedTempFile::new().map_err(|e| LogError::io("-", e))?;
+            io::copy(&mut io::stdin().lock(), spool.as_file_mut())
+                .map_err(|e| LogError::io("-", e))?;
+            return Ok(SensorLogSource::new("-".into(), Kind::Spooled(spool)));
+        }
+        let name = path.display().to_string();
+        // Fail early, with the file's name, if it cannot be opened.
+        File::open(path).map_err(|e| LogError::io(&name, e))?;
+        Ok(SensorLogSource::new(name, Kind::File(path.to_path_buf())))
+    }
+
+    /// Bytes already in memory (tests, fuzzing), under a display name.
+    ///
+    /// ```
+    /// let source = logio::SensorLogSource::from_bytes("mem.csv", b"t_s,mx,my,mz\n".to_vec());
+    /// assert_eq!(source.name(), "mem.csv");
+    /// ```
+    pub fn from_bytes(name: &str, bytes: Vec<u8>) -> SensorLogSource {
+        SensorLogSource::new(name.to_string(), Kind::Memory(bytes.into()))
+    }
+
+    fn new(name: String, kind: Kind) -> SensorLogSource {
+        SensorLogSource {
+            name,
+            kind,
+            rejected: Vec::new(),
+            kept: 0,
+        }
+    }
+
+    /// The name used in messages: the path as given, or `-`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Data rows the read kept (the rows the writer expects).
+    pub fn kept_rows(&self) -> u64 {
+        self.kept
+    }
+
+    /// Size in bytes, to size the column storage before reading.
+    pub(crate) fn len_bytes(&self) -> Option<u64> {
+        match &self.kind {
+            Kind::File(p) => std::fs::metadata(p).ok().map(|m| m.len()),
+            Kind::Spooled(t) => t.as_file().metadata().ok().map(|m| m.len()),
+            Kind::Memory(b) => Some(b.len() as u64),
+        }
+    }
+
+    /// A fresh reader from the first byte.
+    pub(crate) fn reader(&self) -> Result<Box<dyn Read + '_>, LogError> {
+        let open = |p: &Path| -> Result<Box<dyn Read>, LogError> {
+            let f = File::open(p).map_err(|e| LogError::io(&self.name, e))?;
+            Ok(Box::new(f))
+        };
+        match &self.kind {
+            Kind::File(p) => open(p),
+            Kind::Spooled(t) => open(t.path()),
+            Kind::Memory(b) => Ok(Box::new(&b[..])),
+        }
+    }
+}
