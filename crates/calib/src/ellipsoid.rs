@@ -22,6 +22,8 @@ use crate::Inputs;
 const METHOD: &str = "ellipsoid";
 /// Ten quadric coefficients need at least ten samples.
 pub const MIN_SAMPLES: usize = 10;
+/// Relative ridge on the reduced scatter matrix (see `fit_quadric`).
+const RIDGE: f64 = 1e-12;
 
 /// An ellipsoid `(m - center)^T A (m - center) = 1`, data unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,14 +76,17 @@ pub fn fit_quadric(mag: &[[f64; 3]]) -> Result<Ellipsoid, CalibError> {
         let u = (Vector3::from(*m) - mu) / sigma;
         let (x, y, z) = (u[0], u[1], u[2]);
         let d = SVector::<f64, 10>::from([x * x, y * y, z * z, 2.0 * y * z, 2.0 * x * z, 2.0 * x * y, 2.0 * x, 2.0 * y, 2.0 * z, 1.0]);
-        s.syger(1.0, &d, &d, 1.0);
+        s.ger(1.0, &d, &d, 1.0);
     }
     let s11 = s.fixed_view::<6, 6>(0, 0).into_owned();
     let s12 = s.fixed_view::<6, 4>(0, 6).into_owned();
     let s22 = s.fixed_view::<4, 4>(6, 6).into_owned();
     let s22_inv = s22.try_inverse().ok_or_else(|| fail("the samples lie on a plane or a line"))?;
     let m = s11 - s12 * s22_inv * s12.transpose();
-    let m = (m + m.transpose()) * 0.5;
+    // Noise-free data make M singular (the true quadric has zero residual); a
+    // ridge of 1e-12 of its trace keeps the Cholesky factor and moves nothing.
+    let ridge = RIDGE * m.trace();
+    let m = (m + m.transpose()) * 0.5 + SMatrix::<f64, 6, 6>::identity() * ridge;
     let chol = Cholesky::new(m).ok_or_else(|| fail("the samples do not span an ellipsoid (cover more orientations)"))?;
     let l = chol.l();
     let l_inv = l.try_inverse().ok_or_else(|| fail("singular scatter matrix"))?;
