@@ -28,6 +28,7 @@ mod synth;
 mod table;
 
 #[allow(clippy::unreadable_literal, clippy::excessive_precision)]
+#[cfg_attr(not(feature = "alloc"), allow(dead_code))]
 mod builtin {
     include!(concat!(env!("OUT_DIR"), "/builtin.rs"));
 }

@@ -27,6 +27,7 @@ pub const fn pair_index(n: usize, m: usize) -> usize {
 ///   `c = sqrt(n^2-m^2)` for `sin(theta) dP(n,m)/dtheta = n cos(theta) P(n,m) - c P(n-1,m)`;
 /// - `n == m`: `a` is the sectoral factor `P(m,m) = a sin(theta) P(m-1,m-1)`
 ///   (`sqrt((2m-1)/(2m))`, 1 for m = 1), `b = c = 0`.
+#[cfg_attr(not(feature = "alloc"), allow(dead_code))]
 pub fn legendre_constants(n: usize, m: usize) -> [f64; 3] {
     let nf = n as f64;
     let mf = m as f64;
