@@ -1,0 +1,20 @@
+//! Time to render the report of a long log (issue 6 asks under 2 s for
+//! 100,000 samples), beside a 10,000-sample peer to show how it scales.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use report::{render_html, sample::sample_data};
+
+fn render(c: &mut Criterion) {
+    let mut g = c.benchmark_group("render_html");
+    g.sample_size(10);
+    for n in [10_000, 100_000] {
+        let data = sample_data(n, n);
+        let bytes = render_html(&data).expect("render").len();
+        eprintln!("{n} route + {n} rotation samples: {bytes} bytes of HTML");
+        g.bench_function(format!("route+rotation {n}"), |b| b.iter(|| render_html(&data).expect("render")));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, render);
+criterion_main!(benches);
