@@ -67,10 +67,11 @@ impl Columns {
             };
             mag[k] = i;
             if let Some(Some(u)) = mag_axis(&names[i], axis) {
-                units.push(u);
+                if !units.contains(&u) {
+                    units.push(u);
+                }
             }
         }
-        units.dedup();
         let mag_unit = match units.as_slice() {
             [] => None,
             [u] => Some(*u),

@@ -278,6 +278,24 @@ impl LogError {
         )
     }
 
+    /// The line a row error names, if any.
+    pub fn line(&self) -> Option<u64> {
+        match self {
+            LogError::FieldCount { line, .. }
+            | LogError::Unparsable { line, .. }
+            | LogError::NotFinite { line, .. }
+            | LogError::InvalidUtf8 { line, .. }
+            | LogError::TimeNotIncreasing { line, .. }
+            | LogError::LatitudeOutOfRange { line, .. }
+            | LogError::LongitudeOutOfRange { line, .. }
+            | LogError::IncompleteFix { line, .. }
+            | LogError::TooManySections { line, .. }
+            | LogError::TooManyRows { line, .. }
+            | LogError::NotText { line, .. } => Some(*line),
+            _ => None,
+        }
+    }
+
     /// The column a row error names, if any.
     pub fn column(&self) -> Option<&str> {
         match self {

@@ -19,6 +19,7 @@
 
 mod columns;
 mod error;
+mod lines;
 mod log;
 mod params;
 mod reader;

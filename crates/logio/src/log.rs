@@ -542,17 +542,7 @@ impl RejectWriter {
     }
 
     fn write(&mut self, error: &LogError, raw: &csv::ByteRecord) -> Result<(), LogError> {
-        let line = match error {
-            LogError::FieldCount { line, .. }
-            | LogError::Unparsable { line, .. }
-            | LogError::NotFinite { line, .. }
-            | LogError::InvalidUtf8 { line, .. }
-            | LogError::TimeNotIncreasing { line, .. }
-            | LogError::LatitudeOutOfRange { line, .. }
-            | LogError::LongitudeOutOfRange { line, .. }
-            | LogError::IncompleteFix { line, .. } => *line,
-            _ => crate::reader::record_line(raw),
-        };
+        let line = error.line().unwrap_or(0);
         let mut record = csv::ByteRecord::new();
         record.push_field(line.to_string().as_bytes());
         record.push_field(error.column().unwrap_or("").as_bytes());

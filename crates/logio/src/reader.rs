@@ -9,6 +9,7 @@ use csv::ByteRecord;
 
 use crate::columns::Columns;
 use crate::error::LogError;
+use crate::lines::{LineCounter, LineIndex};
 use crate::source::SensorLogSource;
 use crate::unit::MagUnit;
 
@@ -53,13 +54,20 @@ pub struct Row {
     pub section: u16,
 }
 
-pub(crate) fn csv_reader<'a>(input: Box<dyn Read + 'a>) -> csv::Reader<Box<dyn Read + 'a>> {
-    csv::ReaderBuilder::new()
+/// The csv reader both passes use (same settings, so they see the same
+/// records), with the index that gives each record's line.
+pub(crate) fn csv_reader<'a>(input: Box<dyn Read + 'a>) -> (CsvReader<'a>, LineIndex) {
+    let (counter, index) = LineCounter::new(input);
+    let input: Box<dyn Read + 'a> = Box::new(counter);
+    let csv = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .buffer_capacity(1 << 16)
-        .from_reader(input)
+        .from_reader(input);
+    (csv, index)
 }
+
+pub(crate) type CsvReader<'a> = csv::Reader<Box<dyn Read + 'a>>;
 
 pub(crate) fn csv_error(file: &str, e: csv::Error) -> LogError {
     match e.into_kind() {
@@ -68,13 +76,14 @@ pub(crate) fn csv_error(file: &str, e: csv::Error) -> LogError {
     }
 }
 
-pub(crate) fn record_line(record: &ByteRecord) -> u64 {
-    record.position().map_or(0, |p| p.line())
+pub(crate) fn record_line(lines: &LineIndex, record: &ByteRecord) -> u64 {
+    lines.line_of_record(record.position().map_or(0, |p| p.byte()))
 }
 
 /// Reads the header: the raw record (BOM removed) and the trimmed names.
 pub(crate) fn read_header(
-    csv: &mut csv::Reader<Box<dyn Read + '_>>,
+    csv: &mut CsvReader<'_>,
+    lines: &LineIndex,
     file: &str,
 ) -> Result<(ByteRecord, Vec<String>), LogError> {
     let mut record = ByteRecord::new();
@@ -86,7 +95,7 @@ pub(crate) fn read_header(
             file: file.to_string(),
         });
     }
-    let line = record_line(&record);
+    let line = record_line(lines, &record);
     if record
         .get(0)
         .is_some_and(|f| f.starts_with(b"\xEF\xBB\xBF"))
@@ -136,7 +145,8 @@ pub(crate) fn read_header(
 /// assert_eq!(n, 2);
 /// ```
 pub struct LogReader<'a> {
-    csv: csv::Reader<Box<dyn Read + 'a>>,
+    csv: CsvReader<'a>,
+    lines: LineIndex,
     file: String,
     cols: Columns,
     header: ByteRecord,
@@ -161,11 +171,12 @@ impl<'a> LogReader<'a> {
         if let Some(value) = start_unix_s.filter(|s| !s.is_finite()) {
             return Err(LogError::BadStart { value });
         }
-        let mut csv = csv_reader(source.reader()?);
-        let (header, names) = read_header(&mut csv, &file)?;
+        let (mut csv, lines) = csv_reader(source.reader()?);
+        let (header, names) = read_header(&mut csv, &lines, &file)?;
         let cols = Columns::from_header(names, &file)?;
         Ok(LogReader {
             csv,
+            lines,
             file,
             cols,
             header,
@@ -268,7 +279,7 @@ impl<'a> LogReader<'a> {
     }
 
     fn parse(&mut self, record_index: u64) -> Result<Row, LogError> {
-        let line = record_line(&self.record);
+        let line = record_line(&self.lines, &self.record);
         let cells = Cells {
             record: &self.record,
             names: &self.cols.names,

@@ -2,13 +2,13 @@
 //! one output row per kept input row, in input order, streamed.
 
 use std::fmt::Write as _;
-use std::io::{self, BufWriter, Read, Write};
+use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 use csv::ByteRecord;
 
 use crate::error::LogError;
-use crate::reader::{csv_error, csv_reader, read_header};
+use crate::reader::{csv_error, csv_reader, read_header, CsvReader};
 use crate::source::SensorLogSource;
 
 /// Writes records with appended numeric columns to a file or `-` (stdout).
@@ -120,7 +120,7 @@ impl RecordWriter {
 /// ```
 pub struct CalibratedWriter<'a> {
     source: &'a SensorLogSource,
-    input: csv::Reader<Box<dyn Read + 'a>>,
+    input: CsvReader<'a>,
     record: ByteRecord,
     next_record: u64,
     next_rejected: usize,
@@ -136,8 +136,8 @@ impl<'a> CalibratedWriter<'a> {
         output: &Path,
         extra_headers: &[&str],
     ) -> Result<CalibratedWriter<'a>, LogError> {
-        let mut csv = csv_reader(input.reader()?);
-        let (header, _) = read_header(&mut csv, input.name())?;
+        let (mut csv, lines) = csv_reader(input.reader()?);
+        let (header, _) = read_header(&mut csv, &lines, input.name())?;
         let out = RecordWriter::create(output, input.name(), &header, extra_headers)?;
         Ok(CalibratedWriter {
             source: input,

@@ -1,0 +1,167 @@
+//! The params and summary JSON files.
+
+use std::path::Path;
+
+use calib::Calibration;
+use logio::{ErrorMetrics, JsonFileError, MagUnit, Params, Reference, Summary};
+
+fn load(text: &str) -> Result<Params, JsonFileError> {
+    Params::from_json(text, Path::new("p.json"))
+}
+
+#[test]
+fn params_round_trip_with_extra_keys() {
+    let mut params = Params::new(
+        Calibration {
+            bias: [0.01, -0.02, 0.003],
+            soft_iron: [[1.01, 0.002, 0.0], [0.002, 0.99, 0.001], [0.0, 0.001, 1.05]],
+        },
+        MagUnit::Gauss,
+        "batch",
+        Reference::Wmm2025,
+    );
+    params.extra.insert("model".into(), "sym".into());
+    params.extra.insert("rmse".into(), 0.0021.into());
+    let text = params.to_json();
+    assert!(text.contains("\"unit\": \"gauss\""));
+    assert!(text.contains("\"reference\": \"wmm2025\""));
+    assert!(!text.contains("radius"));
+    assert_eq!(load(&text).unwrap(), params);
+}
+
+#[test]
+fn sphere_reference_carries_its_radius() {
+    let params = Params::new(
+        Calibration::IDENTITY,
+        MagUnit::MicroTesla,
+        "ellipsoid",
+        Reference::Sphere { radius: 47.5 },
+    );
+    let text = params.to_json();
+    assert!(text.contains("\"radius\": 47.5"));
+    assert_eq!(
+        load(&text).unwrap().reference,
+        Reference::Sphere { radius: 47.5 }
+    );
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v.as_object_mut().unwrap().remove("radius");
+    let e = load(&v.to_string()).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "p.json: \"radius\": is required with \"reference\": \"sphere\""
+    );
+}
+
+#[test]
+fn model_file_reference_is_kept_as_a_path() {
+    let params = Params::new(
+        Calibration::IDENTITY,
+        MagUnit::NanoTesla,
+        "batch",
+        Reference::ModelFile("models/IGRF14.shc".into()),
+    );
+    assert_eq!(
+        load(&params.to_json()).unwrap().reference,
+        Reference::ModelFile("models/IGRF14.shc".into())
+    );
+}
+
+const GOOD: &str = r#"{"bias":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,1]],"unit":"uT","method":"batch","reference":"igrf14"}"#;
+
+#[test]
+fn a_wrong_shape_names_line_and_column() {
+    let e = load(&GOOD.replace("[0,0,0]", "[0,0]")).unwrap_err();
+    assert!(matches!(e, JsonFileError::Json { line: 1, .. }), "{e}");
+    assert!(e.to_string().starts_with("p.json:1:"), "{e}");
+    assert!(
+        e.to_string().contains("expected an array of length 3"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_missing_key_is_named() {
+    let e = load(&GOOD.replace(r#","method":"batch""#, "")).unwrap_err();
+    assert!(e.to_string().contains("missing field `method`"), "{e}");
+}
+
+#[test]
+fn an_unknown_unit_lists_the_known_ones() {
+    let e = load(&GOOD.replace("\"uT\"", "\"tesla\"")).unwrap_err();
+    assert!(
+        e.to_string().contains("known units: gauss, mG, uT, nT"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_singular_soft_iron_matrix_is_refused() {
+    let e = load(&GOOD.replace("[0,0,1]]", "[0,0,0]]")).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "p.json: \"soft_iron\": the matrix is singular (determinant 0)"
+    );
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let e = Params::load(Path::new("/nonexistent/params.json")).unwrap_err();
+    assert!(
+        e.to_string().starts_with("/nonexistent/params.json: "),
+        "{e}"
+    );
+}
+
+#[test]
+fn summary_has_the_interface_keys() {
+    let m = |rmse: f64| ErrorMetrics {
+        rmse,
+        std: rmse / 2.0,
+        mean: 0.0,
+        samples: 10,
+    };
+    let mut summary = Summary::new(20, MagUnit::Gauss, m(0.004));
+    summary.sections.insert("1".into(), m(0.03));
+    summary.sections.insert("2".into(), m(0.02));
+    summary.method = Some("per-sample".into());
+    summary
+        .reasons
+        .push("heading not checked: no GPS course".into());
+    let text = summary.to_json().unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["samples"], 20);
+    assert_eq!(v["unit"], "gauss");
+    assert_eq!(v["metrics"]["rmse"], 0.004);
+    assert_eq!(v["sections"]["1"]["rmse"], 0.03);
+    assert_eq!(v["sections"]["2"]["std"], 0.01);
+    assert!(v.get("verdict").is_none());
+    let back: Summary = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, summary);
+}
+
+#[test]
+fn summary_refuses_a_nan_metric() {
+    let mut summary = Summary::new(
+        1,
+        MagUnit::Gauss,
+        ErrorMetrics {
+            rmse: 0.1,
+            std: 0.0,
+            mean: 0.1,
+            samples: 1,
+        },
+    );
+    summary.sections.insert(
+        "a".into(),
+        ErrorMetrics {
+            rmse: f64::NAN,
+            std: 0.0,
+            mean: 0.0,
+            samples: 0,
+        },
+    );
+    assert_eq!(
+        summary.to_json().unwrap_err(),
+        "sections.a.rmse is NaN, not a finite number"
+    );
+}
