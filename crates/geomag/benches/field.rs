@@ -14,7 +14,9 @@ fn one_point(c: &mut Criterion) {
     ];
     for (name, model, t) in &cases {
         let t = DecimalYear::new(*t).unwrap();
-        c.bench_function(name, |b| b.iter(|| model.field(black_box(&montreal), black_box(t)).unwrap()));
+        c.bench_function(name, |b| {
+            b.iter(|| model.field(black_box(&montreal), black_box(t)).unwrap())
+        });
     }
     let model = Model::igrf14();
     let t = DecimalYear::new(2015.394_52).unwrap();
