@@ -11,7 +11,9 @@ fn render(c: &mut Criterion) {
         let data = sample_data(n, n);
         let bytes = render_html(&data).expect("render").len();
         eprintln!("{n} route + {n} rotation samples: {bytes} bytes of HTML");
-        g.bench_function(format!("route+rotation {n}"), |b| b.iter(|| render_html(&data).expect("render")));
+        g.bench_function(format!("route+rotation {n}"), |b| {
+            b.iter(|| render_html(&data).expect("render"))
+        });
     }
     g.finish();
 }

@@ -186,7 +186,10 @@ mod tests {
         let ys = [1.0, 2.0, f64::NAN, 3.0, 4.0];
         let pts = ys.iter().enumerate().map(|(i, &y)| (i as f64, y));
         let seg = envelope(pts, (0.0, 4.0), 100, |_, _| false);
-        assert_eq!(seg, vec![vec![(0.0, 1.0), (1.0, 2.0)], vec![(3.0, 3.0), (4.0, 4.0)]]);
+        assert_eq!(
+            seg,
+            vec![vec![(0.0, 1.0), (1.0, 2.0)], vec![(3.0, 3.0), (4.0, 4.0)]]
+        );
     }
 
     #[test]

@@ -28,7 +28,9 @@ pub enum ReportError {
         labels: usize,
     },
     /// `level_span` is empty or reaches past the last sample.
-    #[error("run '{run}': level_span [{start}, {end}) is not a non-empty range within 0..{samples}")]
+    #[error(
+        "run '{run}': level_span [{start}, {end}) is not a non-empty range within 0..{samples}"
+    )]
     LevelSpanOutOfRange {
         /// Run name.
         run: String,

@@ -137,7 +137,7 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
         }),
         "cloud" => ("3-D cloud before and after", format!(
             "The field vectors projected on the XY, XZ and YZ planes, raw (top) and calibrated (bottom). Calibrated points should lie on a sphere of radius F centred on 0, whose outline is drawn in black (mean F). Equal scales, in {unit}.")),
-        "heading" => ("Heading over time", "Heading from the calibrated field (degrees clockwise from magnetic north, level sensor assumed by the caller), beside the true heading and GPS course where known; the lower panel is the difference, wrapped to ±180°.".to_string()),
+        "heading" => ("Heading over time", "Heading from the calibrated field (degrees clockwise from north, as the caller computed it), beside the true heading and GPS course where known; the lower panel is the difference, wrapped to ±180°.".to_string()),
         "track" => ("Track coloured by error", format!(
             "Latitude against longitude (equal ground scale), each point coloured by |error| in {unit}; the scale tops out at the 99th percentile so one spike does not wash out the rest. Grey: the path; the circle marks the start.")),
         "convergence" => ("PSO convergence", "Best fitness (| |m_cal| − F |, log scale) after each iteration, for a few samples or windows. A curve that flattens early has converged; one still falling at the last iteration wanted more iterations.".to_string()),
@@ -151,7 +151,11 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
 // ---------------------------------------------------------------- helpers
 
 /// Renders into a string, `width` by `height` SVG pixels.
-fn svg(width: u32, height: u32, draw: impl FnOnce(&Area) -> Result<(), Draw>) -> Result<String, Draw> {
+fn svg(
+    width: u32,
+    height: u32,
+    draw: impl FnOnce(&Area) -> Result<(), Draw>,
+) -> Result<String, Draw> {
     let mut buf = String::new();
     {
         let root = SVGBackend::with_string(&mut buf, (width, height)).into_drawing_area();
@@ -167,7 +171,10 @@ fn label_font() -> TextStyle<'static> {
 }
 
 fn title_font() -> TextStyle<'static> {
-    (FONT, TITLE_PT).into_font().style(FontStyle::Bold).color(&INK)
+    (FONT, TITLE_PT)
+        .into_font()
+        .style(FontStyle::Bold)
+        .color(&INK)
 }
 
 /// A rough text width in pixels for the naive SVG layout (no font metrics).
@@ -183,11 +190,19 @@ struct Key {
 }
 
 fn key(label: impl Into<String>, color: RGBColor) -> Key {
-    Key { label: label.into(), color, dot: false }
+    Key {
+        label: label.into(),
+        color,
+        dot: false,
+    }
 }
 
 fn dot_key(label: impl Into<String>, color: RGBColor) -> Key {
-    Key { label: label.into(), color, dot: true }
+    Key {
+        label: label.into(),
+        color,
+        dot: true,
+    }
 }
 
 /// Rows a legend needs across `width` pixels.
@@ -224,7 +239,10 @@ fn legend<'a>(area: &Area<'a>, keys: &[Key]) -> Result<Area<'a>, Draw> {
         if k.dot {
             strip.draw(&Circle::new((x + 11, y), 4, k.color.filled()))?;
         } else {
-            strip.draw(&PathElement::new(vec![(x, y), (x + 22, y)], k.color.stroke_width(3)))?;
+            strip.draw(&PathElement::new(
+                vec![(x, y), (x + 22, y)],
+                k.color.stroke_width(3),
+            ))?;
         }
         strip.draw(&Text::new(
             k.label.clone(),
@@ -257,20 +275,23 @@ fn chart<'a, 'b>(
 ) -> Result<Chart<'a, 'b>, Draw> {
     let mut c = ChartBuilder::on(area)
         .margin_top(6)
-        .margin_right(18)
+        .margin_right(34)
         .margin_bottom(4)
         .margin_left(4)
         .x_label_area_size(if x_desc.is_some() { 46 } else { 26 })
         .y_label_area_size(Y_LABEL_AREA - 4)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    let (fx, fy) = (tick_format(x, 10), tick_format(y, 5));
     let mut mesh = c.configure_mesh();
     mesh.label_style(label_font())
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .axis_desc_style(label_font())
         .light_line_style(TRANSPARENT)
         .bold_line_style(GRID_BOLD)
         .axis_style(GREY)
         .x_labels(10)
-        .y_labels(6)
+        .y_labels(5)
         .y_desc(y_desc);
     if let Some(d) = x_desc {
         mesh.x_desc(d);
@@ -279,11 +300,41 @@ fn chart<'a, 'b>(
     Ok(c)
 }
 
+/// Tick labels with the decimals the tick step needs, the same for every
+/// tick, and no "-0". plotters puts at most `labels` ticks on steps of
+/// 1, 2 or 5 times a power of ten; the step is recomputed the same way.
+fn tick_format((lo, hi): (f64, f64), labels: usize) -> impl Fn(&f64) -> String {
+    let span = (hi - lo).abs();
+    let decimals = if span > 0.0 && span.is_finite() {
+        let mut step = 10f64.powf((span / labels.max(2) as f64).log10().floor());
+        for m in [1.0, 2.0, 5.0, 10.0] {
+            if 1.0 + (span / (step * m)).floor() <= labels as f64 {
+                step *= m;
+                break;
+            }
+        }
+        (-step.log10() - 1e-9).ceil().max(0.0) as usize
+    } else {
+        3
+    };
+    move |v: &f64| {
+        let s = format!("{v:.decimals$}");
+        if s.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            s.trim_start_matches('-').to_string()
+        } else {
+            s
+        }
+    }
+}
+
 /// Plot-area pixel size a chart on `area` will have (built once to measure).
 fn plot_dims(area: &Area, x_desc: bool) -> Result<(u32, u32), Draw> {
     let c = ChartBuilder::on(area)
         .margin_top(6)
-        .margin_right(18)
+        .margin_right(34)
         .margin_bottom(4)
         .margin_left(4)
         .x_label_area_size(if x_desc { 46 } else { 26 })
@@ -295,7 +346,12 @@ fn plot_dims(area: &Area, x_desc: bool) -> Result<(u32, u32), Draw> {
 /// Widens one of the ranges so that a unit is the same length on both axes;
 /// `x_scale` is the ground length of one x unit relative to a y unit
 /// (cos(latitude) for longitude against latitude, 1 otherwise).
-fn equal_aspect(x: (f64, f64), y: (f64, f64), x_scale: f64, (pw, ph): (u32, u32)) -> ((f64, f64), (f64, f64)) {
+fn equal_aspect(
+    x: (f64, f64),
+    y: (f64, f64),
+    x_scale: f64,
+    (pw, ph): (u32, u32),
+) -> ((f64, f64), (f64, f64)) {
     let per_px_x = (x.1 - x.0) * x_scale / f64::from(pw.max(1));
     let per_px_y = (y.1 - y.0) / f64::from(ph.max(1));
     if per_px_x > per_px_y {
@@ -317,7 +373,11 @@ struct Line<'d> {
 }
 
 fn line<'d>(color: RGBColor, width: u32, y: impl Fn(usize) -> f64 + 'd) -> Line<'d> {
-    Line { color, width, y: Box::new(y) }
+    Line {
+        color,
+        width,
+        y: Box::new(y),
+    }
 }
 
 /// Draws lines over samples `span` (half-open) against `t_s`, decimated to
@@ -336,22 +396,38 @@ fn time_panel(
     let (a, b) = span;
     let x = padded_range(t[a..b].iter().copied(), 0.0);
     let mut y = padded_range(
-        lines.iter().flat_map(|l| (a..b).map(|i| (l.y)(i))).chain(zero_line.then_some(0.0)),
+        lines
+            .iter()
+            .flat_map(|l| (a..b).map(|i| (l.y)(i)))
+            .chain(zero_line.then_some(0.0)),
         0.08,
     );
     if zero_line {
         y = (y.0.min(0.0), y.1.max(0.0));
     }
     let mut c = chart(area, x, y, x_desc, y_desc)?;
-    let visible: Vec<_> = bands.iter().filter(|(s, e, _)| *e >= x.0 && *s <= x.1).collect();
+    let visible: Vec<_> = bands
+        .iter()
+        .filter(|(s, e, _)| *e >= x.0 && *s <= x.1)
+        .collect();
     c.draw_series(visible.iter().map(|(s, e, _)| {
-        Rectangle::new([(s.max(x.0), y.0), (e.min(x.1), y.1)], BAND.mix(0.55).filled())
+        Rectangle::new(
+            [(s.max(x.0), y.0), (e.min(x.1), y.1)],
+            BAND.mix(0.55).filled(),
+        )
     }))?;
     c.draw_series(visible.iter().map(|(s, _, label)| {
-        Text::new(label.clone(), (s.max(x.0), y.1), label_font().pos(Pos::new(HPos::Left, VPos::Top)))
+        Text::new(
+            label.clone(),
+            (s.max(x.0), y.1),
+            label_font().pos(Pos::new(HPos::Left, VPos::Top)),
+        )
     }))?;
     if zero_line {
-        c.draw_series(LineSeries::new([(x.0, 0.0), (x.1, 0.0)], INK.stroke_width(1)))?;
+        c.draw_series(LineSeries::new(
+            [(x.0, 0.0), (x.1, 0.0)],
+            INK.stroke_width(1),
+        ))?;
     }
     let columns = c.plotting_area().dim_in_pixel().0 as usize;
     for l in lines {
@@ -414,7 +490,16 @@ fn window_grid(
         let panels = body.split_evenly((rows as usize, cols as usize));
         for ((label, a, b), p) in wins.iter().zip(panels.iter()) {
             let p = titled(p, label)?;
-            time_panel(&p, &run.t_s, (*a, *b), lines, y_desc, Some("time [s]"), &bands, zero_line)?;
+            time_panel(
+                &p,
+                &run.t_s,
+                (*a, *b),
+                lines,
+                y_desc,
+                Some("time [s]"),
+                &bands,
+                zero_line,
+            )?;
         }
         Ok(())
     })
@@ -438,8 +523,21 @@ fn model_field(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw
             } else {
                 line(COMPONENTS[k], 2, move |i| run.model_ned[i][k])
             };
-            let desc = if last { format!("F [{unit}]") } else { format!("{} [{unit}]", names[k]) };
-            time_panel(p, &run.t_s, (0, n), &[l], &desc, last.then_some("time [s]"), &[], false)?;
+            let desc = if last {
+                format!("F [{unit}]")
+            } else {
+                format!("{} [{unit}]", names[k])
+            };
+            time_panel(
+                p,
+                &run.t_s,
+                (0, n),
+                &[l],
+                &desc,
+                last.then_some("time [s]"),
+                &[],
+                false,
+            )?;
         }
         Ok(())
     })?;
@@ -448,7 +546,12 @@ fn model_field(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw
 
 fn raw_field(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
     let n = run.len();
-    let mut keys = vec![key("raw x", BLUE), key("raw y", ORANGE), key("raw z", GREEN), key("raw |m|", RED)];
+    let mut keys = vec![
+        key("raw x", BLUE),
+        key("raw y", ORANGE),
+        key("raw z", GREEN),
+        key("raw |m|", RED),
+    ];
     if !run.f_ref.is_empty() {
         keys.push(key("reference F", INK));
     }
@@ -460,13 +563,31 @@ fn raw_field(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> 
         let panels = body.split_evenly((4, 1));
         for (k, p) in panels.iter().enumerate().take(3) {
             let l = line(COMPONENTS[k], 1, move |i| run.raw[i][k]);
-            time_panel(p, &run.t_s, (0, n), &[l], &format!("{} [{unit}]", ["x", "y", "z"][k]), None, &bands, false)?;
+            time_panel(
+                p,
+                &run.t_s,
+                (0, n),
+                &[l],
+                &format!("{} [{unit}]", ["x", "y", "z"][k]),
+                None,
+                &bands,
+                false,
+            )?;
         }
         let mut ls = vec![line(RED, 1, |i| norm(&run.raw[i]))];
         if !run.f_ref.is_empty() {
             ls.push(line(INK, 2, |i| run.f_ref[i]));
         }
-        time_panel(&panels[3], &run.t_s, (0, n), &ls, &format!("|m| [{unit}]"), Some("time [s]"), &bands, false)?;
+        time_panel(
+            &panels[3],
+            &run.t_s,
+            (0, n),
+            &ls,
+            &format!("|m| [{unit}]"),
+            Some("time [s]"),
+            &bands,
+            false,
+        )?;
         Ok(())
     })?;
     Ok(Ok(svg))
@@ -476,7 +597,11 @@ fn section_magnitude(run: &RunData, unit: &str) -> Result<Result<String, String>
     if run.calibrated.is_empty() || run.f_ref.is_empty() {
         return missing("needs the calibrated field and the reference magnitude F_ref");
     }
-    let keys = vec![key("raw |m|", RED), key("reference F", INK), key("calibrated |m_cal|", BLUE)];
+    let keys = vec![
+        key("raw |m|", RED),
+        key("reference F", INK),
+        key("calibrated |m_cal|", BLUE),
+    ];
     let lines = [
         line(RED, 1, |i| norm(&run.raw[i])),
         line(INK, 2, |i| run.f_ref[i]),
@@ -511,8 +636,23 @@ fn scatter_panel(
     let dims = plot_dims(area, true)?;
     let (x, y) = equal_aspect(range, range, 1.0, dims);
     let mut c = chart(area, x, y, Some(x_desc), y_desc)?;
-    c.draw_series(LineSeries::new([(x.0, 0.0), (x.1, 0.0)], GREY.stroke_width(1)))?;
-    c.draw_series(LineSeries::new([(0.0, y.0), (0.0, y.1)], GREY.stroke_width(1)))?;
+    c.draw_series(LineSeries::new(
+        [(x.0, 0.0), (x.1, 0.0)],
+        GREY.stroke_width(1),
+    ))?;
+    c.draw_series(LineSeries::new(
+        [(0.0, y.0), (0.0, y.1)],
+        GREY.stroke_width(1),
+    ))?;
+    for &r in circles {
+        if r.is_finite() && r > 0.0 {
+            let pts = (0..=180).map(|k| {
+                let a = k as f64 * std::f64::consts::PI / 90.0;
+                (r * a.cos(), r * a.sin())
+            });
+            c.draw_series(LineSeries::new(pts, INK.stroke_width(2)))?;
+        }
+    }
     for (pts, color) in layers {
         // Coarsen the cells until the layer has at most `max_dots` points: a
         // dense cloud then reads as a stipple and the file stays small.
@@ -524,16 +664,10 @@ fn scatter_panel(
             }
             cell += 1;
         };
-        c.draw_series(kept.into_iter().map(|p| Circle::new((p.0, p.1), 2, color.mix(0.7).filled())))?;
-    }
-    for &r in circles {
-        if r.is_finite() && r > 0.0 {
-            let pts = (0..=180).map(|k| {
-                let a = k as f64 * std::f64::consts::PI / 90.0;
-                (r * a.cos(), r * a.sin())
-            });
-            c.draw_series(LineSeries::new(pts, INK.stroke_width(2)))?;
-        }
+        c.draw_series(
+            kept.into_iter()
+                .map(|p| Circle::new((p.0, p.1), 2, color.mix(0.7).filled())),
+        )?;
     }
     Ok(())
 }
@@ -551,8 +685,14 @@ fn symmetric(vs: &[[f64; 3]], extra: f64) -> (f64, f64) {
 }
 
 fn mean(vs: impl Iterator<Item = f64>) -> f64 {
-    let (s, n) = vs.filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-    if n == 0 { f64::NAN } else { s / n as f64 }
+    let (s, n) = vs
+        .filter(|v| v.is_finite())
+        .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        s / n as f64
+    }
 }
 
 fn xy_circle(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
@@ -569,11 +709,17 @@ fn xy_circle(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> 
     let cal: Vec<_> = run.calibrated[a..b].iter().map(|v| (v[0], v[1])).collect();
     let mut keys = vec![dot_key("raw", ORANGE), dot_key("calibrated", BLUE)];
     if h.is_finite() {
-        keys.push(key(format!("circle of radius H = {}", crate::html::num(h)), INK));
+        keys.push(key(
+            format!("circle of radius H = {}", crate::html::num(h)),
+            INK,
+        ));
     }
     let size = 640;
     let legend_h = legend_rows(&keys, size) * LEGEND_ROW + 4;
-    let range = symmetric(&run.raw[a..b], h).max_abs(symmetric(&run.calibrated[a..b], h));
+    let horizontal =
+        |vs: &[[f64; 3]]| -> Vec<[f64; 3]> { vs.iter().map(|v| [v[0], v[1], 0.0]).collect() };
+    let range = symmetric(&horizontal(&run.raw[a..b]), h)
+        .max_abs(symmetric(&horizontal(&run.calibrated[a..b]), h));
     let svg = svg(size, size - 40 + legend_h, |root| {
         let body = legend(root, &keys)?;
         scatter_panel(
@@ -604,13 +750,23 @@ fn cloud(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
     if run.calibrated.is_empty() {
         return missing("needs the calibrated field");
     }
-    let f = if run.f_ref.is_empty() { f64::NAN } else { mean(run.f_ref.iter().copied()) };
+    let f = if run.f_ref.is_empty() {
+        f64::NAN
+    } else {
+        mean(run.f_ref.iter().copied())
+    };
     let planes = [(0, 1, "X", "Y"), (0, 2, "X", "Z"), (1, 2, "Y", "Z")];
     let raw_range = symmetric(&run.raw, f);
     let cal_range = symmetric(&run.calibrated, f);
-    let mut keys = vec![dot_key("raw (top row)", ORANGE), dot_key("calibrated (bottom row)", BLUE)];
+    let mut keys = vec![
+        dot_key("raw (top row)", ORANGE),
+        dot_key("calibrated (bottom row)", BLUE),
+    ];
     if f.is_finite() {
-        keys.push(key(format!("sphere outline, radius mean F = {}", crate::html::num(f)), INK));
+        keys.push(key(
+            format!("sphere outline, radius mean F = {}", crate::html::num(f)),
+            INK,
+        ));
     }
     let cell = WIDE / 3;
     let legend_h = legend_rows(&keys, WIDE) * LEGEND_ROW + 4;
@@ -627,7 +783,15 @@ fn cloud(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
             for (k, &(i, j, xi, yj)) in planes.iter().enumerate() {
                 let p = titled(&panels[row * 3 + k], &format!("{name}: {xi}{yj}"))?;
                 let pts: Vec<_> = vs.iter().map(|v| (v[i], v[j])).collect();
-                scatter_panel(&p, &[(pts, color)], range, &[f], &format!("{xi} [{unit}]"), &format!("{yj} [{unit}]"), 600)?;
+                scatter_panel(
+                    &p,
+                    &[(pts, color)],
+                    range,
+                    &[f],
+                    &format!("{xi} [{unit}]"),
+                    &format!("{yj} [{unit}]"),
+                    600,
+                )?;
             }
         }
         Ok(())
@@ -658,7 +822,10 @@ fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
     let reference: Option<(&str, Box<dyn Fn(usize) -> f64 + '_>)> = if has_true {
         Some(("true heading", Box::new(|i| run.true_heading_deg[i])))
     } else if has_gps {
-        Some(("GPS course", Box::new(|i| run.gps_course_deg[i].unwrap_or(f64::NAN))))
+        Some((
+            "GPS course",
+            Box::new(|i| run.gps_course_deg[i].unwrap_or(f64::NAN)),
+        ))
     } else {
         None
     };
@@ -667,32 +834,58 @@ fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
     let legend_h = legend_rows(&keys, WIDE) * LEGEND_ROW + 4;
     let bands = bands(run);
     let wraps = |a: f64, b: f64| (a - b).abs() > 180.0;
-    let svg = svg(WIDE, legend_h + panel_h + lower_h, |root| {
-        let body = legend(root, &keys)?;
-        let (upper, lower) = body.split_vertically(panel_h);
-        let x = padded_range(t.iter().copied(), 0.0);
-        let mut c = chart(&upper, x, (0.0, 360.0), reference.is_none().then_some("time [s]"), "heading [deg]")?;
-        c.draw_series(bands.iter().map(|(s, e, _)| Rectangle::new([(*s, 0.0), (*e, 360.0)], BAND.mix(0.55).filled())))?;
-        let columns = c.plotting_area().dim_in_pixel().0 as usize;
-        let mut series: Vec<(RGBColor, u32, Box<dyn Fn(usize) -> f64 + '_>)> = Vec::new();
-        if has_gps {
-            series.push((ORANGE, 2, Box::new(|i| run.gps_course_deg[i].map_or(f64::NAN, |d| d.rem_euclid(360.0)))));
-        }
-        if has_true {
-            series.push((INK, 2, Box::new(|i| run.true_heading_deg[i].rem_euclid(360.0))));
-        }
-        series.push((BLUE, 1, Box::new(|i| run.heading_deg[i].rem_euclid(360.0))));
-        for (color, w, f) in &series {
-            for seg in envelope((0..n).map(|i| (t[i], f(i))), x, columns, wraps) {
-                c.draw_series(LineSeries::new(seg, color.stroke_width(*w)))?;
+    let svg =
+        svg(WIDE, legend_h + panel_h + lower_h, |root| {
+            let body = legend(root, &keys)?;
+            let (upper, lower) = body.split_vertically(panel_h);
+            let x = padded_range(t.iter().copied(), 0.0);
+            let mut c = chart(
+                &upper,
+                x,
+                (0.0, 360.0),
+                reference.is_none().then_some("time [s]"),
+                "heading [deg]",
+            )?;
+            c.draw_series(bands.iter().map(|(s, e, _)| {
+                Rectangle::new([(*s, 0.0), (*e, 360.0)], BAND.mix(0.55).filled())
+            }))?;
+            let columns = c.plotting_area().dim_in_pixel().0 as usize;
+            let mut series: Vec<(RGBColor, u32, Box<dyn Fn(usize) -> f64 + '_>)> = Vec::new();
+            if has_gps {
+                series.push((
+                    ORANGE,
+                    2,
+                    Box::new(|i| run.gps_course_deg[i].map_or(f64::NAN, |d| d.rem_euclid(360.0))),
+                ));
             }
-        }
-        if let Some((name, r)) = &reference {
-            let d = line(BLUE, 1, |i| wrap180(run.heading_deg[i] - r(i)));
-            time_panel(&lower, t, (0, n), &[d], &format!("minus {name} [deg]"), Some("time [s]"), &bands, true)?;
-        }
-        Ok(())
-    })?;
+            if has_true {
+                series.push((
+                    INK,
+                    2,
+                    Box::new(|i| run.true_heading_deg[i].rem_euclid(360.0)),
+                ));
+            }
+            series.push((BLUE, 1, Box::new(|i| run.heading_deg[i].rem_euclid(360.0))));
+            for (color, w, f) in &series {
+                for seg in envelope((0..n).map(|i| (t[i], f(i))), x, columns, wraps) {
+                    c.draw_series(LineSeries::new(seg, color.stroke_width(*w)))?;
+                }
+            }
+            if let Some((name, r)) = &reference {
+                let d = line(BLUE, 1, |i| wrap180(run.heading_deg[i] - r(i)));
+                time_panel(
+                    &lower,
+                    t,
+                    (0, n),
+                    &[d],
+                    &format!("minus {name} [deg]"),
+                    Some("time [s]"),
+                    &bands,
+                    true,
+                )?;
+            }
+            Ok(())
+        })?;
     Ok(Ok(svg))
 }
 
@@ -716,7 +909,11 @@ fn track(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
     }
     let n = run.len();
     let top = quantile(run.err.iter().map(|e| e.abs()), 0.99);
-    let top = if top.is_finite() && top > 0.0 { top } else { 1.0 };
+    let top = if top.is_finite() && top > 0.0 {
+        top
+    } else {
+        1.0
+    };
     let cmap = ViridisRGB;
     let colour = |e: f64| cmap.get_color_normalized((e.abs().min(top) / top) as f32, 0.0, 1.0);
     let lat0 = mean(run.lat_deg.iter().copied());
@@ -736,21 +933,47 @@ fn track(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
             .map(|i| (run.lon_deg[i], run.lat_deg[i]))
             .filter(|p| p.0.is_finite() && p.1.is_finite())
             .collect();
-        c.draw_series(LineSeries::new(path, RGBColor(0xC8, 0xC8, 0xC8).stroke_width(5)))?;
-        let kept = grid((0..n).map(|i| (run.lon_deg[i], run.lat_deg[i], run.err[i].abs())), x, y, dims, 3);
-        c.draw_series(kept.into_iter().map(|p| Circle::new((p.0, p.1), 3, colour(p.2).filled())))?;
-        if let Some(i) = (0..n).find(|&i| run.lon_deg[i].is_finite() && run.lat_deg[i].is_finite()) {
-            c.draw_series([Circle::new((run.lon_deg[i], run.lat_deg[i]), 8, INK.stroke_width(2))])?;
-            c.draw_series([Text::new("start", (run.lon_deg[i], run.lat_deg[i]), label_font().pos(Pos::new(HPos::Left, VPos::Bottom)))])?;
+        c.draw_series(LineSeries::new(
+            path,
+            RGBColor(0xC8, 0xC8, 0xC8).stroke_width(5),
+        ))?;
+        let kept = grid(
+            (0..n).map(|i| (run.lon_deg[i], run.lat_deg[i], run.err[i].abs())),
+            x,
+            y,
+            dims,
+            3,
+        );
+        c.draw_series(
+            kept.into_iter()
+                .map(|p| Circle::new((p.0, p.1), 3, colour(p.2).filled())),
+        )?;
+        if let Some(i) = (0..n).find(|&i| run.lon_deg[i].is_finite() && run.lat_deg[i].is_finite())
+        {
+            let start = EmptyElement::at((run.lon_deg[i], run.lat_deg[i]))
+                + Circle::new((0, 0), 8, INK.stroke_width(2))
+                + Text::new(
+                    "start",
+                    (12, -12),
+                    label_font().pos(Pos::new(HPos::Left, VPos::Bottom)),
+                );
+            c.draw_series([start])?;
         }
         // Colour scale: a narrow chart of horizontal bands, 0..top.
+        bar.draw(&Text::new(
+            format!("|err| [{unit}]"),
+            (10, 20),
+            label_font().pos(Pos::new(HPos::Left, VPos::Center)),
+        ))?;
         let bar = bar.margin(40, 60, 0, 10);
         let mut cb = ChartBuilder::on(&bar)
             .y_label_area_size(0)
             .right_y_label_area_size(64)
             .x_label_area_size(0)
             .build_cartesian_2d(0.0..1.0, 0.0..top)?;
+        let fmt = tick_format((0.0, top), 10);
         cb.configure_mesh()
+            .y_label_formatter(&fmt)
             .disable_x_mesh()
             .disable_y_mesh()
             .disable_x_axis()
@@ -763,36 +986,50 @@ fn track(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
             let hi = top * (k + 1) as f64 / steps as f64;
             Rectangle::new([(0.0, lo), (1.0, hi)], colour((lo + hi) / 2.0).filled())
         }))?;
-        bar.draw(&Text::new(
-            format!("|err| [{unit}]"),
-            (0, -24),
-            label_font().pos(Pos::new(HPos::Left, VPos::Center)),
-        ))?;
         Ok(())
     })?;
     Ok(Ok(svg))
 }
 
 fn convergence(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
-    let curves: Vec<_> = run.convergence.iter().filter(|c| !c.best_fitness.is_empty()).collect();
+    let curves: Vec<_> = run
+        .convergence
+        .iter()
+        .filter(|c| !c.best_fitness.is_empty())
+        .collect();
     if curves.is_empty() {
         return missing("no PSO convergence curves recorded (methods without a PSO, or none kept)");
     }
-    let positive = || curves.iter().flat_map(|c| c.best_fitness.iter().copied()).filter(|v| v.is_finite() && *v > 0.0);
+    let positive = || {
+        curves
+            .iter()
+            .flat_map(|c| c.best_fitness.iter().copied())
+            .filter(|v| v.is_finite() && *v > 0.0)
+    };
     let lo = positive().fold(f64::INFINITY, f64::min);
     let hi = positive().fold(f64::NEG_INFINITY, f64::max);
     if !lo.is_finite() {
-        return missing("every convergence value is zero or not finite: nothing to show on a log axis");
+        return missing(
+            "every convergence value is zero or not finite: nothing to show on a log axis",
+        );
     }
     let (lo, hi) = (lo / 2.0, if hi > lo { hi * 2.0 } else { lo * 10.0 });
-    let iters = curves.iter().map(|c| c.best_fitness.len()).max().unwrap_or(1);
-    let keys: Vec<_> = curves.iter().enumerate().map(|(k, c)| key(c.label.clone(), CYCLE[k % CYCLE.len()])).collect();
+    let iters = curves
+        .iter()
+        .map(|c| c.best_fitness.len())
+        .max()
+        .unwrap_or(1);
+    let keys: Vec<_> = curves
+        .iter()
+        .enumerate()
+        .map(|(k, c)| key(c.label.clone(), CYCLE[k % CYCLE.len()]))
+        .collect();
     let legend_h = legend_rows(&keys, WIDE) * LEGEND_ROW + 4;
     let svg = svg(WIDE, legend_h + 420, |root| {
         let body = legend(root, &keys)?;
         let mut c = ChartBuilder::on(&body)
             .margin_top(6)
-            .margin_right(18)
+            .margin_right(34)
             .margin_left(4)
             .margin_bottom(4)
             .x_label_area_size(46)
@@ -804,12 +1041,18 @@ fn convergence(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw
             .light_line_style(TRANSPARENT)
             .bold_line_style(GRID_BOLD)
             .axis_style(GREY)
+            .x_label_formatter(&|v| format!("{v:.0}"))
             .x_desc("iteration")
             .y_desc(format!("best fitness [{unit}]"))
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()?;
         for (k, curve) in curves.iter().enumerate() {
-            let pts = curve.best_fitness.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(i, &v)| (i as f64, v.max(lo)));
+            let pts = curve
+                .best_fitness
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.is_finite())
+                .map(|(i, &v)| (i as f64, v.max(lo)));
             c.draw_series(LineSeries::new(pts, CYCLE[k % CYCLE.len()].stroke_width(2)))?;
         }
         Ok(())
@@ -828,9 +1071,43 @@ fn truth_error(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw
     let svg = svg(WIDE, legend_h + 340, |root| {
         let body = legend(root, &keys)?;
         let ls: Vec<_> = (0..3)
-            .map(|k| line(COMPONENTS[k], 1, move |i| run.calibrated[i][k] - run.truth[i][k]))
+            .map(|k| {
+                line(COMPONENTS[k], 1, move |i| {
+                    run.calibrated[i][k] - run.truth[i][k]
+                })
+            })
             .collect();
-        time_panel(&body, &run.t_s, (0, n), &ls, &format!("calibrated − true [{unit}]"), Some("time [s]"), &bands, true)
+        time_panel(
+            &body,
+            &run.t_s,
+            (0, n),
+            &ls,
+            &format!("calibrated − true [{unit}]"),
+            Some("time [s]"),
+            &bands,
+            true,
+        )
     })?;
     Ok(Ok(svg))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_have_the_decimals_of_the_step() {
+        assert_eq!(tick_format((0.0, 1200.0), 10)(&200.0), "200");
+        assert_eq!(tick_format((-0.0025, 0.0025), 6)(&0.001), "0.001");
+        assert_eq!(tick_format((0.1779, 0.1781), 6)(&0.17805), "0.17805");
+        assert_eq!(tick_format((-1.0, 1.0), 6)(&-0.0), "0.0");
+    }
+
+    #[test]
+    fn equal_aspect_gives_equal_units_per_pixel() {
+        let (x, y) = equal_aspect((0.0, 1.0), (0.0, 4.0), 1.0, (200, 400));
+        let per_x = (x.1 - x.0) / 200.0;
+        let per_y = (y.1 - y.0) / 400.0;
+        assert!((per_x - per_y).abs() < 1e-12, "{per_x} vs {per_y}");
+    }
 }

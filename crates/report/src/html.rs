@@ -68,7 +68,11 @@ pub(crate) fn num(v: f64) -> String {
         return "NaN".into();
     }
     if v.is_infinite() {
-        return if v > 0.0 { "+inf".into() } else { "−inf".into() };
+        return if v > 0.0 {
+            "+inf".into()
+        } else {
+            "−inf".into()
+        };
     }
     if v == 0.0 {
         return "0".into();
@@ -237,13 +241,18 @@ fn run_section(h: &mut String, run: &RunData, figs: &[Figure], unit: &str, numbe
     params_table(h, &run.params);
     h.push_str("</div>\n");
     for f in figs {
-        let paper = f.paper.map_or(String::new(), |p| format!(" <span class=\"note\">(paper {p})</span>"));
+        let paper = f.paper.map_or(String::new(), |p| {
+            format!(" <span class=\"note\">(paper {p})</span>")
+        });
         match &f.content {
             FigureContent::Svg(svg) => {
                 *number += 1;
+                // Never wider than drawn: text stays the size it was laid out at.
+                let width =
+                    svg_width(svg).map_or(String::new(), |w| format!(" style=\"max-width:{w}px\""));
                 let _ = writeln!(
                     h,
-                    "<figure id=\"fig-{rs}-{}\" data-figure=\"{}\">\n<div class=\"plot\">{svg}</div>\n<figcaption><b>Figure {}. {}.</b>{paper} {}</figcaption>\n</figure>",
+                    "<figure id=\"fig-{rs}-{}\" data-figure=\"{}\">\n<div class=\"plot\"{width}>{svg}</div>\n<figcaption><b>Figure {}. {}.</b>{paper} {}</figcaption>\n</figure>",
                     f.id,
                     f.id,
                     number,
@@ -294,20 +303,36 @@ fn params_table(h: &mut String, rows: &[ParamRow]) {
         return;
     }
     let truth = rows.iter().any(|r| r.truth.is_some());
-    h.push_str("<div><h3>Calibration parameters</h3>\n<table>\n<tr><th>parameter</th><th>estimate</th>");
+    h.push_str(
+        "<div><h3>Calibration parameters</h3>\n<table>\n<tr><th>parameter</th><th>estimate</th>",
+    );
     if truth {
         h.push_str("<th>truth</th><th>estimate − truth</th>");
     }
     h.push_str("<th>unit</th></tr>\n");
     for r in rows {
-        let _ = write!(h, "<tr><td>{}</td><td class=\"num\">{}</td>", escape(&r.name), num(r.estimate));
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td class=\"num\">{}</td>",
+            escape(&r.name),
+            num(r.estimate)
+        );
         if truth {
-            let (t, d) = r.truth.map_or(("—".to_string(), "—".to_string()), |t| (num(t), num(r.estimate - t)));
+            let (t, d) = r.truth.map_or(("—".to_string(), "—".to_string()), |t| {
+                (num(t), num(r.estimate - t))
+            });
             let _ = write!(h, "<td class=\"num\">{t}</td><td class=\"num\">{d}</td>");
         }
         let _ = writeln!(h, "<td>{}</td></tr>", escape(&r.unit));
     }
     h.push_str("</table></div>\n");
+}
+
+/// The `width` attribute of an SVG document's root element, in pixels.
+fn svg_width(svg: &str) -> Option<u32> {
+    let head = &svg[..svg.find('>')?];
+    let at = head.find(" width=\"")? + " width=\"".len();
+    head[at..].split('"').next()?.parse().ok()
 }
 
 /// Count of non-finite values among the drawn series of a run.
@@ -343,7 +368,10 @@ mod tests {
 
     #[test]
     fn escapes_markup() {
-        assert_eq!(escape("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&#39;");
+        assert_eq!(
+            escape("<a href=\"x\">&'"),
+            "&lt;a href=&quot;x&quot;&gt;&amp;&#39;"
+        );
     }
 
     #[test]

@@ -69,17 +69,28 @@ fn norm(v: [f64; 3]) -> f64 {
 
 /// Sensor reading of `field` (sensor frame) plus a disturbance and noise.
 fn sense(field: [f64; 3], disturbance: [f64; 3], i: usize) -> [f64; 3] {
-    std::array::from_fn(|k| SCALE[k] * (field[k] + disturbance[k]) + BIAS_G[k] + 0.002 * noise((i * 3 + k) as u64))
+    std::array::from_fn(|k| {
+        SCALE[k] * (field[k] + disturbance[k]) + BIAS_G[k] + 0.002 * noise((i * 3 + k) as u64)
+    })
 }
 
 /// Error statistics of `err` over the samples `keep` selects.
 fn metric(label: &str, err: &[f64], keep: impl Fn(usize) -> bool) -> MetricRow {
-    let e: Vec<f64> = (0..err.len()).filter(|&i| keep(i)).map(|i| err[i]).collect();
+    let e: Vec<f64> = (0..err.len())
+        .filter(|&i| keep(i))
+        .map(|i| err[i])
+        .collect();
     let n = e.len().max(1) as f64;
     let mean = e.iter().sum::<f64>() / n;
     let rmse = (e.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
     let std = (e.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
-    MetricRow { label: label.into(), rmse, std, mean, n: e.len() }
+    MetricRow {
+        label: label.into(),
+        rmse,
+        std,
+        mean,
+        n: e.len(),
+    }
 }
 
 fn params() -> Vec<ParamRow> {
@@ -99,14 +110,30 @@ fn params() -> Vec<ParamRow> {
     bias.chain(scale).collect()
 }
 
-fn comparison(test: &str, raw_err: &[f64], err: &[f64], keep: impl Fn(usize) -> bool, heading_rmse_deg: Option<f64>) -> Vec<ComparisonRow> {
-    [("uncalibrated", raw_err, None), ("synthetic calibration", err, heading_rmse_deg)]
-        .into_iter()
-        .map(|(method, e, h)| {
-            let m = metric(test, e, &keep);
-            ComparisonRow { test: test.into(), method: method.into(), rmse: m.rmse, std: m.std, mean: m.mean, heading_rmse_deg: h }
-        })
-        .collect()
+fn comparison(
+    test: &str,
+    raw_err: &[f64],
+    err: &[f64],
+    keep: impl Fn(usize) -> bool,
+    heading_rmse_deg: Option<f64>,
+) -> Vec<ComparisonRow> {
+    [
+        ("uncalibrated", raw_err, None),
+        ("synthetic calibration", err, heading_rmse_deg),
+    ]
+    .into_iter()
+    .map(|(method, e, h)| {
+        let m = metric(test, e, &keep);
+        ComparisonRow {
+            test: test.into(),
+            method: method.into(),
+            rmse: m.rmse,
+            std: m.std,
+            mean: m.mean,
+            heading_rmse_deg: h,
+        }
+    })
+    .collect()
 }
 
 fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
@@ -129,7 +156,11 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
         let de = (-0.03 * th.sin() + 0.015 * (3.0 * th).cos()) * lat0.to_radians().cos();
         let course = de.atan2(dn);
         let g = (lat - lat0) / 0.02;
-        let ned = [FIELD_NED_G[0] + 1e-4 * g, FIELD_NED_G[1] + 5e-5 * g, FIELD_NED_G[2] + 3e-4 * g];
+        let ned = [
+            FIELD_NED_G[0] + 1e-4 * g,
+            FIELD_NED_G[1] + 5e-5 * g,
+            FIELD_NED_G[2] + 3e-4 * g,
+        ];
         let (s, c) = course.sin_cos();
         let body = [ned[0] * c + ned[1] * s, -ned[0] * s + ned[1] * c, ned[2]];
         let section = sections.iter().position(|&(a, b)| t >= a && t <= b);
@@ -139,10 +170,13 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
             [bump * (0.3 * t).cos(), bump * (0.2 * t).sin(), 0.5 * bump]
         });
         let raw = sense(body, dist, i);
-        let cal: [f64; 3] = std::array::from_fn(|k| (raw[k] - BIAS_G[k]) / SCALE[k] - (1.0 - RESIDUAL) * dist[k]);
+        let cal: [f64; 3] =
+            std::array::from_fn(|k| (raw[k] - BIAS_G[k]) / SCALE[k] - (1.0 - RESIDUAL) * dist[k]);
         let f = norm(ned);
         let declination = ned[1].atan2(ned[0]);
-        let heading = ((-cal[1]).atan2(cal[0]) + declination).to_degrees().rem_euclid(360.0);
+        let heading = ((-cal[1]).atan2(cal[0]) + declination)
+            .to_degrees()
+            .rem_euclid(360.0);
         run.t_s.push(t);
         run.model_ned.push(ned);
         run.raw.push(raw);
@@ -152,8 +186,11 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
         raw_err.push(norm(raw) - f);
         run.section.push(section.map(|k| k as u16));
         run.heading_deg.push(heading);
-        run.true_heading_deg.push(course.to_degrees().rem_euclid(360.0));
-        run.gps_course_deg.push((i >= 5).then(|| (course.to_degrees() + 0.8 * noise(7 * i as u64)).rem_euclid(360.0)));
+        run.true_heading_deg
+            .push(course.to_degrees().rem_euclid(360.0));
+        run.gps_course_deg.push(
+            (i >= 5).then(|| (course.to_degrees() + 0.8 * noise(7 * i as u64)).rem_euclid(360.0)),
+        );
         run.lat_deg.push(lat);
         run.lon_deg.push(lon);
         run.truth.push(body);
@@ -169,25 +206,36 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
         metric("Section 2", &run.err, in_section(1)),
         metric("outside sections", &run.err, |i| run.section[i].is_none()),
     ];
-    run.convergence = [(0.0, "sample in open road"), (330.0, "sample in Section 1"), (840.0, "sample in Section 2")]
-        .iter()
-        .enumerate()
-        .map(|(k, &(_, label))| {
-            let mut best = f64::INFINITY;
-            let best_fitness = (0..45)
-                .map(|it| {
-                    let f = 0.3 * 0.8f64.powi(it) * (1.0 + 0.5 * noise((k * 100 + it as usize) as u64)) + 1e-5 * (k + 1) as f64;
-                    best = best.min(f);
-                    best
-                })
-                .collect();
-            Curve { label: label.into(), best_fitness }
-        })
-        .collect();
+    run.convergence = [
+        (0.0, "sample in open road"),
+        (330.0, "sample in Section 1"),
+        (840.0, "sample in Section 2"),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(k, &(_, label))| {
+        let mut best = f64::INFINITY;
+        let best_fitness = (0..45)
+            .map(|it| {
+                let f = 0.3 * 0.8f64.powi(it) * (1.0 + 0.5 * noise((k * 100 + it as usize) as u64))
+                    + 1e-5 * (k + 1) as f64;
+                best = best.min(f);
+                best
+            })
+            .collect();
+        Curve {
+            label: label.into(),
+            best_fitness,
+        }
+    })
+    .collect();
     run.params = params();
     let heading_rmse = {
         let d: f64 = (0..n)
-            .map(|i| ((run.heading_deg[i] - run.true_heading_deg[i] + 180.0).rem_euclid(360.0) - 180.0).powi(2))
+            .map(|i| {
+                ((run.heading_deg[i] - run.true_heading_deg[i] + 180.0).rem_euclid(360.0) - 180.0)
+                    .powi(2)
+            })
             .sum();
         (d / n as f64).sqrt()
     };
@@ -195,13 +243,28 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
     run.verdict = Some(Verdict {
         pass: all.rmse < 0.01,
         reasons: vec![
-            format!("magnitude RMSE {:.4} G over all samples (limit 0.01 G)", all.rmse),
+            format!(
+                "magnitude RMSE {:.4} G over all samples (limit 0.01 G)",
+                all.rmse
+            ),
             format!("heading RMSE {heading_rmse:.2}° against the true heading"),
         ],
     });
     let mut rows = comparison("Section 1", &raw_err, &run.err, in_section(0), None);
-    rows.extend(comparison("Section 2", &raw_err, &run.err, in_section(1), None));
-    rows.extend(comparison("route, all", &raw_err, &run.err, |_| true, Some(heading_rmse)));
+    rows.extend(comparison(
+        "Section 2",
+        &raw_err,
+        &run.err,
+        in_section(1),
+        None,
+    ));
+    rows.extend(comparison(
+        "route, all",
+        &raw_err,
+        &run.err,
+        |_| true,
+        Some(heading_rmse),
+    ));
     (run, rows)
 }
 
@@ -219,7 +282,11 @@ fn rotation(n: usize) -> (RunData, Vec<ComparisonRow>) {
     let duration_s = 60.0;
     let level = n / 3;
     let f = norm(FIELD_NED_G);
-    let mut run = RunData { name: "rotation test".into(), level_span: Some([0, level.max(1)]), ..RunData::default() };
+    let mut run = RunData {
+        name: "rotation test".into(),
+        level_span: Some([0, level.max(1)]),
+        ..RunData::default()
+    };
     let mut raw_err = Vec::with_capacity(n);
     for i in 0..n {
         let t = i as f64 * duration_s / (n - 1) as f64;
@@ -231,7 +298,11 @@ fn rotation(n: usize) -> (RunData, Vec<ComparisonRow>) {
         };
         let body = ned_to_body(FIELD_NED_G, roll, pitch, yaw);
         // A few spikes in the raw signal, as the paper's Fig. 8b shows.
-        let spike = if i % 97 == 50 { [0.25, -0.2, 0.15] } else { [0.0; 3] };
+        let spike = if i % 97 == 50 {
+            [0.25, -0.2, 0.15]
+        } else {
+            [0.0; 3]
+        };
         let raw = sense(body, spike, i);
         let cal: [f64; 3] = std::array::from_fn(|k| (raw[k] - BIAS_G[k]) / SCALE[k] - spike[k]);
         run.t_s.push(t);
@@ -252,7 +323,10 @@ fn rotation(n: usize) -> (RunData, Vec<ComparisonRow>) {
     let all = &run.metrics[0];
     run.verdict = Some(Verdict {
         pass: all.rmse < 0.01,
-        reasons: vec![format!("magnitude RMSE {:.2e} G over all samples (limit 0.01 G)", all.rmse)],
+        reasons: vec![format!(
+            "magnitude RMSE {:.2e} G over all samples (limit 0.01 G)",
+            all.rmse
+        )],
     });
     let rows = comparison("360° rotation", &raw_err, &run.err, |_| true, None);
     (run, rows)

@@ -33,16 +33,26 @@ fn filter_volatile(s: &str) -> String {
 
 /// Compares with `tests/snapshots/<name>`; `UPDATE_SNAPSHOTS=1` rewrites it.
 fn assert_snapshot(name: &str, actual: &str) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots").join(name);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/snapshots")
+        .join(name);
     let actual = filter_volatile(actual);
     if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
         std::fs::write(&path, &actual).expect("write snapshot");
         return;
     }
-    let expected = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}; run with UPDATE_SNAPSHOTS=1 to create it", path.display()));
+    let expected = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}; run with UPDATE_SNAPSHOTS=1 to create it",
+            path.display()
+        )
+    });
     if expected != actual {
-        let line = expected.lines().zip(actual.lines()).position(|(a, b)| a != b).unwrap_or(0);
+        let line = expected
+            .lines()
+            .zip(actual.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or(0);
         panic!(
             "snapshot {name} differs from line {}:\n expected: {:.200}\n actual:   {:.200}\nrun with UPDATE_SNAPSHOTS=1 if the change is intended",
             line + 1,
@@ -70,13 +80,18 @@ fn page_skeleton(html: &str) -> String {
 
 #[test]
 fn html_snapshot() {
-    assert_snapshot("small.html", &page_skeleton(&render_html(&small()).unwrap()));
+    assert_snapshot(
+        "small.html",
+        &page_skeleton(&render_html(&small()).unwrap()),
+    );
 }
 
 fn svg_of(run: &RunData, id: &str) -> String {
     let figs = figures(run, "G").unwrap();
     let fig = figs.iter().find(|f| f.id == id).unwrap();
-    let FigureContent::Svg(svg) = &fig.content else { panic!("{id} not drawn: {:?}", fig.content) };
+    let FigureContent::Svg(svg) = &fig.content else {
+        panic!("{id} not drawn: {:?}", fig.content)
+    };
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     svg.clone()
 }
@@ -84,17 +99,29 @@ fn svg_of(run: &RunData, id: &str) -> String {
 #[test]
 fn svg_snapshots() {
     let data = small();
-    assert_snapshot("rotation_xy_circle.svg", &svg_of(&data.runs[1], "xy-circle"));
-    assert_snapshot("route_section_error.svg", &svg_of(&data.runs[0], "section-error"));
+    assert_snapshot(
+        "rotation_xy_circle.svg",
+        &svg_of(&data.runs[1], "xy-circle"),
+    );
+    assert_snapshot(
+        "route_section_error.svg",
+        &svg_of(&data.runs[0], "section-error"),
+    );
 }
 
 #[test]
 fn every_figure_appears_for_a_full_route() {
     let html = render_html(&small()).unwrap();
     for id in FIGURE_IDS {
-        assert!(html.contains(&format!("id=\"fig-route-test-{id}\" data-figure=\"{id}\"")), "route figure {id} missing");
+        assert!(
+            html.contains(&format!("id=\"fig-route-test-{id}\" data-figure=\"{id}\"")),
+            "route figure {id} missing"
+        );
     }
-    assert!(html.matches("<svg ").count() >= 9 + 6, "expected at least 15 SVG figures");
+    assert!(
+        html.matches("<svg ").count() >= 9 + 6,
+        "expected at least 15 SVG figures"
+    );
 }
 
 #[test]
@@ -103,7 +130,10 @@ fn absent_data_is_explained_not_drawn() {
     // The rotation run has no heading and no GPS track.
     for id in ["heading", "track", "convergence"] {
         let tag = format!("id=\"fig-rotation-test-{id}\" data-skipped=\"{id}\"");
-        assert!(html.contains(&tag), "rotation figure {id} should be skipped with a reason");
+        assert!(
+            html.contains(&tag),
+            "rotation figure {id} should be skipped with a reason"
+        );
     }
     assert!(html.contains("needs GPS latitude and longitude"));
 }
@@ -111,7 +141,14 @@ fn absent_data_is_explained_not_drawn() {
 #[test]
 fn axes_carry_units() {
     let html = render_html(&small()).unwrap();
-    for label in ["time [s]", "X [G]", "latitude [deg]", "heading [deg]", "error [G]", "best fitness [G]"] {
+    for label in [
+        "time [s]",
+        "X [G]",
+        "latitude [deg]",
+        "heading [deg]",
+        "error [G]",
+        "best fitness [G]",
+    ] {
         assert!(html.contains(label), "axis label {label:?} missing");
     }
 }
@@ -122,10 +159,21 @@ fn self_contained_no_external_reference() {
     let lower = html.to_ascii_lowercase();
     for scheme in ["http://", "https://"] {
         for (at, _) in lower.match_indices(scheme) {
-            assert!(html[at..].starts_with(SVG_NS), "external reference at byte {at}: {:.80}", &html[at..]);
+            assert!(
+                html[at..].starts_with(SVG_NS),
+                "external reference at byte {at}: {:.80}",
+                &html[at..]
+            );
         }
     }
-    for banned in ["<script", "<link", "@import", "url(", "src=\"", "@font-face"] {
+    for banned in [
+        "<script",
+        "<link",
+        "@import",
+        "url(",
+        "src=\"",
+        "@font-face",
+    ] {
         assert!(!lower.contains(banned), "report contains {banned}");
     }
 }
@@ -142,13 +190,22 @@ fn tiny_run() -> RunData {
     RunData {
         name: "tiny".into(),
         t_s: vec![0.0, 1.0, 2.0, 3.0],
-        raw: vec![[0.2, 0.0, 0.5], [0.0, 0.2, 0.5], [-0.2, 0.0, 0.5], [0.0, -0.2, 0.5]],
+        raw: vec![
+            [0.2, 0.0, 0.5],
+            [0.0, 0.2, 0.5],
+            [-0.2, 0.0, 0.5],
+            [0.0, -0.2, 0.5],
+        ],
         ..RunData::default()
     }
 }
 
 fn with_run(run: RunData) -> ReportData {
-    ReportData { title: "t".into(), runs: vec![run], ..ReportData::default() }
+    ReportData {
+        title: "t".into(),
+        runs: vec![run],
+        ..ReportData::default()
+    }
 }
 
 #[test]
@@ -156,7 +213,15 @@ fn mismatched_lengths_are_refused_with_the_series_named() {
     let mut run = tiny_run();
     run.f_ref = vec![0.5; 3];
     let err = render_html(&with_run(run)).unwrap_err();
-    assert_eq!(err, ReportError::LengthMismatch { run: "tiny".into(), series: "f_ref", expected: 4, found: 3 });
+    assert_eq!(
+        err,
+        ReportError::LengthMismatch {
+            run: "tiny".into(),
+            series: "f_ref",
+            expected: 4,
+            found: 3
+        }
+    );
     assert!(err.to_string().contains("'f_ref' has 3 values, expected 4"));
 }
 
@@ -165,10 +230,20 @@ fn bad_section_index_and_level_span_are_refused() {
     let mut run = tiny_run();
     run.section = vec![None, Some(1), None, None];
     run.section_labels = vec!["only".into()];
-    assert!(matches!(render_html(&with_run(run)), Err(ReportError::SectionOutOfRange { index: 1, labels: 1, .. })));
+    assert!(matches!(
+        render_html(&with_run(run)),
+        Err(ReportError::SectionOutOfRange {
+            index: 1,
+            labels: 1,
+            ..
+        })
+    ));
     let mut run = tiny_run();
     run.level_span = Some([2, 9]);
-    assert!(matches!(render_html(&with_run(run)), Err(ReportError::LevelSpanOutOfRange { end: 9, .. })));
+    assert!(matches!(
+        render_html(&with_run(run)),
+        Err(ReportError::LevelSpanOutOfRange { end: 9, .. })
+    ));
 }
 
 #[test]
@@ -182,8 +257,15 @@ fn non_finite_values_become_gaps_and_are_counted() {
 
 #[test]
 fn empty_run_renders_with_reasons() {
-    let html = render_html(&with_run(RunData { name: "empty".into(), ..RunData::default() })).unwrap();
-    assert_eq!(html.matches("the run has no samples").count(), FIGURE_IDS.len());
+    let html = render_html(&with_run(RunData {
+        name: "empty".into(),
+        ..RunData::default()
+    }))
+    .unwrap();
+    assert_eq!(
+        html.matches("the run has no samples").count(),
+        FIGURE_IDS.len()
+    );
 }
 
 #[test]
