@@ -1,1 +1,545 @@
-//! sim (SKELETON, being written).
+//! The paper's two experiments simulated with known truth: a 22 km drive
+//! through Montreal on 2015-05-25 with two strongly disturbed tunnel sections
+//! ([`route`]), and a hand rotation at a fixed place ([`rotation`]).
+//!
+//! # Conventions
+//! - Sensor frame = vehicle body frame: **x forward, y right, z down**. The
+//!   attitude is the aerospace yaw-pitch-roll sequence; yaw is the heading,
+//!   clockwise from north; positive pitch raises the nose; positive roll
+//!   lowers the right side.
+//! - The accelerometer reads the **specific force** `f = a - g` (m/s^2) in
+//!   the sensor frame: at rest and level it reads `(0, 0, -9.81)`.
+//! - The magnetometer (gauss) is `m = S (me + d) + b + n`, quantised to the
+//!   ADC step and clipped to +-1.3 G: `me` the undistorted Earth field
+//!   (IGRF-14) in the sensor frame, `d` the tunnel disturbance (zero outside
+//!   sections), `S` soft iron, scale and misalignment, `b` hard iron,
+//!   `n` white noise. The calibration that undoes it is
+//!   `m_cal = W (m - b)` with `W = S^-1` ([`Truth::calibration`]).
+//! - `true_heading_deg` is the TRUE heading (from geographic north);
+//!   `true_mag_heading_deg` is from magnetic north (true minus the model's
+//!   declination).
+//! - Same seed, same bytes: the generator is built in (xoshiro256**), all
+//!   transcendental functions come from `libm`, nothing is parallel.
+//!
+//! ```no_run
+//! let sim = sim::route(7)?;
+//! let mut csv = Vec::new();
+//! sim.write_csv(&mut csv)?;
+//! assert_eq!(sim.truth.samples, sim.rows.len());
+//! # Ok::<(), sim::SimError>(())
+//! ```
+
+mod field;
+mod linalg;
+mod rng;
+mod rotation;
+mod route;
+mod sensor;
+mod time;
+
+use std::io::Write;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+pub use sensor::{SensorSpec, LSM303DLHC, STANDARD_GRAVITY_MPS2};
+
+use linalg::Vec3;
+use rng::{Rng, Stream};
+use sensor::SensorErrors;
+
+/// Why a simulation could not be made or written.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The field model refused a point of the path (a bug in the path).
+    #[error("field model: {0}")]
+    Field(#[from] geomag::GeomagError),
+    /// The CSV writer failed (disk full, closed pipe...).
+    #[error("cannot write the simulated log: {0}")]
+    Csv(#[from] csv::Error),
+    /// The JSON writer failed.
+    #[error("cannot write the truth json: {0}")]
+    Json(#[from] serde_json::Error),
+    /// A test name other than `route` or `rotation`.
+    #[error("unknown test {0:?}: use `route` or `rotation`")]
+    UnknownTest(String),
+}
+
+/// Which experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Test {
+    /// The 22 km drive ([`route`]).
+    Route,
+    /// The 360-degree flat turn and free rotation ([`rotation`]).
+    Rotation,
+}
+
+impl Test {
+    /// `route` or `rotation`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Test::Route => "route",
+            Test::Rotation => "rotation",
+        }
+    }
+}
+
+impl FromStr for Test {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Test, SimError> {
+        match s {
+            "route" => Ok(Test::Route),
+            "rotation" => Ok(Test::Rotation),
+            other => Err(SimError::UnknownTest(other.to_string())),
+        }
+    }
+}
+
+/// A WGS84 position: degrees, and metres above the ellipsoid.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Position {
+    /// Geodetic latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees east.
+    pub lon_deg: f64,
+    /// Height above the WGS84 ellipsoid, metres.
+    pub height_m: f64,
+}
+
+/// What the GPS receiver reports on a fix row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fix {
+    /// Reported position (with the receiver's error).
+    pub position: Position,
+    /// Horizontal ground speed, m/s.
+    pub speed_mps: f64,
+    /// Course over ground, degrees from true north; `None` when too slow
+    /// for the receiver to give one (below 1 m/s).
+    pub course_deg: Option<f64>,
+}
+
+/// One magnetometer sample with everything known about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Seconds since the first row.
+    pub t_s: f64,
+    /// UTC, milliseconds since 1970-01-01T00:00:00Z.
+    pub unix_ms: i64,
+    /// Raw magnetometer, sensor frame, gauss (quantised, clipped).
+    pub mag_gauss: [f64; 3],
+    /// Accelerometer, sensor frame, m/s^2 (specific force).
+    pub accel_mps2: [f64; 3],
+    /// The GPS fix, on fix rows only.
+    pub fix: Option<Fix>,
+    /// Section label (`1`, `2` on the route; `flat`, `tumble` in rotation).
+    pub section: Option<&'static str>,
+    /// The undistorted Earth field in the sensor frame, gauss, no sensor error.
+    pub true_mag_gauss: [f64; 3],
+    /// The model's total intensity F here, gauss (`|true_mag_gauss|`).
+    pub true_f_gauss: f64,
+    /// The external disturbance in the sensor frame, gauss (zero outside sections).
+    pub disturbance_gauss: [f64; 3],
+    /// True heading (yaw), degrees from geographic north, [0, 360).
+    pub true_heading_deg: f64,
+    /// Heading from magnetic north, degrees, [0, 360).
+    pub true_mag_heading_deg: f64,
+    /// True roll, degrees.
+    pub true_roll_deg: f64,
+    /// True pitch, degrees.
+    pub true_pitch_deg: f64,
+    /// True position (what the fix measures, without its error).
+    pub position: Position,
+    /// Some axis of the magnetometer clipped at the range.
+    pub clipped: bool,
+}
+
+/// A labelled stretch and the disturbance inside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SectionTruth {
+    /// The label written in the `section` column.
+    pub label: String,
+    /// `t_s` of the first row.
+    pub start_s: f64,
+    /// `t_s` just after the last row (exclusive).
+    pub end_s: f64,
+    /// Rows carrying the label.
+    pub rows: usize,
+    /// Smallest `|d|` inside, gauss.
+    pub disturbance_min_gauss: f64,
+    /// Largest `|d|` inside, gauss.
+    pub disturbance_max_gauss: f64,
+}
+
+/// The range of the model field over the test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FieldRange {
+    /// `"igrf14"`.
+    pub model: String,
+    /// Smallest F, gauss.
+    pub f_min_gauss: f64,
+    /// Largest F, gauss.
+    pub f_max_gauss: f64,
+    /// Smallest declination, degrees.
+    pub declination_min_deg: f64,
+    /// Largest declination, degrees.
+    pub declination_max_deg: f64,
+}
+
+/// What `simulate --truth truth.json` writes: the true calibration and the
+/// shape of the test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Truth {
+    /// Which test.
+    pub test: Test,
+    /// The seed.
+    pub seed: u64,
+    /// `"gauss"`: the unit of the log and of every gauss value here.
+    pub unit: String,
+    /// Hard-iron bias `b`, sensor frame, gauss.
+    pub bias: [f64; 3],
+    /// Row-major `W = S^-1`, so that `m_cal = W (m - bias)` (INTERFACE.md).
+    pub soft_iron: [[f64; 3]; 3],
+    /// Row-major forward matrix `S` of `m = S me + b`.
+    pub s_matrix: [[f64; 3]; 3],
+    /// The misalignment folded into `S`: rotations about x, y, z, degrees.
+    pub misalignment_deg: [f64; 3],
+    /// The sensor's fixed characteristics.
+    pub sensor: SensorSpec,
+    /// The frame convention, in words.
+    pub frame: String,
+    /// UTC of the first row, RFC 3339.
+    pub start_utc: String,
+    /// Time from the first row to the end of the last, seconds.
+    pub duration_s: f64,
+    /// Rows in the log.
+    pub samples: usize,
+    /// GPS fix rate, Hz.
+    pub gps_rate_hz: f64,
+    /// Distance driven, metres (0 for the rotation).
+    pub distance_m: f64,
+    /// The fixed place of the rotation test; the start of the route.
+    pub location: Position,
+    /// The model field over the test.
+    pub field: FieldRange,
+    /// The labelled sections.
+    pub sections: Vec<SectionTruth>,
+    /// Rows where some magnetometer axis clipped.
+    pub clipped_samples: usize,
+}
+
+impl Truth {
+    /// The calibration that undoes the simulated errors (`W`, `b`).
+    pub fn calibration(&self) -> calib::Calibration {
+        calib::Calibration {
+            bias: self.bias,
+            soft_iron: self.soft_iron,
+        }
+    }
+}
+
+/// A simulated log and its truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Simulation {
+    /// One row per magnetometer sample, 50 Hz.
+    pub rows: Vec<Row>,
+    /// The true parameters and the shape of the test.
+    pub truth: Truth,
+}
+
+/// The 22 km Montreal drive of 2015-05-25, from 14:00:00Z, about 20 minutes
+/// (see the `route` module notes in the crate docs).
+///
+/// ```no_run
+/// let sim = sim::route(1)?;
+/// assert_eq!(sim.truth.sections.len(), 2);
+/// # Ok::<(), sim::SimError>(())
+/// ```
+pub fn route(seed: u64) -> Result<Simulation, SimError> {
+    route::simulate(seed)
+}
+
+/// The hand rotation in Montreal on 2015-05-25 from 13:30:00Z: 3 s at rest,
+/// a 360-degree turn on a flat table in 20 s, 3 s at rest (section `flat`),
+/// then 120 s of free rotation about all three axes and 4 s at rest
+/// (section `tumble`): 150 s, 7500 rows. Every row carries the fixed place
+/// as its fix (speed 0, no course).
+///
+/// ```no_run
+/// let sim = sim::rotation(1)?;
+/// assert_eq!(sim.rows.len(), 7500);
+/// # Ok::<(), sim::SimError>(())
+/// ```
+pub fn rotation(seed: u64) -> Result<Simulation, SimError> {
+    rotation::simulate(seed)
+}
+
+/// Either test by name.
+pub fn simulate(test: Test, seed: u64) -> Result<Simulation, SimError> {
+    match test {
+        Test::Route => route(seed),
+        Test::Rotation => rotation(seed),
+    }
+}
+
+/// The columns of the log, in order.
+pub const COLUMNS: [&str; 25] = [
+    "utc",
+    "t_s",
+    "mx",
+    "my",
+    "mz",
+    "lat_deg",
+    "lon_deg",
+    "height_m",
+    "ax",
+    "ay",
+    "az",
+    "speed_mps",
+    "course_deg",
+    "section",
+    "true_mx",
+    "true_my",
+    "true_mz",
+    "true_heading_deg",
+    "true_mag_heading_deg",
+    "true_roll_deg",
+    "true_pitch_deg",
+    "true_f",
+    "dist_mx",
+    "dist_my",
+    "dist_mz",
+];
+
+/// Fixed-point text without a `-0.000` (the sign of a printed zero is noise).
+fn fixed(x: f64, decimals: usize) -> String {
+    let s = format!("{x:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+impl Simulation {
+    /// Writes the log as CSV (header first; [`COLUMNS`]). Magnetometer and
+    /// field values in gauss with 7 decimals for the raw readings (their step
+    /// is 1/1100 G) and 9 for the truth (1e-4 nT); positions to 1e-8 degree.
+    pub fn write_csv(&self, w: impl Write) -> Result<(), SimError> {
+        let mut out = csv::Writer::from_writer(w);
+        out.write_record(COLUMNS)?;
+        let mut rec: Vec<String> = Vec::with_capacity(COLUMNS.len());
+        for r in &self.rows {
+            rec.clear();
+            rec.push(time::rfc3339_ms(r.unix_ms));
+            rec.push(fixed(r.t_s, 2));
+            rec.extend(r.mag_gauss.iter().map(|&v| fixed(v, 7)));
+            match &r.fix {
+                Some(f) => {
+                    rec.push(fixed(f.position.lat_deg, 8));
+                    rec.push(fixed(f.position.lon_deg, 8));
+                    rec.push(fixed(f.position.height_m, 3));
+                }
+                None => rec.extend(std::iter::repeat_n(String::new(), 3)),
+            }
+            rec.extend(r.accel_mps2.iter().map(|&v| fixed(v, 5)));
+            match &r.fix {
+                Some(f) => {
+                    rec.push(fixed(f.speed_mps, 3));
+                    rec.push(f.course_deg.map(|c| fixed(c, 3)).unwrap_or_default());
+                }
+                None => rec.extend(std::iter::repeat_n(String::new(), 2)),
+            }
+            rec.push(r.section.unwrap_or("").to_string());
+            rec.extend(r.true_mag_gauss.iter().map(|&v| fixed(v, 9)));
+            rec.push(fixed(r.true_heading_deg, 4));
+            rec.push(fixed(r.true_mag_heading_deg, 4));
+            rec.push(fixed(r.true_roll_deg, 4));
+            rec.push(fixed(r.true_pitch_deg, 4));
+            rec.push(fixed(r.true_f_gauss, 9));
+            rec.extend(r.disturbance_gauss.iter().map(|&v| fixed(v, 9)));
+            out.write_record(&rec)?;
+        }
+        out.flush().map_err(csv::Error::from)?;
+        Ok(())
+    }
+
+    /// Writes the [`Truth`] as pretty JSON.
+    pub fn write_truth(&self, w: impl Write) -> Result<(), SimError> {
+        serde_json::to_writer_pretty(w, &self.truth)?;
+        Ok(())
+    }
+}
+
+/// What a test's motion gives for one row, before the sensor sees it.
+#[derive(Debug, Clone)]
+pub(crate) struct State {
+    pub position: Position,
+    /// Roll, pitch, yaw, radians.
+    pub attitude: [f64; 3],
+    /// Specific force, NED, m/s^2.
+    pub specific_force_ned: Vec3,
+    /// Accelerometer noise (sensor plus vibration), m/s^2.
+    pub accel_noise_std_mps2: f64,
+    /// External disturbance, NED, gauss.
+    pub disturbance_ned: Vec3,
+    pub section: Option<&'static str>,
+    pub fix: Option<Fix>,
+}
+
+/// A test's motion, ready for the sensor.
+pub(crate) struct Scenario {
+    pub test: Test,
+    pub seed: u64,
+    pub start_unix_ms: i64,
+    pub states: Vec<State>,
+    pub gps_rate_hz: f64,
+    pub distance_m: f64,
+    pub location: Position,
+    /// Section labels in order of appearance.
+    pub labels: Vec<&'static str>,
+}
+
+/// Model field at one-second knots.
+const FIELD_KNOT_ROWS: usize = 50;
+
+fn wrap_360(deg: f64) -> f64 {
+    let w = deg.rem_euclid(360.0);
+    if w >= 360.0 {
+        0.0
+    } else {
+        w
+    }
+}
+
+/// Puts the sensor on a motion: field, errors, noise, ADC; then the truth.
+pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
+    let spec = LSM303DLHC;
+    let dt_ms = (1000.0 / spec.rate_hz) as i64;
+    let errors = SensorErrors::draw(&mut Rng::new(sc.seed, Stream::Sensor));
+    let mut mag_rng = Rng::new(sc.seed, Stream::MagNoise);
+    let mut acc_rng = Rng::new(sc.seed, Stream::AccelNoise);
+    let unix: Vec<i64> = (0..sc.states.len())
+        .map(|i| sc.start_unix_ms + i as i64 * dt_ms)
+        .collect();
+    let positions: Vec<Position> = sc.states.iter().map(|s| s.position).collect();
+    let model = geomag::Model::igrf14();
+    let field_ned = field::along_rows(&model, &positions, &unix, FIELD_KNOT_ROWS)?;
+
+    let mut rows = Vec::with_capacity(sc.states.len());
+    let (mut f_min, mut f_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut d_min, mut d_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (i, (st, f_ned)) in sc.states.iter().zip(&field_ned).enumerate() {
+        let [roll, pitch, yaw] = st.attitude;
+        let c_nb = linalg::body_to_ned(roll, pitch, yaw);
+        let true_b = linalg::mul_mtv(&c_nb, *f_ned);
+        let dist_b = linalg::mul_mtv(&c_nb, st.disturbance_ned);
+        let (mag, clipped) = spec.magnetometer(&errors, linalg::add(true_b, dist_b), &mut mag_rng);
+        let accel = spec.accelerometer(
+            linalg::mul_mtv(&c_nb, st.specific_force_ned),
+            st.accel_noise_std_mps2,
+            &mut acc_rng,
+        );
+        let f = linalg::norm(*f_ned);
+        let decl_deg = libm::atan2(f_ned[1], f_ned[0]).to_degrees();
+        f_min = f_min.min(f);
+        f_max = f_max.max(f);
+        d_min = d_min.min(decl_deg);
+        d_max = d_max.max(decl_deg);
+        rows.push(Row {
+            t_s: i as f64 / spec.rate_hz,
+            unix_ms: unix[i],
+            mag_gauss: mag,
+            accel_mps2: accel,
+            fix: st.fix,
+            section: st.section,
+            true_mag_gauss: true_b,
+            true_f_gauss: f,
+            disturbance_gauss: dist_b,
+            true_heading_deg: wrap_360(yaw.to_degrees()),
+            true_mag_heading_deg: wrap_360(yaw.to_degrees() - decl_deg),
+            true_roll_deg: roll.to_degrees(),
+            true_pitch_deg: pitch.to_degrees(),
+            position: st.position,
+            clipped,
+        });
+    }
+
+    let dt = 1.0 / spec.rate_hz;
+    let sections = sc
+        .labels
+        .iter()
+        .map(|&label| {
+            let inside: Vec<&Row> = rows.iter().filter(|r| r.section == Some(label)).collect();
+            let mags = inside.iter().map(|r| linalg::norm(r.disturbance_gauss));
+            SectionTruth {
+                label: label.to_string(),
+                start_s: inside.first().map_or(0.0, |r| r.t_s),
+                end_s: inside.last().map_or(0.0, |r| r.t_s + dt),
+                rows: inside.len(),
+                disturbance_min_gauss: if inside.is_empty() {
+                    0.0
+                } else {
+                    mags.clone().fold(f64::INFINITY, f64::min)
+                },
+                disturbance_max_gauss: mags.fold(0.0, f64::max),
+            }
+        })
+        .collect();
+
+    let truth = Truth {
+        test: sc.test,
+        seed: sc.seed,
+        unit: "gauss".to_string(),
+        bias: errors.bias,
+        soft_iron: errors.w,
+        s_matrix: errors.s,
+        misalignment_deg: errors.misalignment_deg,
+        sensor: spec,
+        frame: "sensor frame = body frame: x forward, y right, z down; \
+                accelerometer reads specific force (az = -9.81 m/s^2 at rest, level)"
+            .to_string(),
+        start_utc: time::rfc3339_ms(sc.start_unix_ms),
+        duration_s: rows.len() as f64 / spec.rate_hz,
+        samples: rows.len(),
+        gps_rate_hz: sc.gps_rate_hz,
+        distance_m: sc.distance_m,
+        location: sc.location,
+        field: FieldRange {
+            model: model.name().to_string(),
+            f_min_gauss: f_min,
+            f_max_gauss: f_max,
+            declination_min_deg: d_min,
+            declination_max_deg: d_max,
+        },
+        sections,
+        clipped_samples: rows.iter().filter(|r| r.clipped).count(),
+    };
+    Ok(Simulation { rows, truth })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fixed_drops_the_sign_of_zero() {
+        assert_eq!(fixed(-0.000_000_01, 7), "0.0000000");
+        assert_eq!(fixed(-0.5, 2), "-0.50");
+        assert_eq!(fixed(1.0 / 3.0, 3), "0.333");
+    }
+
+    #[test]
+    fn test_names_round_trip() {
+        for t in [Test::Route, Test::Rotation] {
+            assert_eq!(t.name().parse::<Test>().unwrap(), t);
+        }
+        assert!(matches!("spin".parse::<Test>(), Err(SimError::UnknownTest(_))));
+    }
+
+    #[test]
+    fn wrap_360_stays_in_range() {
+        assert_eq!(wrap_360(-1e-17), 0.0);
+        assert_eq!(wrap_360(360.0), 0.0);
+        assert_eq!(wrap_360(-90.0), 270.0);
+    }
+}
