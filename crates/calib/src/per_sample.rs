@@ -199,7 +199,7 @@ impl PerSampleRunner {
     /// Calibrates `mag[k]` against `f_ref[k]` (both data unit); `first_index`
     /// is the global index of `mag[0]` in the log (it seeds each sample).
     ///
-    /// ```no_run
+    /// ```
     /// use calib::per_sample::{PerSampleOptions, PerSampleRunner};
     /// let opts = PerSampleOptions::paper(1.0, swarm::Settings::default()); // gauss
     /// let mut runner = PerSampleRunner::new(opts)?;

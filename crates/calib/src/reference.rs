@@ -59,7 +59,7 @@ impl ReferenceTrack {
     /// (equal times are merged, the first kept); a date outside the model
     /// comes back as [`CalibError::Model`].
     ///
-    /// ```no_run
+    /// ```
     /// use calib::reference::{FixTime, ReferenceTrack};
     /// use geomag::{Geodetic, Model};
     /// let here = Geodetic::new(45.5, -73.57, 0.05)?;
@@ -69,7 +69,8 @@ impl ReferenceTrack {
     /// let track = ReferenceTrack::from_fixes(&Model::igrf14(), &fixes)?;
     /// let mut cursor = track.interpolator();
     /// let p = cursor.at(300.0);
-    /// assert!((p.f_nt - 54_900.0).abs() < 500.0);
+    /// // IGRF-14 in Montreal that day: F 54,043 nT, D -14.6 deg, I 70.2 deg.
+    /// assert!((p.f_nt - 54_043.0).abs() < 1.0 && (p.i_deg - 70.2).abs() < 0.1);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn from_fixes(model: &Model, fixes: &[FixTime]) -> Result<ReferenceTrack, CalibError> {
