@@ -28,7 +28,11 @@ struct Raw {
 
 impl Objective<6> for Raw {
     fn eval(&self, x: &[f64; 6]) -> f64 {
-        let e = [(self.m[0] - x[0]) / x[3], (self.m[1] - x[1]) / x[4], (self.m[2] - x[2]) / x[5]];
+        let e = [
+            (self.m[0] - x[0]) / x[3],
+            (self.m[1] - x[1]) / x[4],
+            (self.m[2] - x[2]) / x[5],
+        ];
         ((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() - self.f).abs()
     }
     #[inline]
@@ -50,7 +54,11 @@ fn log() -> (Vec<[f64; 3]>, Vec<f64>) {
     let mag = (0..N)
         .map(|i| {
             let (a, b) = (i as f64 * 0.013, i as f64 * 0.0031);
-            [0.2 * a.cos() * b.cos() + 0.08, 0.2 * a.sin() * b.cos() - 0.05, 0.5 * b.sin().abs() + 0.3]
+            [
+                0.2 * a.cos() * b.cos() + 0.08,
+                0.2 * a.sin() * b.cos() - 0.05,
+                0.5 * b.sin().abs() + 0.3,
+            ]
         })
         .collect();
     (mag, vec![0.5418; N])
@@ -76,12 +84,19 @@ fn bench(c: &mut Criterion) {
         })
     });
 
-    let sequential = PerSampleOptions { parallel: false, ..PerSampleOptions::paper(1.0, settings.clone()) };
+    let sequential = PerSampleOptions {
+        parallel: false,
+        ..PerSampleOptions::paper(1.0, settings.clone())
+    };
     let mut runner = PerSampleRunner::new(sequential).unwrap();
-    group.bench_function("calib_1_thread", |b| b.iter(|| black_box(runner.run_chunk(black_box(&mag), &f_ref, 0).unwrap())));
+    group.bench_function("calib_1_thread", |b| {
+        b.iter(|| black_box(runner.run_chunk(black_box(&mag), &f_ref, 0).unwrap()))
+    });
 
     let mut runner = PerSampleRunner::new(PerSampleOptions::paper(1.0, settings)).unwrap();
-    group.bench_function("calib_rayon", |b| b.iter(|| black_box(runner.run_chunk(black_box(&mag), &f_ref, 0).unwrap())));
+    group.bench_function("calib_rayon", |b| {
+        b.iter(|| black_box(runner.run_chunk(black_box(&mag), &f_ref, 0).unwrap()))
+    });
     group.finish();
 }
 

@@ -2,13 +2,13 @@
 //! ellipsoid fit, scaled to the reference magnitude: the baseline users know
 //! from MATLAB `magcal` and Magneto.
 //!
-//! The quadric `a x^2 + b y^2 + c z^2 + 2f yz + 2g xz + 2h xy + 2p x + 2q y
-//! + 2r z + d = 0` is fitted under the constraint `4J - I^2 = 1` (k = 4),
-//! which guarantees an ellipsoid whose short axis is at least half its long
-//! one. The generalised eigenproblem `M v = lambda C v` is solved in the
-//! symmetric form `L^-1 C L^-T u = (1/lambda) u` (with `M = L L^T`), whose one
-//! positive eigenvalue gives the ellipsoid (Sylvester's law of inertia).
-//! The data are centred and scaled first, so the fit is the same in gauss or nT.
+//! The quadric `a x^2 + b y^2 + c z^2 + 2f yz + 2g xz + 2h xy + 2p x + 2q y +
+//! 2r z + d = 0` is fitted under the constraint `4J - I^2 = 1` (k = 4), which
+//! guarantees an ellipsoid whose short axis is at least half its long one.
+//! The generalised eigenproblem `M v = lambda C v` is solved in the symmetric
+//! form `L^-1 C L^-T u = (1/lambda) u` (with `M = L L^T`), whose one positive
+//! eigenvalue gives the ellipsoid (Sylvester's law of inertia). The data are
+//! centred and scaled first, so the fit is the same in gauss or nT.
 //!
 //! `W` is the symmetric square root of the ellipsoid matrix, so the fit
 //! cannot rotate the data; a magnitude-only fit can never see a rotation.
@@ -37,7 +37,9 @@ pub struct Ellipsoid {
 impl Ellipsoid {
     /// Geometric mean of the semi-axes, data unit: `det(A)^(-1/6)`.
     pub fn mean_radius(&self) -> f64 {
-        crate::model::to_matrix(&self.shape).determinant().powf(-1.0 / 6.0)
+        crate::model::to_matrix(&self.shape)
+            .determinant()
+            .powf(-1.0 / 6.0)
     }
 
     /// The calibration mapping this ellipsoid onto the sphere of radius
@@ -47,7 +49,10 @@ impl Ellipsoid {
         let root = eig.eigenvectors
             * Matrix3::from_diagonal(&eig.eigenvalues.map(f64::sqrt))
             * eig.eigenvectors.transpose();
-        Calibration { bias: self.center, soft_iron: from_matrix(&(root * radius)) }
+        Calibration {
+            bias: self.center,
+            soft_iron: from_matrix(&(root * radius)),
+        }
     }
 }
 
@@ -58,16 +63,34 @@ impl Ellipsoid {
 /// all three axes, or use a method that uses the field vector.
 pub fn fit_quadric(mag: &[[f64; 3]]) -> Result<Ellipsoid, CalibError> {
     if mag.len() < MIN_SAMPLES {
-        return Err(CalibError::TooFewSamples { what: "samples for an ellipsoid fit", needed: MIN_SAMPLES, got: mag.len() });
+        return Err(CalibError::TooFewSamples {
+            what: "samples for an ellipsoid fit",
+            needed: MIN_SAMPLES,
+            got: mag.len(),
+        });
     }
     if let Some(index) = mag.iter().position(|m| !m.iter().all(|v| v.is_finite())) {
-        return Err(CalibError::NotFinite { what: "magnetometer", index });
+        return Err(CalibError::NotFinite {
+            what: "magnetometer",
+            index,
+        });
     }
-    let fail = |why: &str| CalibError::FitFailed { method: METHOD, why: why.to_owned() };
+    let fail = |why: &str| CalibError::FitFailed {
+        method: METHOD,
+        why: why.to_owned(),
+    };
     let n = mag.len() as f64;
-    let mu = mag.iter().fold(Vector3::zeros(), |s, m| s + Vector3::from(*m)) / n;
-    let sigma = (mag.iter().map(|m| (Vector3::from(*m) - mu).norm_squared()).sum::<f64>() / n).sqrt();
-    if !(sigma > 0.0) {
+    let mu = mag
+        .iter()
+        .fold(Vector3::zeros(), |s, m| s + Vector3::from(*m))
+        / n;
+    let sigma = (mag
+        .iter()
+        .map(|m| (Vector3::from(*m) - mu).norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    if sigma.is_nan() || sigma <= 0.0 {
         return Err(fail("all samples are the same point"));
     }
 
@@ -75,21 +98,37 @@ pub fn fit_quadric(mag: &[[f64; 3]]) -> Result<Ellipsoid, CalibError> {
     for m in mag {
         let u = (Vector3::from(*m) - mu) / sigma;
         let (x, y, z) = (u[0], u[1], u[2]);
-        let d = SVector::<f64, 10>::from([x * x, y * y, z * z, 2.0 * y * z, 2.0 * x * z, 2.0 * x * y, 2.0 * x, 2.0 * y, 2.0 * z, 1.0]);
+        let d = SVector::<f64, 10>::from([
+            x * x,
+            y * y,
+            z * z,
+            2.0 * y * z,
+            2.0 * x * z,
+            2.0 * x * y,
+            2.0 * x,
+            2.0 * y,
+            2.0 * z,
+            1.0,
+        ]);
         s.ger(1.0, &d, &d, 1.0);
     }
     let s11 = s.fixed_view::<6, 6>(0, 0).into_owned();
     let s12 = s.fixed_view::<6, 4>(0, 6).into_owned();
     let s22 = s.fixed_view::<4, 4>(6, 6).into_owned();
-    let s22_inv = s22.try_inverse().ok_or_else(|| fail("the samples lie on a plane or a line"))?;
+    let s22_inv = s22
+        .try_inverse()
+        .ok_or_else(|| fail("the samples lie on a plane or a line"))?;
     let m = s11 - s12 * s22_inv * s12.transpose();
     // Noise-free data make M singular (the true quadric has zero residual); a
     // ridge of 1e-12 of its trace keeps the Cholesky factor and moves nothing.
     let ridge = RIDGE * m.trace();
     let m = (m + m.transpose()) * 0.5 + SMatrix::<f64, 6, 6>::identity() * ridge;
-    let chol = Cholesky::new(m).ok_or_else(|| fail("the samples do not span an ellipsoid (cover more orientations)"))?;
+    let chol = Cholesky::new(m)
+        .ok_or_else(|| fail("the samples do not span an ellipsoid (cover more orientations)"))?;
     let l = chol.l();
-    let l_inv = l.try_inverse().ok_or_else(|| fail("singular scatter matrix"))?;
+    let l_inv = l
+        .try_inverse()
+        .ok_or_else(|| fail("singular scatter matrix"))?;
 
     let mut c1 = SMatrix::<f64, 6, 6>::zeros();
     for i in 0..3 {
@@ -100,14 +139,24 @@ pub fn fit_quadric(mag: &[[f64; 3]]) -> Result<Ellipsoid, CalibError> {
     }
     let g = l_inv * c1 * l_inv.transpose();
     let eig = SymmetricEigen::new((g + g.transpose()) * 0.5);
-    let (k, mu_max) = eig.eigenvalues.iter().copied().enumerate().fold((0, f64::NEG_INFINITY), |a, (i, v)| if v > a.1 { (i, v) } else { a });
-    if !(mu_max > 0.0) {
+    let (k, mu_max) =
+        eig.eigenvalues
+            .iter()
+            .copied()
+            .enumerate()
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |a, (i, v)| if v > a.1 { (i, v) } else { a },
+            );
+    if mu_max.is_nan() || mu_max <= 0.0 {
         return Err(fail("no ellipsoid solution (no positive eigenvalue)"));
     }
     let v1 = l_inv.transpose() * eig.eigenvectors.column(k);
     let v2 = -(s22_inv * s12.transpose() * v1);
 
-    let a = Matrix3::new(v1[0], v1[5], v1[4], v1[5], v1[1], v1[3], v1[4], v1[3], v1[2]);
+    let a = Matrix3::new(
+        v1[0], v1[5], v1[4], v1[5], v1[1], v1[3], v1[4], v1[3], v1[2],
+    );
     let p = Vector3::new(v2[0], v2[1], v2[2]);
     let a_inv = a.try_inverse().ok_or_else(|| fail("degenerate quadric"))?;
     let cu = -(a_inv * p);
@@ -116,10 +165,15 @@ pub fn fit_quadric(mag: &[[f64; 3]]) -> Result<Ellipsoid, CalibError> {
     let shape = (shape + shape.transpose()) * 0.5;
     let eigs = SymmetricEigen::new(shape).eigenvalues;
     if !(kappa.is_finite() && eigs.iter().all(|&e| e > 0.0 && e.is_finite())) {
-        return Err(fail("the fitted quadric is not an ellipsoid (cover more orientations)"));
+        return Err(fail(
+            "the fitted quadric is not an ellipsoid (cover more orientations)",
+        ));
     }
     let center = mu + cu * sigma;
-    Ok(Ellipsoid { center: [center[0], center[1], center[2]], shape: from_matrix(&shape) })
+    Ok(Ellipsoid {
+        center: [center[0], center[1], center[2]],
+        shape: from_matrix(&shape),
+    })
 }
 
 /// `--method ellipsoid`: the Li & Griffiths fit, mapped onto the sphere of
@@ -143,12 +197,19 @@ pub fn fit_quadric(mag: &[[f64; 3]]) -> Result<Ellipsoid, CalibError> {
 /// ```
 pub fn calibrate(inputs: &Inputs<'_>) -> Result<Calibration, CalibError> {
     if inputs.f_ref.len() != inputs.mag.len() {
-        return Err(CalibError::LengthMismatch { what: "f_ref", expected: inputs.mag.len(), got: inputs.f_ref.len() });
+        return Err(CalibError::LengthMismatch {
+            what: "f_ref",
+            expected: inputs.mag.len(),
+            got: inputs.f_ref.len(),
+        });
     }
     let mut acc = 0.0;
     for (index, &f) in inputs.f_ref.iter().enumerate() {
         if !(f.is_finite() && f > 0.0) {
-            return Err(CalibError::NotFinite { what: "reference magnitude", index });
+            return Err(CalibError::NotFinite {
+                what: "reference magnitude",
+                index,
+            });
         }
         acc += f;
     }

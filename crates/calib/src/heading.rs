@@ -180,7 +180,10 @@ mod tests {
     #[test]
     fn cardinal_directions_level() {
         for (yaw, expect) in [(0.0, 0.0), (90.0, 90.0), (180.0, 180.0), (270.0, 270.0)] {
-            let att = Attitude { yaw_deg: yaw, ..Attitude::default() };
+            let att = Attitude {
+                yaw_deg: yaw,
+                ..Attitude::default()
+            };
             let m = att.ned_to_body([0.2, 0.0, 0.45]);
             let h = level_heading_deg(m).unwrap();
             assert!(wrap_180(h - expect).abs() < TOL_DEG, "yaw {yaw}: {h}");
@@ -189,7 +192,11 @@ mod tests {
 
     #[test]
     fn level_formula_is_wrong_when_tilted_and_compensation_fixes_it() {
-        let att = Attitude { roll_deg: 0.0, pitch_deg: 20.0, yaw_deg: 90.0 };
+        let att = Attitude {
+            roll_deg: 0.0,
+            pitch_deg: 20.0,
+            yaw_deg: 90.0,
+        };
         let m = att.ned_to_body(FIELD_NED);
         let tilted = tilt_compensated_heading_deg(m, att.specific_force_at_rest()).unwrap();
         assert!(wrap_180(tilted - magnetic_of(90.0)).abs() < TOL_DEG);

@@ -47,15 +47,16 @@ impl Calibration {
     /// ```
     pub fn from_forward(scale: [[f64; 3]; 3], bias: [f64; 3]) -> Option<Calibration> {
         let w = invert(&scale)?;
-        Some(Calibration {
-            bias,
-            soft_iron: w,
-        })
+        Some(Calibration { bias, soft_iron: w })
     }
 
     /// Applies the calibration to one raw sample.
     pub fn apply(&self, m: [f64; 3]) -> [f64; 3] {
-        let d = [m[0] - self.bias[0], m[1] - self.bias[1], m[2] - self.bias[2]];
+        let d = [
+            m[0] - self.bias[0],
+            m[1] - self.bias[1],
+            m[2] - self.bias[2],
+        ];
         mat_vec(&self.soft_iron, d)
     }
 
@@ -65,7 +66,11 @@ impl Calibration {
     pub fn simulate(&self, me: [f64; 3]) -> Option<[f64; 3]> {
         let s = self.forward_matrix()?;
         let v = mat_vec(&s, me);
-        Some([v[0] + self.bias[0], v[1] + self.bias[1], v[2] + self.bias[2]])
+        Some([
+            v[0] + self.bias[0],
+            v[1] + self.bias[1],
+            v[2] + self.bias[2],
+        ])
     }
 
     /// `S = W^-1` (row-major), the paper's "scale factor" matrix. `None` when
@@ -103,7 +108,10 @@ impl Calibration {
 
     /// True when every number of the calibration is finite.
     pub fn is_finite(&self) -> bool {
-        self.bias.iter().chain(self.soft_iron.iter().flatten()).all(|v| v.is_finite())
+        self.bias
+            .iter()
+            .chain(self.soft_iron.iter().flatten())
+            .all(|v| v.is_finite())
     }
 }
 

@@ -76,10 +76,17 @@ impl PerSampleOptions {
     fn bounds(&self) -> Result<Bounds<6>, CalibError> {
         let h = self.bias_half_width;
         if !(h.is_finite() && h > 0.0) {
-            return Err(CalibError::BadOption { name: "bias-half-width", value: h, why: "must be a positive number in the data's unit" });
+            return Err(CalibError::BadOption {
+                name: "bias-half-width",
+                value: h,
+                why: "must be a positive number in the data's unit",
+            });
         }
         let (lo, hi) = self.scale_range;
-        Ok(Bounds::new([-h, -h, -h, lo, lo, lo], [h, h, h, hi, hi, hi])?)
+        Ok(Bounds::new(
+            [-h, -h, -h, lo, lo, lo],
+            [h, h, h, hi, hi, hi],
+        )?)
     }
 }
 
@@ -155,7 +162,9 @@ impl Objective<6> for SampleObjective {
         let [bx, by, bz, sx, sy, sz] = batch.coords();
         let (bx, by, bz, sx, sy, sz) = (&bx[..n], &by[..n], &bz[..n], &sx[..n], &sy[..n], &sz[..n]);
         for i in 0..n {
-            out[i] = eq9(&self.m, self.f_ref, bx[i], by[i], bz[i], sx[i], sy[i], sz[i]);
+            out[i] = eq9(
+                &self.m, self.f_ref, bx[i], by[i], bz[i], sx[i], sy[i], sz[i],
+            );
         }
     }
 }
@@ -188,7 +197,11 @@ impl PerSampleRunner {
     /// Validates the options (box, PSO settings).
     pub fn new(options: PerSampleOptions) -> Result<PerSampleRunner, CalibError> {
         let template = Swarm::new(options.settings.clone(), options.bounds()?, options.seed)?;
-        Ok(PerSampleRunner { options, template, carried: None })
+        Ok(PerSampleRunner {
+            options,
+            template,
+            carried: None,
+        })
     }
 
     /// The options in use.
@@ -207,13 +220,23 @@ impl PerSampleRunner {
     /// assert!(fits[0].fitness < 1e-3);
     /// # Ok::<(), calib::CalibError>(())
     /// ```
-    pub fn run_chunk(&mut self, mag: &[[f64; 3]], f_ref: &[f64], first_index: usize) -> Result<Vec<PerSampleFit>, CalibError> {
+    pub fn run_chunk(
+        &mut self,
+        mag: &[[f64; 3]],
+        f_ref: &[f64],
+        first_index: usize,
+    ) -> Result<Vec<PerSampleFit>, CalibError> {
         check(mag, f_ref, first_index)?;
         let seed = self.options.seed;
         let fit = |swarm: &mut Swarm<6>, m: &[f64; 3], f: f64| {
             let out = swarm.minimize(&SampleObjective { m: *m, f_ref: f });
             let p = out.best_position;
-            PerSampleFit { bias: [p[0], p[1], p[2]], scale: [p[3], p[4], p[5]], fitness: out.best_fitness, iterations: out.iterations }
+            PerSampleFit {
+                bias: [p[0], p[1], p[2]],
+                scale: [p[3], p[4], p[5]],
+                fitness: out.best_fitness,
+                iterations: out.iterations,
+            }
         };
         let fits = match self.options.init {
             Init::Reinitialize if self.options.parallel => mag
@@ -246,7 +269,10 @@ impl PerSampleRunner {
                     s.reinitialize(sample_seed(seed, first_index as u64));
                     s
                 });
-                mag.iter().zip(f_ref).map(|(m, &f)| fit(swarm, m, f)).collect()
+                mag.iter()
+                    .zip(f_ref)
+                    .map(|(m, &f)| fit(swarm, m, f))
+                    .collect()
             }
         };
         Ok(fits)
@@ -255,9 +281,18 @@ impl PerSampleRunner {
 
 /// The whole log in chunks of [`CHUNK`], calling `progress(samples_done)`
 /// after each chunk (for a progress bar).
-pub fn run(mag: &[[f64; 3]], f_ref: &[f64], options: PerSampleOptions, mut progress: impl FnMut(usize)) -> Result<Vec<PerSampleFit>, CalibError> {
+pub fn run(
+    mag: &[[f64; 3]],
+    f_ref: &[f64],
+    options: PerSampleOptions,
+    mut progress: impl FnMut(usize),
+) -> Result<Vec<PerSampleFit>, CalibError> {
     if mag.len() != f_ref.len() {
-        return Err(CalibError::LengthMismatch { what: "f_ref", expected: mag.len(), got: f_ref.len() });
+        return Err(CalibError::LengthMismatch {
+            what: "f_ref",
+            expected: mag.len(),
+            got: f_ref.len(),
+        });
     }
     let mut runner = PerSampleRunner::new(options)?;
     let mut out = Vec::with_capacity(mag.len());
@@ -270,13 +305,23 @@ pub fn run(mag: &[[f64; 3]], f_ref: &[f64], options: PerSampleOptions, mut progr
 
 fn check(mag: &[[f64; 3]], f_ref: &[f64], first_index: usize) -> Result<(), CalibError> {
     if mag.len() != f_ref.len() {
-        return Err(CalibError::LengthMismatch { what: "f_ref", expected: mag.len(), got: f_ref.len() });
+        return Err(CalibError::LengthMismatch {
+            what: "f_ref",
+            expected: mag.len(),
+            got: f_ref.len(),
+        });
     }
     if let Some(k) = mag.iter().position(|m| !m.iter().all(|v| v.is_finite())) {
-        return Err(CalibError::NotFinite { what: "magnetometer", index: first_index + k });
+        return Err(CalibError::NotFinite {
+            what: "magnetometer",
+            index: first_index + k,
+        });
     }
     if let Some(k) = f_ref.iter().position(|f| !(f.is_finite() && *f > 0.0)) {
-        return Err(CalibError::NotFinite { what: "reference magnitude", index: first_index + k });
+        return Err(CalibError::NotFinite {
+            what: "reference magnitude",
+            index: first_index + k,
+        });
     }
     Ok(())
 }

@@ -146,7 +146,11 @@ impl QualityAccumulator {
 
     /// The figures; `calibration` is the single parameter set, if any.
     pub fn finish(&self, calibration: Option<&Calibration>) -> Quality {
-        let dip = self.dip.stats().map(|s| DipSpread { std_deg: s.std, mean_deg: s.mean, n: s.n });
+        let dip = self.dip.stats().map(|s| DipSpread {
+            std_deg: s.std,
+            mean_deg: s.mean,
+            n: s.n,
+        });
         let need = ((self.binned as f64 * MIN_BIN_SHARE).ceil() as u64).max(1);
         let visited = self.bins.iter().filter(|&&c| c >= need).count();
         Quality {
@@ -156,7 +160,11 @@ impl QualityAccumulator {
             dip,
             condition_number: calibration.map(Calibration::condition_number),
             bias_norm: calibration.map(Calibration::bias_norm),
-            coverage: Coverage { fraction: visited as f64 / COVERAGE_BINS as f64, bins_visited: visited, bins: COVERAGE_BINS },
+            coverage: Coverage {
+                fraction: visited as f64 / COVERAGE_BINS as f64,
+                bins_visited: visited,
+                bins: COVERAGE_BINS,
+            },
         }
     }
 }
@@ -198,8 +206,16 @@ pub fn circular_consistency(diff_deg: &[f64]) -> Option<HeadingConsistency> {
         return None;
     }
     let offset = s.atan2(c).to_degrees();
-    let ms = diff_deg.iter().map(|d| wrap_180(d - offset).powi(2)).sum::<f64>() / diff_deg.len() as f64;
-    Some(HeadingConsistency { rms_deg: ms.sqrt(), offset_deg: wrap_180(offset), n: diff_deg.len() })
+    let ms = diff_deg
+        .iter()
+        .map(|d| wrap_180(d - offset).powi(2))
+        .sum::<f64>()
+        / diff_deg.len() as f64;
+    Some(HeadingConsistency {
+        rms_deg: ms.sqrt(),
+        offset_deg: wrap_180(offset),
+        n: diff_deg.len(),
+    })
 }
 
 /// Index of the nearest of the 26 cube directions; `None` for a zero vector.
@@ -287,23 +303,35 @@ pub fn verdict(q: &Quality, t: &Thresholds) -> Verdict {
             t.max_rmse_fraction * 100.0,
             f
         )),
-        (Some(m), _) if m.skipped > 0 => reasons.push(format!("{} samples have a non-finite calibrated field", m.skipped)),
+        (Some(m), _) if m.skipped > 0 => reasons.push(format!(
+            "{} samples have a non-finite calibrated field",
+            m.skipped
+        )),
         (None, _) | (_, None) => reasons.push("no sample could be scored".to_owned()),
         _ => {}
     }
     if let Some(c) = q.condition_number {
-        if !(c <= t.max_condition_number) {
-            reasons.push(format!("cond(W) = {c:.2} is above {}: the fit stretches an axis", t.max_condition_number));
+        if c.is_nan() || c > t.max_condition_number {
+            reasons.push(format!(
+                "cond(W) = {c:.2} is above {}: the fit stretches an axis",
+                t.max_condition_number
+            ));
         }
     }
     if let Some(h) = q.heading {
         if h.rms_deg > t.max_heading_rms_deg {
-            reasons.push(format!("heading differs from gps course by {:.1} deg rms (limit {})", h.rms_deg, t.max_heading_rms_deg));
+            reasons.push(format!(
+                "heading differs from gps course by {:.1} deg rms (limit {})",
+                h.rms_deg, t.max_heading_rms_deg
+            ));
         }
     }
     if let Some(d) = q.dip {
         if d.std_deg > t.max_dip_std_deg {
-            reasons.push(format!("dip angle spread {:.1} deg is above {} deg", d.std_deg, t.max_dip_std_deg));
+            reasons.push(format!(
+                "dip angle spread {:.1} deg is above {} deg",
+                d.std_deg, t.max_dip_std_deg
+            ));
         }
     }
     if let Some(min) = t.min_coverage {
@@ -316,7 +344,10 @@ pub fn verdict(q: &Quality, t: &Thresholds) -> Verdict {
             ));
         }
     }
-    Verdict { pass: reasons.is_empty(), reasons }
+    Verdict {
+        pass: reasons.is_empty(),
+        reasons,
+    }
 }
 
 #[cfg(test)]
@@ -348,10 +379,25 @@ mod tests {
         let mut level = QualityAccumulator::default();
         let mut tumble = QualityAccumulator::default();
         for k in 0..3600 {
-            let a = Attitude { yaw_deg: k as f64 * 0.1, ..Attitude::default() };
-            level.push(&QualitySample { m_cal: a.ned_to_body(field), f_ref: 0.5418, ..Default::default() });
-            let b = Attitude { yaw_deg: k as f64 * 0.1, pitch_deg: (k as f64 * 0.37) % 180.0 - 90.0, roll_deg: k as f64 * 1.3 };
-            tumble.push(&QualitySample { m_cal: b.ned_to_body(field), f_ref: 0.5418, ..Default::default() });
+            let a = Attitude {
+                yaw_deg: k as f64 * 0.1,
+                ..Attitude::default()
+            };
+            level.push(&QualitySample {
+                m_cal: a.ned_to_body(field),
+                f_ref: 0.5418,
+                ..Default::default()
+            });
+            let b = Attitude {
+                yaw_deg: k as f64 * 0.1,
+                pitch_deg: (k as f64 * 0.37) % 180.0 - 90.0,
+                roll_deg: k as f64 * 1.3,
+            };
+            tumble.push(&QualitySample {
+                m_cal: b.ned_to_body(field),
+                f_ref: 0.5418,
+                ..Default::default()
+            });
         }
         let (l, t) = (level.finish(None).coverage, tumble.finish(None).coverage);
         assert!(l.fraction < 0.3, "{l:?}");
@@ -362,10 +408,17 @@ mod tests {
     fn dip_of_a_tilted_sensor_is_the_inclination() {
         let field: [f64; 3] = [0.1755, -0.0436, 0.5110];
         let incl = field[2].atan2(field[0].hypot(field[1])).to_degrees();
-        let a = Attitude { roll_deg: 12.0, pitch_deg: -7.0, yaw_deg: 123.0 };
+        let a = Attitude {
+            roll_deg: 12.0,
+            pitch_deg: -7.0,
+            yaw_deg: 123.0,
+        };
         let dip = measured_dip_deg(a.ned_to_body(field), a.specific_force_at_rest()).unwrap();
         assert!((dip - incl).abs() < TOL);
-        assert!(measured_dip_deg(field, [0.0, 0.0, -12.0]).is_none(), "not quasi-static");
+        assert!(
+            measured_dip_deg(field, [0.0, 0.0, -12.0]).is_none(),
+            "not quasi-static"
+        );
     }
 
     #[test]
@@ -373,29 +426,68 @@ mod tests {
         let mut acc = QualityAccumulator::default();
         for (k, d) in [-2.0, 2.0, -2.0, 2.0].iter().enumerate() {
             let course = 90.0 * k as f64;
-            acc.push(&QualitySample { heading_deg: Some(course + 10.0 + d), course_deg: Some(course), speed_mps: Some(12.0), ..Default::default() });
+            acc.push(&QualitySample {
+                heading_deg: Some(course + 10.0 + d),
+                course_deg: Some(course),
+                speed_mps: Some(12.0),
+                ..Default::default()
+            });
         }
-        acc.push(&QualitySample { heading_deg: Some(0.0), course_deg: Some(180.0), speed_mps: Some(1.0), ..Default::default() });
+        acc.push(&QualitySample {
+            heading_deg: Some(0.0),
+            course_deg: Some(180.0),
+            speed_mps: Some(1.0),
+            ..Default::default()
+        });
         let h = acc.finish(None).heading.unwrap();
         assert_eq!(h.n, 4);
-        assert!((h.offset_deg - 10.0).abs() < TOL && (h.rms_deg - 2.0).abs() < 1e-6, "{h:?}");
+        assert!(
+            (h.offset_deg - 10.0).abs() < TOL && (h.rms_deg - 2.0).abs() < 1e-6,
+            "{h:?}"
+        );
     }
 
     #[test]
     fn verdict_names_each_broken_threshold() {
         let q = Quality {
-            magnitude: Some(ErrorStats { rmse: 0.05, std: 0.05, mean: 0.0, n: 10, skipped: 0 }),
+            magnitude: Some(ErrorStats {
+                rmse: 0.05,
+                std: 0.05,
+                mean: 0.0,
+                n: 10,
+                skipped: 0,
+            }),
             mean_f_ref: Some(0.5),
-            heading: Some(HeadingConsistency { rms_deg: 30.0, offset_deg: 0.0, n: 10 }),
-            dip: Some(DipSpread { std_deg: 0.5, mean_deg: 0.0, n: 10 }),
+            heading: Some(HeadingConsistency {
+                rms_deg: 30.0,
+                offset_deg: 0.0,
+                n: 10,
+            }),
+            dip: Some(DipSpread {
+                std_deg: 0.5,
+                mean_deg: 0.0,
+                n: 10,
+            }),
             condition_number: Some(10.0),
             bias_norm: Some(0.1),
-            coverage: Coverage { fraction: 1.0, bins_visited: 26, bins: 26 },
+            coverage: Coverage {
+                fraction: 1.0,
+                bins_visited: 26,
+                bins: 26,
+            },
         };
         let v = verdict(&q, &Thresholds::default());
         assert!(!v.pass);
         assert_eq!(v.reasons.len(), 3, "{:?}", v.reasons);
-        let ok = Quality { magnitude: Some(ErrorStats { rmse: 0.001, ..q.magnitude.unwrap() }), heading: None, condition_number: Some(1.1), ..q };
+        let ok = Quality {
+            magnitude: Some(ErrorStats {
+                rmse: 0.001,
+                ..q.magnitude.unwrap()
+            }),
+            heading: None,
+            condition_number: Some(1.1),
+            ..q
+        };
         assert!(verdict(&ok, &Thresholds::default()).pass);
     }
 }

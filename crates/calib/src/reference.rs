@@ -77,7 +77,10 @@ impl ReferenceTrack {
         let mut points = Vec::with_capacity(fixes.len());
         for (index, fix) in fixes.iter().enumerate() {
             if !(fix.t_s.is_finite() && fix.unix_s.is_finite()) {
-                return Err(CalibError::NotFinite { what: "gps fix time", index });
+                return Err(CalibError::NotFinite {
+                    what: "gps fix time",
+                    index,
+                });
             }
             let field = model.field(&fix.position, DecimalYear::from_unix_seconds(fix.unix_s)?)?;
             points.push((fix.t_s, ReferencePoint::from_field(&field)));
@@ -93,8 +96,16 @@ impl ReferenceTrack {
         (t1_s, unix1_s): (f64, f64),
     ) -> Result<ReferenceTrack, CalibError> {
         let fixes = [
-            FixTime { t_s: t0_s, unix_s: unix0_s, position },
-            FixTime { t_s: t1_s, unix_s: unix1_s, position },
+            FixTime {
+                t_s: t0_s,
+                unix_s: unix0_s,
+                position,
+            },
+            FixTime {
+                t_s: t1_s,
+                unix_s: unix1_s,
+                position,
+            },
         ];
         ReferenceTrack::from_fixes(model, &fixes)
     }
@@ -102,7 +113,11 @@ impl ReferenceTrack {
     /// From field values already known at times `t_s` (any source).
     pub fn from_points(points: &[(f64, ReferencePoint)]) -> Result<ReferenceTrack, CalibError> {
         if points.is_empty() {
-            return Err(CalibError::TooFewSamples { what: "gps fixes for the reference field", needed: 1, got: 0 });
+            return Err(CalibError::TooFewSamples {
+                what: "gps fixes for the reference field",
+                needed: 1,
+                got: 0,
+            });
         }
         let mut track = ReferenceTrack {
             t_s: Vec::with_capacity(points.len()),
@@ -111,14 +126,24 @@ impl ReferenceTrack {
         };
         for (index, (t, p)) in points.iter().enumerate() {
             if !t.is_finite() {
-                return Err(CalibError::NotFinite { what: "gps fix time", index });
+                return Err(CalibError::NotFinite {
+                    what: "gps fix time",
+                    index,
+                });
             }
             if !(p.f_nt.is_finite() && p.ned_nt.iter().all(|v| v.is_finite())) {
-                return Err(CalibError::NotFinite { what: "reference field", index });
+                return Err(CalibError::NotFinite {
+                    what: "reference field",
+                    index,
+                });
             }
             match track.t_s.last() {
                 Some(&last) if *t < last => {
-                    return Err(CalibError::TimeNotIncreasing { what: "gps fixes", index, t_s: *t });
+                    return Err(CalibError::TimeNotIncreasing {
+                        what: "gps fixes",
+                        index,
+                        t_s: *t,
+                    });
                 }
                 Some(&last) if *t == last => continue,
                 _ => {}
@@ -226,7 +251,12 @@ mod tests {
 
     fn point(x: f64, y: f64, z: f64) -> ReferencePoint {
         let f = (x * x + y * y + z * z).sqrt();
-        ReferencePoint { ned_nt: [x, y, z], f_nt: f, d_deg: 0.0, i_deg: 0.0 }
+        ReferencePoint {
+            ned_nt: [x, y, z],
+            f_nt: f,
+            d_deg: 0.0,
+            i_deg: 0.0,
+        }
     }
 
     fn track() -> ReferenceTrack {
@@ -264,13 +294,19 @@ mod tests {
 
     #[test]
     fn rejects_bad_fixes() {
-        assert!(matches!(ReferenceTrack::from_points(&[]), Err(CalibError::TooFewSamples { .. })));
+        assert!(matches!(
+            ReferenceTrack::from_points(&[]),
+            Err(CalibError::TooFewSamples { .. })
+        ));
         let back = [(1.0, point(1.0, 0.0, 0.0)), (0.5, point(1.0, 0.0, 0.0))];
         assert!(matches!(
             ReferenceTrack::from_points(&back),
             Err(CalibError::TimeNotIncreasing { index: 1, .. })
         ));
         let nan = [(0.0, point(f64::NAN, 0.0, 0.0))];
-        assert!(matches!(ReferenceTrack::from_points(&nan), Err(CalibError::NotFinite { .. })));
+        assert!(matches!(
+            ReferenceTrack::from_points(&nan),
+            Err(CalibError::NotFinite { .. })
+        ));
     }
 }

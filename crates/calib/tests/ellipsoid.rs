@@ -26,7 +26,15 @@ fn sphere(n: usize) -> Vec<[f64; 3]> {
 }
 
 fn inputs<'a>(mag: &'a [[f64; 3]], f_ref: &'a [f64], t_s: &'a [f64]) -> Inputs<'a> {
-    Inputs { mag, f_ref, field_ned: None, accel: None, course_deg: None, speed_mps: None, t_s }
+    Inputs {
+        mag,
+        f_ref,
+        field_ned: None,
+        accel: None,
+        course_deg: None,
+        speed_mps: None,
+        t_s,
+    }
 }
 
 fn fit_and_compare(truth: &Calibration, noise: f64, tol_w: f64, tol_b: f64) {
@@ -45,10 +53,20 @@ fn fit_and_compare(truth: &Calibration, noise: f64, tol_w: f64, tol_b: f64) {
     let t_s: Vec<f64> = (0..mag.len()).map(|i| i as f64 * 0.02).collect();
     let got = ellipsoid::calibrate(&inputs(&mag, &f_ref, &t_s)).unwrap();
     for r in 0..3 {
-        assert!((got.bias[r] - truth.bias[r]).abs() < tol_b, "bias {:?} vs {:?}", got.bias, truth.bias);
+        assert!(
+            (got.bias[r] - truth.bias[r]).abs() < tol_b,
+            "bias {:?} vs {:?}",
+            got.bias,
+            truth.bias
+        );
         for c in 0..3 {
             let d = (got.soft_iron[r][c] - truth.soft_iron[r][c]).abs();
-            assert!(d < tol_w, "W[{r}][{c}]: {:?} vs {:?}", got.soft_iron, truth.soft_iron);
+            assert!(
+                d < tol_w,
+                "W[{r}][{c}]: {:?} vs {:?}",
+                got.soft_iron,
+                truth.soft_iron
+            );
         }
     }
 }
@@ -56,7 +74,11 @@ fn fit_and_compare(truth: &Calibration, noise: f64, tol_w: f64, tol_b: f64) {
 fn symmetric(d: [f64; 3], off: [f64; 3], bias: [f64; 3]) -> Calibration {
     Calibration {
         bias,
-        soft_iron: [[d[0], off[0], off[1]], [off[0], d[1], off[2]], [off[1], off[2], d[2]]],
+        soft_iron: [
+            [d[0], off[0], off[1]],
+            [off[0], d[1], off[2]],
+            [off[1], off[2], d[2]],
+        ],
     }
 }
 
@@ -70,7 +92,10 @@ fn recovers_symmetric_soft_iron_and_bias_with_noise() {
 fn same_fit_in_nanotesla() {
     // Scaling the data must not change the answer (the fit normalises).
     let truth = symmetric([1.1, 0.9, 1.05], [0.04, -0.03, 0.06], [0.12, -0.2, 0.05]);
-    let mag: Vec<[f64; 3]> = sphere(500).into_iter().map(|me| truth.simulate(me).unwrap().map(|v| v * 1e5)).collect();
+    let mag: Vec<[f64; 3]> = sphere(500)
+        .into_iter()
+        .map(|me| truth.simulate(me).unwrap().map(|v| v * 1e5))
+        .collect();
     let e = fit_quadric(&mag).unwrap();
     for j in 0..3 {
         assert!((e.center[j] / 1e5 - truth.bias[j]).abs() < EXACT_TOL);
@@ -78,7 +103,8 @@ fn same_fit_in_nanotesla() {
     let r = SphereReference::fit(&mag).unwrap().radius;
     // Volume-preserving radius: F / det(W)^(1/3).
     let w = truth.soft_iron;
-    let det = w[0][0] * (w[1][1] * w[2][2] - w[1][2] * w[2][1]) - w[0][1] * (w[1][0] * w[2][2] - w[1][2] * w[2][0])
+    let det = w[0][0] * (w[1][1] * w[2][2] - w[1][2] * w[2][1])
+        - w[0][1] * (w[1][0] * w[2][2] - w[1][2] * w[2][0])
         + w[0][2] * (w[1][0] * w[2][1] - w[1][1] * w[2][0]);
     assert!((r / 1e5 - F_G / det.cbrt()).abs() < EXACT_TOL, "{r}");
 }
@@ -86,14 +112,19 @@ fn same_fit_in_nanotesla() {
 #[test]
 fn level_turning_only_is_a_clear_failure() {
     // A flat circle: the quadric is undetermined.
-    let mag: Vec<[f64; 3]> = (0..360).map(|d| {
-        let (s, c) = (d as f64).to_radians().sin_cos();
-        [0.2 * c + 0.1, 0.2 * s, 0.5]
-    }).collect();
+    let mag: Vec<[f64; 3]> = (0..360)
+        .map(|d| {
+            let (s, c) = (d as f64).to_radians().sin_cos();
+            [0.2 * c + 0.1, 0.2 * s, 0.5]
+        })
+        .collect();
     let err = fit_quadric(&mag).unwrap_err();
     eprintln!("{err}");
     assert!(matches!(err, CalibError::FitFailed { .. }), "{err}");
-    assert!(matches!(fit_quadric(&mag[..5]), Err(CalibError::TooFewSamples { .. })));
+    assert!(matches!(
+        fit_quadric(&mag[..5]),
+        Err(CalibError::TooFewSamples { .. })
+    ));
 }
 
 proptest! {

@@ -40,50 +40,92 @@ impl Rng {
 /// A level car at 50 Hz turning a full circle every 16 s, with hard and soft
 /// iron, noise, and two sections with an extra additive field.
 fn level_turning_distorted_log() -> Log {
-    let truth = Calibration::from_forward([[1.05, 0.0, 0.0], [0.0, 0.93, 0.0], [0.0, 0.0, 1.08]], [0.08, -0.05, 0.12]).unwrap();
+    let truth = Calibration::from_forward(
+        [[1.05, 0.0, 0.0], [0.0, 0.93, 0.0], [0.0, 0.0, 1.08]],
+        [0.08, -0.05, 0.12],
+    )
+    .unwrap();
     let f = FIELD_NED_G.iter().map(|v| v * v).sum::<f64>().sqrt();
     let declination = FIELD_NED_G[1].atan2(FIELD_NED_G[0]).to_degrees();
     let mut rng = Rng(2015);
-    let mut log = Log { mag: vec![], f_ref: vec![], section: vec![], true_magnetic_heading_deg: vec![] };
+    let mut log = Log {
+        mag: vec![],
+        f_ref: vec![],
+        section: vec![],
+        true_magnetic_heading_deg: vec![],
+    };
     for i in 0..SAMPLES {
         let t = i as f64 / 50.0;
         let yaw = (22.5 * t) % 360.0;
-        let me = Attitude { roll_deg: 0.0, pitch_deg: 0.0, yaw_deg: yaw }.ned_to_body(FIELD_NED_G);
+        let me = Attitude {
+            roll_deg: 0.0,
+            pitch_deg: 0.0,
+            yaw_deg: yaw,
+        }
+        .ned_to_body(FIELD_NED_G);
         let (label, extra) = match i {
             500..=799 => (1, [0.10, 0.05, -0.08]),
             1300..=1599 => (2, [-0.15, 0.10, 0.05]),
             _ => (0, [0.0; 3]),
         };
         let m = truth.simulate(me).unwrap();
-        log.mag.push(std::array::from_fn(|j| m[j] + extra[j] + NOISE_G * rng.normal()));
+        log.mag.push(std::array::from_fn(|j| {
+            m[j] + extra[j] + NOISE_G * rng.normal()
+        }));
         log.f_ref.push(f);
         log.section.push(label);
-        log.true_magnetic_heading_deg.push(calib::heading::wrap_360(yaw - declination));
+        log.true_magnetic_heading_deg
+            .push(calib::heading::wrap_360(yaw - declination));
     }
     log
 }
 
 fn run(log: &Log, settings: Settings) -> Vec<PerSampleFit> {
-    let opts = PerSampleOptions { seed: 7, ..PerSampleOptions::paper(1.0, settings) };
+    let opts = PerSampleOptions {
+        seed: 7,
+        ..PerSampleOptions::paper(1.0, settings)
+    };
     per_sample::run(&log.mag, &log.f_ref, opts, |_| {}).unwrap()
 }
 
 fn errors(log: &Log, fits: &[PerSampleFit]) -> Vec<f64> {
-    fits.iter().zip(&log.mag).zip(&log.f_ref).map(|((p, m), f)| signed_error(p.apply(*m), *f)).collect()
+    fits.iter()
+        .zip(&log.mag)
+        .zip(&log.f_ref)
+        .map(|((p, m), f)| signed_error(p.apply(*m), *f))
+        .collect()
 }
 
 #[test]
 fn improved_pso_is_at_least_ten_times_better_overall_and_per_section() {
     let log = level_turning_distorted_log();
-    let (std_all, std_sec) = stats_by_section(&errors(&log, &run(&log, Settings::paper_standard())), &log.section);
-    let (imp_all, imp_sec) = stats_by_section(&errors(&log, &run(&log, Settings::paper_improved())), &log.section);
+    let (std_all, std_sec) = stats_by_section(
+        &errors(&log, &run(&log, Settings::paper_standard())),
+        &log.section,
+    );
+    let (imp_all, imp_sec) = stats_by_section(
+        &errors(&log, &run(&log, Settings::paper_improved())),
+        &log.section,
+    );
     let (std_all, imp_all) = (std_all.unwrap(), imp_all.unwrap());
-    eprintln!("rmse standard {:.3e} improved {:.3e}", std_all.rmse, imp_all.rmse);
-    assert!(std_all.rmse > MIN_IMPROVEMENT * imp_all.rmse, "overall: {std_all:?} vs {imp_all:?}");
+    eprintln!(
+        "rmse standard {:.3e} improved {:.3e}",
+        std_all.rmse, imp_all.rmse
+    );
+    assert!(
+        std_all.rmse > MIN_IMPROVEMENT * imp_all.rmse,
+        "overall: {std_all:?} vs {imp_all:?}"
+    );
     for label in [1, 2] {
         let (s, i) = (std_sec[&label], imp_sec[&label]);
-        eprintln!("section {label}: standard {:.3e} improved {:.3e}", s.rmse, i.rmse);
-        assert!(s.rmse > MIN_IMPROVEMENT * i.rmse, "section {label}: {s:?} vs {i:?}");
+        eprintln!(
+            "section {label}: standard {:.3e} improved {:.3e}",
+            s.rmse, i.rmse
+        );
+        assert!(
+            s.rmse > MIN_IMPROVEMENT * i.rmse,
+            "section {label}: {s:?} vs {i:?}"
+        );
     }
 }
 
@@ -98,11 +140,19 @@ fn per_sample_heading_is_no_better_than_random() {
             .iter()
             .zip(&log.mag)
             .zip(&log.true_magnetic_heading_deg)
-            .filter_map(|((p, m), truth)| Some(wrap_180(level_heading_deg(p.apply(*m))? - truth).powi(2)))
+            .filter_map(|((p, m), truth)| {
+                Some(wrap_180(level_heading_deg(p.apply(*m))? - truth).powi(2))
+            })
             .collect();
         let rms = (sq.iter().sum::<f64>() / sq.len() as f64).sqrt();
-        eprintln!("per-sample heading rms {rms:.1} deg over {} samples", sq.len());
-        assert!(rms > MIN_PER_SAMPLE_HEADING_RMS_DEG, "heading rms {rms} deg");
+        eprintln!(
+            "per-sample heading rms {rms:.1} deg over {} samples",
+            sq.len()
+        );
+        assert!(
+            rms > MIN_PER_SAMPLE_HEADING_RMS_DEG,
+            "heading rms {rms} deg"
+        );
     }
 }
 
@@ -110,9 +160,15 @@ fn per_sample_heading_is_no_better_than_random() {
 fn same_seed_same_result_for_any_thread_count_and_chunking() {
     let log = level_turning_distorted_log();
     let (mag, f_ref) = (&log.mag[..600], &log.f_ref[..600]);
-    let opts = PerSampleOptions { seed: 11, ..PerSampleOptions::paper(1.0, Settings::default()) };
+    let opts = PerSampleOptions {
+        seed: 11,
+        ..PerSampleOptions::paper(1.0, Settings::default())
+    };
     let in_pool = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| per_sample::run(mag, f_ref, opts.clone(), |_| {}).unwrap())
     };
     let one = in_pool(1);
@@ -120,7 +176,11 @@ fn same_seed_same_result_for_any_thread_count_and_chunking() {
     let default_pool = per_sample::run(mag, f_ref, opts.clone(), |_| {}).unwrap();
     assert_eq!(one, default_pool);
     // Sequential, in uneven chunks.
-    let mut runner = PerSampleRunner::new(PerSampleOptions { parallel: false, ..opts }).unwrap();
+    let mut runner = PerSampleRunner::new(PerSampleOptions {
+        parallel: false,
+        ..opts
+    })
+    .unwrap();
     let mut chunked = runner.run_chunk(&mag[..137], &f_ref[..137], 0).unwrap();
     chunked.extend(runner.run_chunk(&mag[137..], &f_ref[137..], 137).unwrap());
     assert_eq!(one, chunked);
@@ -129,7 +189,11 @@ fn same_seed_same_result_for_any_thread_count_and_chunking() {
 #[test]
 fn carry_over_is_deterministic_and_fits_the_magnitude() {
     let log = level_turning_distorted_log();
-    let opts = PerSampleOptions { init: Init::CarryOver, seed: 3, ..PerSampleOptions::paper(1.0, Settings::default()) };
+    let opts = PerSampleOptions {
+        init: Init::CarryOver,
+        seed: 3,
+        ..PerSampleOptions::paper(1.0, Settings::default())
+    };
     let (mag, f_ref) = (&log.mag[..400], &log.f_ref[..400]);
     let a = per_sample::run(mag, f_ref, opts.clone(), |_| {}).unwrap();
     let b = per_sample::run(mag, f_ref, opts, |_| {}).unwrap();
@@ -142,9 +206,18 @@ fn carry_over_is_deterministic_and_fits_the_magnitude() {
 fn bad_inputs_are_typed_errors() {
     let opts = PerSampleOptions::paper(1.0, Settings::default());
     let err = per_sample::run(&[[0.1, 0.2, f64::NAN]], &[0.5], opts.clone(), |_| {}).unwrap_err();
-    assert!(matches!(err, calib::CalibError::NotFinite { index: 0, .. }), "{err}");
+    assert!(
+        matches!(err, calib::CalibError::NotFinite { index: 0, .. }),
+        "{err}"
+    );
     let err = per_sample::run(&[[0.1, 0.2, 0.3]], &[], opts.clone(), |_| {}).unwrap_err();
-    assert!(matches!(err, calib::CalibError::LengthMismatch { .. }), "{err}");
-    let bad = PerSampleOptions { bias_half_width: -1.0, ..opts };
+    assert!(
+        matches!(err, calib::CalibError::LengthMismatch { .. }),
+        "{err}"
+    );
+    let bad = PerSampleOptions {
+        bias_half_width: -1.0,
+        ..opts
+    };
     assert!(PerSampleRunner::new(bad).is_err());
 }

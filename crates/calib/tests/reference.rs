@@ -12,7 +12,9 @@ const INTERP_TOL_NT: f64 = 1e-3;
 
 fn direct(model: &Model, lat: f64, lon: f64, unix_s: f64) -> geomag::MagneticField {
     let p = Geodetic::new(lat, lon, 0.05).unwrap();
-    model.field(&p, DecimalYear::from_unix_seconds(unix_s).unwrap()).unwrap()
+    model
+        .field(&p, DecimalYear::from_unix_seconds(unix_s).unwrap())
+        .unwrap()
 }
 
 #[test]
@@ -32,8 +34,15 @@ fn moving_fixes_interpolate_to_the_model_between_them() {
         let t = s as f64 / 50.0;
         let got = cursor.at(t);
         let want = direct(&model, 45.5, -73.60 + 3.2e-4 * t, T0_UNIX_S + t);
-        assert!((got.f_nt - want.f_nt).abs() < INTERP_TOL_NT, "t {t}: {} vs {}", got.f_nt, want.f_nt);
-        let dn = (0..3).map(|j| (got.ned_nt[j] - [want.x_nt, want.y_nt, want.z_nt][j]).abs()).fold(0.0, f64::max);
+        assert!(
+            (got.f_nt - want.f_nt).abs() < INTERP_TOL_NT,
+            "t {t}: {} vs {}",
+            got.f_nt,
+            want.f_nt
+        );
+        let dn = (0..3)
+            .map(|j| (got.ned_nt[j] - [want.x_nt, want.y_nt, want.z_nt][j]).abs())
+            .fold(0.0, f64::max);
         assert!(dn < INTERP_TOL_NT, "t {t}: ned off by {dn} nT");
         assert!((got.d_deg - want.d_deg).abs() < 1e-6 && (got.i_deg - want.i_deg).abs() < 1e-6);
     }
@@ -43,7 +52,13 @@ fn moving_fixes_interpolate_to_the_model_between_them() {
 fn fixed_location_uses_two_evaluations_and_matches_the_model() {
     let model = Model::igrf14();
     let here = Geodetic::new(45.5, -73.57, 0.05).unwrap();
-    let track = ReferenceTrack::fixed_location(&model, here, (0.0, T0_UNIX_S), (1200.0, T0_UNIX_S + 1200.0)).unwrap();
+    let track = ReferenceTrack::fixed_location(
+        &model,
+        here,
+        (0.0, T0_UNIX_S),
+        (1200.0, T0_UNIX_S + 1200.0),
+    )
+    .unwrap();
     assert_eq!(track.len(), 2);
     let want = direct(&model, 45.5, -73.57, T0_UNIX_S + 600.0);
     assert!((track.at(600.0).f_nt - want.f_nt).abs() < INTERP_TOL_NT);
@@ -53,9 +68,26 @@ fn fixed_location_uses_two_evaluations_and_matches_the_model() {
 fn date_outside_the_model_is_a_typed_error() {
     let here = Geodetic::new(45.5, -73.57, 0.05).unwrap();
     let year_1850 = -3_786_825_600.0;
-    let fixes = [FixTime { t_s: 0.0, unix_s: year_1850, position: here }];
+    let fixes = [FixTime {
+        t_s: 0.0,
+        unix_s: year_1850,
+        position: here,
+    }];
     let err = ReferenceTrack::from_fixes(&Model::igrf14(), &fixes).unwrap_err();
-    assert!(matches!(err, CalibError::Model(geomag::GeomagError::DateOutsideModel { .. })), "{err}");
-    let nan = [FixTime { t_s: f64::NAN, unix_s: T0_UNIX_S, position: here }];
-    assert!(matches!(ReferenceTrack::from_fixes(&Model::igrf14(), &nan), Err(CalibError::NotFinite { .. })));
+    assert!(
+        matches!(
+            err,
+            CalibError::Model(geomag::GeomagError::DateOutsideModel { .. })
+        ),
+        "{err}"
+    );
+    let nan = [FixTime {
+        t_s: f64::NAN,
+        unix_s: T0_UNIX_S,
+        position: here,
+    }];
+    assert!(matches!(
+        ReferenceTrack::from_fixes(&Model::igrf14(), &nan),
+        Err(CalibError::NotFinite { .. })
+    ));
 }
