@@ -68,7 +68,7 @@ pub fn run(args: &FieldArgs) -> anyhow::Result<u8> {
 }
 
 /// A built-in model by name, else a coefficient file.
-fn load_model(spec: &str) -> anyhow::Result<Model> {
+pub(crate) fn load_model(spec: &str) -> anyhow::Result<Model> {
     if let Some(m) = Model::builtin(spec) {
         return Ok(m);
     }
@@ -235,7 +235,7 @@ fn find_columns(file: &str, headers: &csv::StringRecord) -> anyhow::Result<Colum
     let (date, date_is_utc) = match (find("date_decimal_year"), find("time_utc")) {
         (Some(i), _) => (i, false),
         (None, Some(i)) => (i, true),
-        (None, None) => return Err(missing("date_decimal_year (or time_utc)")),
+        (None, None) => return Err(missing("date_decimal_year or time_utc")),
     };
     Ok(Columns {
         date,
@@ -358,10 +358,6 @@ fn stream(
     let cols = find_columns(file, &headers)?;
     let mut wtr = csv::WriterBuilder::new().from_writer(BufWriter::with_capacity(1 << 16, writer));
     let echoed = [cols.date, cols.lat, cols.lon, cols.height];
-    for &c in &echoed {
-        wtr.write_field(headers[c].trim())?;
-    }
-    wtr.write_record(OUTPUT_COLUMNS)?;
 
     let mut record = csv::StringRecord::new();
     let mut text = String::with_capacity(32);
@@ -382,6 +378,14 @@ fn stream(
                 e.message
             )
         })?;
+        if rows == 0 {
+            // The header goes out with the first good row, so bad input
+            // leaves no output that looks like a start.
+            for &c in &echoed {
+                wtr.write_field(headers[c].trim())?;
+            }
+            wtr.write_record(OUTPUT_COLUMNS)?;
+        }
         for &c in &echoed {
             wtr.write_field(record[c].trim())?;
         }
