@@ -4,6 +4,9 @@
 /// A polyline broken where the data has gaps.
 pub(crate) type Segments = Vec<Vec<(f64, f64)>>;
 
+/// One pixel column's first, lowest, highest and last point, with their order.
+type Bucket = Option<(usize, [(usize, (f64, f64)); 4])>;
+
 /// M4 decimation: per pixel column keep the first, lowest, highest and last
 /// point, in time order. The drawn line then covers exactly the pixels the
 /// full series would, with at most 4 points per column.
@@ -30,10 +33,10 @@ pub(crate) fn envelope(
     let mut out: Segments = Vec::new();
     let mut seg: Vec<(f64, f64)> = Vec::new();
     // Current column's bucket: column, first, min, max, last (with order index).
-    let mut bucket: Option<(usize, [(usize, (f64, f64)); 4])> = None;
+    let mut bucket: Bucket = None;
     let mut prev_y: Option<f64> = None;
 
-    fn flush(bucket: &mut Option<(usize, [(usize, (f64, f64)); 4])>, seg: &mut Vec<(f64, f64)>) {
+    fn flush(bucket: &mut Bucket, seg: &mut Vec<(f64, f64)>) {
         if let Some((_, mut pts)) = bucket.take() {
             pts.sort_by_key(|p| p.0);
             let mut last_idx = usize::MAX;
@@ -50,7 +53,7 @@ pub(crate) fn envelope(
         let finite = x.is_finite() && y.is_finite();
         if !finite || prev_y.is_some_and(|p| breaks(p, y)) {
             flush(&mut bucket, &mut seg);
-            if seg.len() > 0 {
+            if !seg.is_empty() {
                 out.push(std::mem::take(&mut seg));
             }
             prev_y = None;
@@ -113,8 +116,9 @@ pub(crate) fn grid(
             continue;
         }
         let k = index(y, y_range, ny) * nx + index(x, x_range, nx);
-        if best[k].map_or(true, |b| v > b.2) {
-            best[k] = Some((x, y, v));
+        match best[k] {
+            Some(b) if b.2 >= v => {}
+            _ => best[k] = Some((x, y, v)),
         }
     }
     let mut out: Vec<_> = best.into_iter().flatten().collect();

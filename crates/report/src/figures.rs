@@ -36,6 +36,8 @@ pub enum FigureContent {
 }
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+/// A per-sample value, by sample index.
+type ValueAt<'d> = Box<dyn Fn(usize) -> f64 + 'd>;
 type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A drawing failure, as text (plotters' error types are generic over the backend).
@@ -121,7 +123,7 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
             "The reference field the model predicts at each GPS fix: north, east and down components and the intensity F, in {unit}. \
              Over a short route it barely changes; over a long one it does, which is why a model and not a constant is used.")),
         "raw-field" => ("Raw field", format!(
-            "The magnetometer as recorded (sensor frame), components and magnitude |m|, with the reference F for comparison. \
+            "The magnetometer as recorded (sensor frame), components and magnitude |m| in {unit}, with the reference F for comparison. \
              Shaded bands are the labelled sections (e.g. distortion under power lines).")),
         "section-magnitude" => ("Magnitude around each section", if whole {
             "No section labels: the whole run. Raw |m|, reference F and calibrated |m_cal|; calibrated should lie on the reference.".to_string()
@@ -369,7 +371,7 @@ fn equal_aspect(
 struct Line<'d> {
     color: RGBColor,
     width: u32,
-    y: Box<dyn Fn(usize) -> f64 + 'd>,
+    y: ValueAt<'d>,
 }
 
 fn line<'d>(color: RGBColor, width: u32, y: impl Fn(usize) -> f64 + 'd) -> Line<'d> {
@@ -656,14 +658,13 @@ fn scatter_panel(
     for (pts, color) in layers {
         // Coarsen the cells until the layer has at most `max_dots` points: a
         // dense cloud then reads as a stipple and the file stays small.
+        // Coarsening runs on the points already kept, not on every sample.
+        let mut kept = grid(pts.iter().map(|p| (p.0, p.1, 0.0)), x, y, dims, 2);
         let mut cell = 2;
-        let kept = loop {
-            let kept = grid(pts.iter().map(|p| (p.0, p.1, 0.0)), x, y, dims, cell);
-            if kept.len() <= max_dots || cell >= 16 {
-                break kept;
-            }
+        while kept.len() > max_dots && cell < 16 {
             cell += 1;
-        };
+            kept = grid(kept.into_iter(), x, y, dims, cell);
+        }
         c.draw_series(
             kept.into_iter()
                 .map(|p| Circle::new((p.0, p.1), 2, color.mix(0.7).filled())),
@@ -819,7 +820,7 @@ fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
     if has_gps {
         keys.push(key("GPS course", ORANGE));
     }
-    let reference: Option<(&str, Box<dyn Fn(usize) -> f64 + '_>)> = if has_true {
+    let reference: Option<(&str, ValueAt)> = if has_true {
         Some(("true heading", Box::new(|i| run.true_heading_deg[i])))
     } else if has_gps {
         Some((
@@ -850,7 +851,7 @@ fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
                 Rectangle::new([(*s, 0.0), (*e, 360.0)], BAND.mix(0.55).filled())
             }))?;
             let columns = c.plotting_area().dim_in_pixel().0 as usize;
-            let mut series: Vec<(RGBColor, u32, Box<dyn Fn(usize) -> f64 + '_>)> = Vec::new();
+            let mut series: Vec<(RGBColor, u32, ValueAt)> = Vec::new();
             if has_gps {
                 series.push((
                     ORANGE,
