@@ -40,6 +40,39 @@ impl Rng {
 /// A level car at 50 Hz turning a full circle every 16 s, with hard and soft
 /// iron, noise, and two sections with an extra additive field.
 fn level_turning_distorted_log() -> Log {
+    synthetic_log(
+        |t| Attitude {
+            roll_deg: 0.0,
+            pitch_deg: 0.0,
+            yaw_deg: (22.5 * t) % 360.0,
+        },
+        true,
+    )
+}
+
+/// The paper's rotation test: a flat turn, then rotation about all axes.
+fn rotation_log() -> Log {
+    synthetic_log(
+        |t| {
+            if t < 10.0 {
+                Attitude {
+                    roll_deg: 0.0,
+                    pitch_deg: 0.0,
+                    yaw_deg: 36.0 * t,
+                }
+            } else {
+                Attitude {
+                    roll_deg: 47.0 * t,
+                    pitch_deg: 80.0 * (0.9 * t).sin(),
+                    yaw_deg: 29.0 * t,
+                }
+            }
+        },
+        false,
+    )
+}
+
+fn synthetic_log(attitude: impl Fn(f64) -> Attitude, distorted: bool) -> Log {
     let truth = Calibration::from_forward(
         [[1.05, 0.0, 0.0], [0.0, 0.93, 0.0], [0.0, 0.0, 1.08]],
         [0.08, -0.05, 0.12],
@@ -56,16 +89,11 @@ fn level_turning_distorted_log() -> Log {
     };
     for i in 0..SAMPLES {
         let t = i as f64 / 50.0;
-        let yaw = (22.5 * t) % 360.0;
-        let me = Attitude {
-            roll_deg: 0.0,
-            pitch_deg: 0.0,
-            yaw_deg: yaw,
-        }
-        .ned_to_body(FIELD_NED_G);
+        let att = attitude(t);
+        let me = att.ned_to_body(FIELD_NED_G);
         let (label, extra) = match i {
-            500..=799 => (1, [0.10, 0.05, -0.08]),
-            1300..=1599 => (2, [-0.15, 0.10, 0.05]),
+            500..=799 if distorted => (1, [0.10, 0.05, -0.08]),
+            1300..=1599 if distorted => (2, [-0.15, 0.10, 0.05]),
             _ => (0, [0.0; 3]),
         };
         let m = truth.simulate(me).unwrap();
@@ -75,7 +103,7 @@ fn level_turning_distorted_log() -> Log {
         log.f_ref.push(f);
         log.section.push(label);
         log.true_magnetic_heading_deg
-            .push(calib::heading::wrap_360(yaw - declination));
+            .push(calib::heading::wrap_360(att.yaw_deg - declination));
     }
     log
 }
@@ -127,6 +155,24 @@ fn improved_pso_is_at_least_ten_times_better_overall_and_per_section() {
             "section {label}: {s:?} vs {i:?}"
         );
     }
+}
+
+#[test]
+fn improved_pso_is_at_least_ten_times_better_on_the_rotation_test() {
+    let log = rotation_log();
+    let rmse = |settings| {
+        let e = errors(&log, &run(&log, settings));
+        stats_by_section(&e, &[]).0.unwrap().rmse
+    };
+    let (standard, improved) = (
+        rmse(Settings::paper_standard()),
+        rmse(Settings::paper_improved()),
+    );
+    eprintln!("rotation rmse standard {standard:.3e} improved {improved:.3e}");
+    assert!(
+        standard > MIN_IMPROVEMENT * improved,
+        "{standard} vs {improved}"
+    );
 }
 
 #[test]
