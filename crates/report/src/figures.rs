@@ -303,18 +303,16 @@ fn chart<'a, 'b>(
 }
 
 /// Tick labels with the decimals the tick step needs, the same for every
-/// tick, and no "-0". plotters puts at most `labels` ticks on steps of
-/// 1, 2 or 5 times a power of ten; the step is recomputed the same way.
+/// tick, and no "-0". The step is the one plotters itself picks for at most
+/// `labels` ticks over the range.
 fn tick_format((lo, hi): (f64, f64), labels: usize) -> impl Fn(&f64) -> String {
-    let span = (hi - lo).abs();
-    let decimals = if span > 0.0 && span.is_finite() {
-        let mut step = 10f64.powf((span / labels.max(2) as f64).log10().floor());
-        for m in [1.0, 2.0, 5.0, 10.0] {
-            if 1.0 + (span / (step * m)).floor() <= labels as f64 {
-                step *= m;
-                break;
-            }
-        }
+    use plotters::coord::ranged1d::Ranged;
+    let keys = RangedCoordf64::from(lo.min(hi)..lo.max(hi)).key_points(labels);
+    let step = keys
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let decimals = if step.is_finite() && step > 0.0 {
         (-step.log10() - 1e-9).ceil().max(0.0) as usize
     } else {
         3
