@@ -21,11 +21,33 @@
 //! - Same seed, same bytes: the generator is built in (xoshiro256**), all
 //!   transcendental functions come from `libm`, nothing is parallel.
 //!
-//! ```no_run
-//! let sim = sim::route(7)?;
+//! # The log (gauss, m/s^2, degrees; one row per 50 Hz sample)
+//! | column | meaning |
+//! |---|---|
+//! | `utc`, `t_s` | RFC 3339 time with milliseconds; seconds since the first row |
+//! | `mx, my, mz` | raw magnetometer (quantised, clipped) |
+//! | `lat_deg, lon_deg, height_m` | GPS fix (with its error) on fix rows only, empty between: route 5 Hz and none in the tunnel; rotation every row (the fixed place) |
+//! | `ax, ay, az` | accelerometer, specific force |
+//! | `speed_mps, course_deg` | on fix rows; course empty below 1 m/s |
+//! | `section` | `1`, `2` (route, the disturbed tunnel stretches; other rows empty); `flat`, `tumble` (rotation, every row) |
+//! | `true_mx, true_my, true_mz` | undistorted model field, sensor frame, no sensor error |
+//! | `true_heading_deg`, `true_mag_heading_deg` | yaw from true and from magnetic north |
+//! | `true_roll_deg, true_pitch_deg` | attitude |
+//! | `true_f` | model F (`= |true_m|`) |
+//! | `dist_mx, dist_my, dist_mz` | the disturbance `d`, sensor frame (zero outside sections) |
+//!
+//! The model field is IGRF-14 at the true position, evaluated once a second
+//! and interpolated linearly between.
+//!
+//! ```
+//! let sim = sim::rotation(7)?;
 //! let mut csv = Vec::new();
 //! sim.write_csv(&mut csv)?;
 //! assert_eq!(sim.truth.samples, sim.rows.len());
+//! // the true calibration undoes the sensor errors, down to the noise
+//! let row = &sim.rows[0];
+//! let cal = sim.truth.calibration().apply(row.mag_gauss);
+//! assert!((cal[2] - row.true_mag_gauss[2]).abs() < 0.03);
 //! # Ok::<(), sim::SimError>(())
 //! ```
 
@@ -250,9 +272,10 @@ pub struct Simulation {
 /// The 22 km Montreal drive of 2015-05-25, from 14:00:00Z, about 20 minutes
 /// (see the `route` module notes in the crate docs).
 ///
-/// ```no_run
+/// ```
 /// let sim = sim::route(1)?;
 /// assert_eq!(sim.truth.sections.len(), 2);
+/// assert!((sim.truth.distance_m - 22_000.0).abs() < 2_000.0);
 /// # Ok::<(), sim::SimError>(())
 /// ```
 pub fn route(seed: u64) -> Result<Simulation, SimError> {
@@ -265,7 +288,7 @@ pub fn route(seed: u64) -> Result<Simulation, SimError> {
 /// (section `tumble`): 150 s, 7500 rows. Every row carries the fixed place
 /// as its fix (speed 0, no course).
 ///
-/// ```no_run
+/// ```
 /// let sim = sim::rotation(1)?;
 /// assert_eq!(sim.rows.len(), 7500);
 /// # Ok::<(), sim::SimError>(())
@@ -275,6 +298,12 @@ pub fn rotation(seed: u64) -> Result<Simulation, SimError> {
 }
 
 /// Either test by name.
+///
+/// ```
+/// let sim = sim::simulate("rotation".parse()?, 3)?;
+/// assert_eq!(sim.truth.test, sim::Test::Rotation);
+/// # Ok::<(), sim::SimError>(())
+/// ```
 pub fn simulate(test: Test, seed: u64) -> Result<Simulation, SimError> {
     match test {
         Test::Route => route(seed),
@@ -324,6 +353,16 @@ impl Simulation {
     /// Writes the log as CSV (header first; [`COLUMNS`]). Magnetometer and
     /// field values in gauss with 7 decimals for the raw readings (their step
     /// is 1/1100 G) and 9 for the truth (1e-4 nT); positions to 1e-8 degree.
+    ///
+    /// ```
+    /// let sim = sim::rotation(1)?;
+    /// let mut out = Vec::new();
+    /// sim.write_csv(&mut out)?;
+    /// let text = String::from_utf8(out).unwrap();
+    /// assert!(text.starts_with("utc,t_s,mx,my,mz,lat_deg"));
+    /// assert_eq!(text.lines().count(), 1 + sim.rows.len());
+    /// # Ok::<(), sim::SimError>(())
+    /// ```
     pub fn write_csv(&self, w: impl Write) -> Result<(), SimError> {
         let mut out = csv::Writer::from_writer(w);
         out.write_record(COLUMNS)?;
@@ -364,6 +403,15 @@ impl Simulation {
     }
 
     /// Writes the [`Truth`] as pretty JSON.
+    ///
+    /// ```
+    /// let sim = sim::rotation(1)?;
+    /// let mut out = Vec::new();
+    /// sim.write_truth(&mut out)?;
+    /// let back: sim::Truth = serde_json::from_slice(&out).unwrap();
+    /// assert_eq!(back, sim.truth);
+    /// # Ok::<(), sim::SimError>(())
+    /// ```
     pub fn write_truth(&self, w: impl Write) -> Result<(), SimError> {
         serde_json::to_writer_pretty(w, &self.truth)?;
         Ok(())
@@ -518,6 +566,7 @@ pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops over the three axes
 mod tests {
     use super::*;
 
@@ -533,7 +582,10 @@ mod tests {
         for t in [Test::Route, Test::Rotation] {
             assert_eq!(t.name().parse::<Test>().unwrap(), t);
         }
-        assert!(matches!("spin".parse::<Test>(), Err(SimError::UnknownTest(_))));
+        assert!(matches!(
+            "spin".parse::<Test>(),
+            Err(SimError::UnknownTest(_))
+        ));
     }
 
     #[test]

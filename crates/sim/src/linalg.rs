@@ -80,6 +80,7 @@ pub(crate) fn body_to_ned(phi: f64, theta: f64, psi: f64) -> Mat3 {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops over the three axes
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

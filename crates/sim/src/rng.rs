@@ -124,7 +124,11 @@ mod tests {
     fn splitmix_matches_the_reference_sequence() {
         // Reference values for seed 1234567.
         let mut state = 1_234_567u64;
-        let expect = [6457827717110365317, 3203168211198807973, 9817491932198370423];
+        let expect = [
+            6457827717110365317,
+            3203168211198807973,
+            9817491932198370423,
+        ];
         for e in expect {
             assert_eq!(splitmix64(&mut state), e);
         }

@@ -3,10 +3,11 @@
 //! axes for two minutes so that the field's direction in the sensor frame
 //! sweeps the whole sphere.
 //!
-//! Free rotation: roll swings +-170 degrees and pitch +-80 degrees at
-//! incommensurate periods (17-23 s and 11-15 s, drawn from the seed), while
-//! the yaw makes three full turns with a wobble; all fade in and out over
-//! 4 s. The table is tilted by at most 0.3 degree (drawn). The hand's
+//! Free rotation: roll makes one slow full turn with a +-170-degree swing on
+//! top, pitch swings +-80 degrees, at incommensurate periods (17-23 s and
+//! 11-15 s, drawn from the seed), while the yaw makes three full turns with
+//! a wobble; the swings fade in and out over 4 s. Over seeds 0-15 every
+//! sensor axis sees at least 92 % of F both ways. The table is tilted by at most 0.3 degree (drawn). The hand's
 //! translation is neglected: the accelerometer reads gravity only (plus noise).
 
 use core::f64::consts::PI;
@@ -24,11 +25,12 @@ const REST_END_S: f64 = 4.0;
 const FADE_S: f64 = 4.0;
 const TABLE_TILT_MAX_DEG: f64 = 0.3;
 const ROLL_SWING_DEG: f64 = 170.0;
+const ROLL_TURNS: f64 = 1.0;
 const PITCH_SWING_DEG: f64 = 80.0;
 const YAW_WOBBLE_DEG: f64 = 30.0;
 const YAW_TURNS: f64 = 3.0;
-pub(crate) const FLAT_LABEL: &str = "flat";
-pub(crate) const TUMBLE_LABEL: &str = "tumble";
+const FLAT_LABEL: &str = "flat";
+const TUMBLE_LABEL: &str = "tumble";
 
 /// 0 to 1 with zero slope at both ends.
 fn smoothstep(u: f64) -> f64 {
@@ -48,9 +50,16 @@ impl Motion {
     fn draw(rng: &mut Rng) -> Motion {
         let tilt_max = TABLE_TILT_MAX_DEG.to_radians();
         Motion {
-            tilt: [rng.range(-tilt_max, tilt_max), rng.range(-tilt_max, tilt_max)],
+            tilt: [
+                rng.range(-tilt_max, tilt_max),
+                rng.range(-tilt_max, tilt_max),
+            ],
             yaw0: rng.range(0.0, 2.0 * PI),
-            periods_s: [rng.range(17.0, 23.0), rng.range(11.0, 15.0), rng.range(7.0, 10.0)],
+            periods_s: [
+                rng.range(17.0, 23.0),
+                rng.range(11.0, 15.0),
+                rng.range(7.0, 10.0),
+            ],
             phases: [0; 3].map(|_| rng.range(0.0, 2.0 * PI)),
         }
     }
@@ -66,12 +75,15 @@ impl Motion {
         let tau = (t - tumble_start).min(TUMBLE_S);
         let fade = smoothstep(tau / FADE_S) * smoothstep((TUMBLE_S - tau) / FADE_S);
         let swing = |k: usize, amp_deg: f64| {
-            fade * amp_deg.to_radians() * libm::sin(2.0 * PI * tau / self.periods_s[k] + self.phases[k])
+            fade * amp_deg.to_radians()
+                * libm::sin(2.0 * PI * tau / self.periods_s[k] + self.phases[k])
         };
         [
-            roll0 + swing(0, ROLL_SWING_DEG),
+            roll0 + 2.0 * PI * ROLL_TURNS * smoothstep(tau / TUMBLE_S) + swing(0, ROLL_SWING_DEG),
             pitch0 + swing(1, PITCH_SWING_DEG),
-            self.yaw0 + 2.0 * PI * (1.0 + YAW_TURNS * smoothstep(tau / TUMBLE_S)) + swing(2, YAW_WOBBLE_DEG),
+            self.yaw0
+                + 2.0 * PI * (1.0 + YAW_TURNS * smoothstep(tau / TUMBLE_S))
+                + swing(2, YAW_WOBBLE_DEG),
         ]
     }
 }
@@ -96,7 +108,11 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
                 specific_force_ned: [0.0, 0.0, -STANDARD_GRAVITY_MPS2],
                 accel_noise_std_mps2: spec.accel_noise_std_mps2,
                 disturbance_ned: [0.0; 3],
-                section: Some(if t < flat_end_s { FLAT_LABEL } else { TUMBLE_LABEL }),
+                section: Some(if t < flat_end_s {
+                    FLAT_LABEL
+                } else {
+                    TUMBLE_LABEL
+                }),
                 fix: Some(fix),
             }
         })
@@ -114,6 +130,7 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops over the three axes
 mod tests {
     use super::*;
 
@@ -142,7 +159,10 @@ mod tests {
             let a = m.attitude(i as f64 * dt);
             for j in 0..3 {
                 // under 3 degrees per 20 ms (150 deg/s): a hand, not a jump
-                assert!((a[j] - prev[j]).abs() < 3f64.to_radians(), "row {i} axis {j}");
+                assert!(
+                    (a[j] - prev[j]).abs() < 3f64.to_radians(),
+                    "row {i} axis {j}"
+                );
             }
             prev = a;
         }

@@ -106,13 +106,13 @@ const LEGS: [Leg; 19] = [
         relief_m: -16.0,
         ..leg(20.0, 1500.0, 3000.0, TUNNEL_MPS, Zone::Tunnel)
     }, // 220, Ville-Marie tunnel
-    highway(0.0, 1.0, 800.0, 0.0),                   // 220
+    highway(0.0, 1.0, 800.0, 0.0),                    // 220
     leg(-270.0, 60.0, 300.0, RAMP_MPS, Zone::Highway), // 310, off-ramp loop
-    highway(-20.0, 900.0, 3200.0, 6.0),              // 290
-    leg(-55.0, 40.0, 300.0, CITY_MPS, Zone::City),   // 235
-    city(-90.0, 300.0, 12.0),                        // 145
-    city(-90.0, 250.0, 0.0),                         // 55
-    city(-90.0, 200.0, 0.0),                         // 325, stop at the end
+    highway(-20.0, 900.0, 3200.0, 6.0),               // 290
+    leg(-55.0, 40.0, 300.0, CITY_MPS, Zone::City),    // 235
+    city(-90.0, 300.0, 12.0),                         // 145
+    city(-90.0, 250.0, 0.0),                          // 55
+    city(-90.0, 200.0, 0.0),                          // 325, stop at the end
 ];
 
 /// Lateral acceleration limits, m/s^2.
@@ -152,8 +152,8 @@ const VIBRATION_PER_SPEED: f64 = 0.01;
 const SECTION_LEAD_S: (f64, f64) = (6.0, 10.0);
 const SECTION_DURATION_S: (f64, f64) = (32.0, 52.0);
 const SECTION_GAP_S: (f64, f64) = (12.0, 20.0);
-pub(crate) const DISTURBANCE_FLOOR_GAUSS: f64 = 0.05;
-pub(crate) const DISTURBANCE_PEAK_GAUSS: (f64, f64) = (0.2, 0.3);
+const DISTURBANCE_FLOOR_GAUSS: f64 = 0.05;
+const DISTURBANCE_PEAK_GAUSS: (f64, f64) = (0.2, 0.3);
 const SECTION_LABELS: [&str; 2] = ["1", "2"];
 
 #[derive(Debug, Clone, Copy)]
@@ -179,7 +179,11 @@ impl Element {
             let psi = self.psi0 + self.kappa * d;
             let (s1, c1) = libm::sincos(psi);
             let (s0, c0) = libm::sincos(self.psi0);
-            (self.e0 - (c1 - c0) / self.kappa, self.n0 + (s1 - s0) / self.kappa, psi)
+            (
+                self.e0 - (c1 - c0) / self.kappa,
+                self.n0 + (s1 - s0) / self.kappa,
+                psi,
+            )
         }
     }
 
@@ -424,8 +428,8 @@ impl Disturbance {
         let length = self.rows as f64 / LSM303DLHC.rate_hz;
         let bump = libm::sin(PI * tau / length);
         let wave = 0.75 + 0.25 * libm::cos(2.0 * PI * tau / self.wave_period_s + self.phase);
-        let magnitude =
-            DISTURBANCE_FLOOR_GAUSS + (self.peak_gauss - DISTURBANCE_FLOOR_GAUSS) * bump * bump * wave;
+        let magnitude = DISTURBANCE_FLOOR_GAUSS
+            + (self.peak_gauss - DISTURBANCE_FLOOR_GAUSS) * bump * bump * wave;
         let (s, c) = libm::sincos(2.0 * PI * tau / self.turn_period_s);
         [0, 1, 2].map(|j| magnitude * (c * self.u0[j] + s * self.u1[j]))
     }
@@ -575,9 +579,58 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
     })
 }
 
+/// The tunnel must hold both sections at their longest, with lead and gap.
 #[cfg(test)]
+const TUNNEL_MIN_S: f64 = SECTION_LEAD_S.1 + 2.0 * SECTION_DURATION_S.1 + SECTION_GAP_S.1 + 2.0;
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops over the three axes
 mod tests {
     use super::*;
+    use proptest::prelude::{any, prop_assert, prop_assert_eq, proptest, ProptestConfig};
+
+    #[test]
+    fn the_tunnel_holds_both_sections() {
+        let path = Path::build();
+        let profile = Profile::new(&path);
+        let tunnel: Vec<&Element> = path
+            .elements
+            .iter()
+            .filter(|e| e.zone == Zone::Tunnel)
+            .collect();
+        let s_in = tunnel[0].s0;
+        let s_out = tunnel.last().map(|e| e.s0 + e.len).unwrap();
+        let node = |s: f64| (s / DS_M).round() as usize;
+        let seconds = profile.t_arrive[node(s_out)] - profile.t_arrive[node(s_in)];
+        assert!(seconds > TUNNEL_MIN_S, "the tunnel takes {seconds} s");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn sections_fit_the_tunnel_and_stay_in_range(
+            seed in any::<u64>(),
+            start in 0usize..50_000,
+            extra_s in 0.0f64..60.0,
+        ) {
+            let rate = LSM303DLHC.rate_hz;
+            let end = start + ((TUNNEL_MIN_S + extra_s) * rate) as usize;
+            let sections = place_sections(&mut Rng::new(seed, Stream::Sections), (start, end));
+            prop_assert_eq!(sections.len(), 2);
+            prop_assert!(sections[0].start_row >= start);
+            prop_assert!(sections[0].start_row + sections[0].rows < sections[1].start_row);
+            prop_assert!(sections[1].start_row + sections[1].rows <= end);
+            for d in &sections {
+                let seconds = d.rows as f64 / rate;
+                prop_assert!((30.0..=60.0).contains(&seconds));
+                for k in 0..d.rows {
+                    let m = linalg::norm(d.at(k as f64 / rate));
+                    prop_assert!(m >= DISTURBANCE_FLOOR_GAUSS - 1e-12);
+                    prop_assert!(m <= DISTURBANCE_PEAK_GAUSS.1 + 1e-12);
+                }
+            }
+        }
+    }
 
     #[test]
     fn stops_are_never_adjacent_grid_nodes() {

@@ -138,6 +138,7 @@ fn adc(x: f64, step: f64, range: f64) -> (f64, bool) {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops over the three axes
 mod tests {
     use super::*;
     use crate::rng::Stream;
@@ -172,7 +173,10 @@ mod tests {
         for seed in 0..200 {
             let e = SensorErrors::draw(&mut Rng::new(seed, Stream::Sensor));
             assert!(e.bias.iter().all(|b| b.abs() <= BIAS_MAX_GAUSS));
-            assert!(e.misalignment_deg.iter().all(|a| a.abs() <= MISALIGNMENT_MAX_DEG));
+            assert!(e
+                .misalignment_deg
+                .iter()
+                .all(|a| a.abs() <= MISALIGNMENT_MAX_DEG));
             for j in 0..3 {
                 // misalignment of 0.5 degree changes a diagonal by < 0.1 %
                 assert!(e.s[j][j] > SCALE_MIN * 0.99 && e.s[j][j] < SCALE_MAX * 1.01);
