@@ -383,6 +383,63 @@ impl Settings {
         Ok(())
     }
 
+    /// Spectral radius of the mean-square (second-moment) dynamics of one
+    /// coordinate in stagnation (personal and global best fixed and equal,
+    /// Poli 2009): below 1 the particles converge in mean square, above 1
+    /// their spread grows without bound (only the box stops them). With
+    /// inertia varying over the run, the larger of the two ends.
+    ///
+    /// At w = 0.9, c1 = c2 = 2 the standard rule gives about 1.29 (unstable:
+    /// Poli's bound c1 + c2 < 24 (1 - w^2) / (7 - 5 w) is 1.82 there) and the
+    /// improved rule about 0.78; neither the random inertia nor `m` alone is
+    /// enough (1.15 and 1.11).
+    ///
+    /// ```
+    /// let r = swarm::Settings::paper_improved().mean_square_radius();
+    /// assert!((r - 0.7816).abs() < 1e-4);
+    /// assert!(swarm::Settings::paper_standard().mean_square_radius() > 1.0);
+    /// ```
+    pub fn mean_square_radius(&self) -> f64 {
+        self.mean_square_radius_at(self.w_start)
+            .max(self.mean_square_radius_at(self.w_end))
+    }
+
+    fn mean_square_radius_at(&self, w: f64) -> f64 {
+        // Per step: v' = a v - phi y, y' = y + m v', with y = x - p, a = r_v w
+        // (improved) or w, phi = c1 r1 + c2 r2. Moments (E y^2, E y v, E v^2).
+        let (m, ea, ea2) = match self.rule {
+            Rule::Standard => (1.0, w, w * w),
+            Rule::Improved { m } => (m, w / 2.0, w * w / 3.0),
+        };
+        let ep = (self.c1 + self.c2) / 2.0;
+        let ep2 = (self.c1 * self.c1 + self.c2 * self.c2) / 12.0 + ep * ep;
+        let mut p = [
+            [
+                1.0 - 2.0 * m * ep + m * m * ep2,
+                2.0 * m * ea * (1.0 - m * ep),
+                m * m * ea2,
+            ],
+            [-(ep - m * ep2), ea * (1.0 - m * ep) - m * ea * ep, m * ea2],
+            [ep2, -2.0 * ea * ep, ea2],
+        ];
+        // rho = lim |M^k|^(1/k): square 50 times, renormalising, in logs.
+        let mut log = 0.0;
+        let mut k = 1.0;
+        for _ in 0..50 {
+            let norm = p.iter().flatten().fold(0.0f64, |a, &b| a.max(b.abs()));
+            if norm == 0.0 || !norm.is_finite() {
+                return if norm == 0.0 { 0.0 } else { f64::INFINITY };
+            }
+            log += norm.ln() / k;
+            let q = p.map(|row| row.map(|x| x / norm));
+            p = std::array::from_fn(|i| {
+                std::array::from_fn(|j| (0..3).map(|l| q[i][l] * q[l][j]).sum())
+            });
+            k *= 2.0;
+        }
+        log.exp()
+    }
+
     /// Inertia weight at iteration `k` (1-based) of `max_iterations`.
     fn inertia(&self, k: usize) -> f64 {
         if self.max_iterations <= 1 || self.w_start == self.w_end {
@@ -620,6 +677,64 @@ impl<const D: usize> Swarm<D> {
         self.run(objective, observer)
     }
 
+    /// Change the settings of an existing swarm, keeping its particles (e.g. a
+    /// long first run, then short per-sample warm starts). The particle count
+    /// cannot change.
+    ///
+    /// ```
+    /// let b = swarm::Bounds::new([-2.0; 2], [2.0; 2])?;
+    /// let mut s = swarm::Swarm::new(swarm::Settings::default(), b, 1)?;
+    /// s.set_settings(swarm::Settings { max_iterations: 5, ..swarm::Settings::default() })?;
+    /// assert!(s.set_settings(swarm::Settings { particles: 10, ..swarm::Settings::default() }).is_err());
+    /// # Ok::<(), swarm::SwarmError>(())
+    /// ```
+    pub fn set_settings(&mut self, settings: Settings) -> Result<(), SwarmError> {
+        settings.validate()?;
+        if settings.particles != self.n {
+            return Err(SwarmError::BadSetting {
+                name: "particles",
+                value: settings.particles as f64,
+                why: "cannot change on an existing swarm: build a new one",
+            });
+        }
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// Draw every velocity component anew, uniformly in `±scale * (hi - lo)`
+    /// of its dimension, keeping positions and bests. A converged swarm has
+    /// collapsed to a point with zero velocity and cannot follow a changed
+    /// objective; this gives a warm start room to move again.
+    ///
+    /// ```
+    /// let b = swarm::Bounds::new([-2.0; 2], [2.0; 2])?;
+    /// let mut s = swarm::Swarm::new(swarm::Settings::default(), b, 1)?;
+    /// s.minimize(&|x: &[f64; 2]| x[0] * x[0] + x[1] * x[1]);
+    /// s.redraw_velocities(0.01)?;
+    /// assert!(s.velocity_rms() > 1e-3 && s.velocity_rms() < 0.04);
+    /// # Ok::<(), swarm::SwarmError>(())
+    /// ```
+    pub fn redraw_velocities(&mut self, scale: f64) -> Result<(), SwarmError> {
+        if !(scale.is_finite() && scale >= 0.0) {
+            return Err(SwarmError::BadSetting {
+                name: "scale",
+                value: scale,
+                why: "must be finite and >= 0",
+            });
+        }
+        let n = self.n;
+        let rand = self.rand.as_flattened_mut().as_flattened_mut();
+        self.rng
+            .fill_unit(&mut rand[..(n * D).next_multiple_of(rng::LANES)]);
+        for d in 0..D {
+            let half = scale * (self.bounds.hi[d] - self.bounds.lo[d]);
+            for p in 0..n {
+                self.v[d][p] = half * (2.0 * rand[d * n + p] - 1.0);
+            }
+        }
+        Ok(())
+    }
+
     /// Number of particles.
     pub fn particles(&self) -> usize {
         self.n
@@ -830,7 +945,7 @@ impl<const D: usize> Swarm<D> {
                 Boundary::Reflect => {
                     for p in 0..n {
                         let xp = x[p];
-                        let below = !(xp >= lo);
+                        let below = xp < lo || xp.is_nan();
                         let above = xp > hi;
                         let r = if below {
                             lo + (lo - xp)
