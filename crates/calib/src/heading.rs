@@ -122,6 +122,12 @@ pub fn tilt_compensated_heading_deg(m_cal: [f64; 3], accel: [f64; 3]) -> Option<
 }
 
 /// Tilt-compensated when an accelerometer reading is given, level otherwise.
+///
+/// ```
+/// let level = calib::heading::magnetic_heading_deg([0.2, 0.0, 0.5], None).unwrap();
+/// let tilted = calib::heading::magnetic_heading_deg([0.2, 0.0, 0.5], Some([0.0, 0.0, -9.81])).unwrap();
+/// assert!(level.abs() < 1e-12 && tilted.abs() < 1e-12);
+/// ```
 pub fn magnetic_heading_deg(m_cal: [f64; 3], accel: Option<[f64; 3]>) -> Option<f64> {
     match accel {
         Some(a) => tilt_compensated_heading_deg(m_cal, a),

@@ -88,6 +88,15 @@ pub fn error_stats(errors: &[f64]) -> Option<ErrorStats> {
 /// Streaming statistics over all rows and per section label. Labels are
 /// small integers (the CLI maps `"1"`, `"tunnel"`, ... to 1, 2, ...);
 /// 0 means "no section" and only counts in the overall figure.
+///
+/// ```
+/// let mut acc = calib::metrics::SectionStats::default();
+/// for (e, label) in [(0.01, 0), (0.02, 1), (-0.02, 1)] {
+///     acc.push(e, label);
+/// }
+/// assert_eq!(acc.overall().unwrap().n, 3);
+/// assert!((acc.sections()[&1].rmse - 0.02).abs() < 1e-15);
+/// ```
 #[derive(Debug, Clone, Default)]
 pub struct SectionStats {
     all: StatsAccumulator,

@@ -281,6 +281,17 @@ impl PerSampleRunner {
 
 /// The whole log in chunks of [`CHUNK`], calling `progress(samples_done)`
 /// after each chunk (for a progress bar).
+///
+/// ```
+/// use calib::per_sample::{run, PerSampleOptions};
+/// let mag = [[0.3, -0.1, 0.5], [0.1, 0.2, 0.45]]; // gauss
+/// let opts = PerSampleOptions::paper(1.0, swarm::Settings::paper_improved());
+/// let fits = run(&mag, &[0.55, 0.55], opts, |done| eprintln!("{done} samples"))?;
+/// let m_cal = fits[1].apply(mag[1]);
+/// let magnitude = (m_cal[0].powi(2) + m_cal[1].powi(2) + m_cal[2].powi(2)).sqrt();
+/// assert!((magnitude - 0.55).abs() < 1e-3);
+/// # Ok::<(), calib::CalibError>(())
+/// ```
 pub fn run(
     mag: &[[f64; 3]],
     f_ref: &[f64],
@@ -301,6 +312,15 @@ pub fn run(
         progress(out.len());
     }
     Ok(out)
+}
+
+/// [`run`] on the shared [`Inputs`](crate::Inputs) (only `mag` and `f_ref` are used).
+pub fn calibrate(
+    inputs: &crate::Inputs<'_>,
+    options: PerSampleOptions,
+    progress: impl FnMut(usize),
+) -> Result<Vec<PerSampleFit>, CalibError> {
+    run(inputs.mag, inputs.f_ref, options, progress)
 }
 
 fn check(mag: &[[f64; 3]], f_ref: &[f64], first_index: usize) -> Result<(), CalibError> {
