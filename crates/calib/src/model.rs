@@ -150,3 +150,45 @@ fn invert(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     let inv = m.try_inverse()?;
     inv.iter().all(|v| v.is_finite()).then(|| from_matrix(&inv))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Round trip through a well-conditioned 3x3 inverse.
+    const ROUND_TRIP_TOL: f64 = 1e-12;
+
+    proptest! {
+        #[test]
+        fn apply_undoes_simulate(
+            d in proptest::array::uniform3(0.5f64..2.0),
+            off in proptest::array::uniform6(-0.1f64..0.1),
+            bias in proptest::array::uniform3(-1.0f64..1.0),
+            me in proptest::array::uniform3(-1.0f64..1.0),
+        ) {
+            let s = [[d[0], off[0], off[1]], [off[2], d[1], off[3]], [off[4], off[5], d[2]]];
+            let c = Calibration::from_forward(s, bias).unwrap();
+            let back = c.apply(c.simulate(me).unwrap());
+            for j in 0..3 {
+                prop_assert!((back[j] - me[j]).abs() < ROUND_TRIP_TOL);
+            }
+            prop_assert!(c.condition_number() >= 1.0);
+        }
+    }
+
+    #[test]
+    fn singular_and_non_finite_are_reported() {
+        let c = Calibration {
+            bias: [0.0; 3],
+            soft_iron: [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+        };
+        assert!(c.simulate([1.0, 0.0, 0.0]).is_none());
+        assert_eq!(c.condition_number(), f64::INFINITY);
+        let n = Calibration {
+            bias: [f64::NAN, 0.0, 0.0],
+            ..Calibration::IDENTITY
+        };
+        assert!(!n.is_finite() && Calibration::IDENTITY.is_finite());
+    }
+}

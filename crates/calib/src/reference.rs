@@ -292,6 +292,21 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #[test]
+        fn cursor_equals_search_on_any_time_sequence(
+            times in proptest::collection::vec(-1.0f64..4.0, 1..50),
+        ) {
+            let tr = track();
+            let mut sorted = times.clone();
+            sorted.sort_by(f64::total_cmp);
+            let mut c = tr.interpolator();
+            for t in sorted.iter().chain(&times) {
+                proptest::prop_assert_eq!(c.at(*t), tr.at(*t));
+            }
+        }
+    }
+
     #[test]
     fn rejects_bad_fixes() {
         assert!(matches!(

@@ -267,3 +267,45 @@ fn bad_inputs_are_typed_errors() {
     };
     assert!(PerSampleRunner::new(bad).is_err());
 }
+
+#[test]
+fn the_verdict_catches_the_per_sample_heading() {
+    use calib::quality::{verdict, QualityAccumulator, QualitySample, Thresholds};
+    let log = level_turning_distorted_log();
+    let fits = run(&log, Settings::paper_improved());
+    let declination = FIELD_NED_G[1].atan2(FIELD_NED_G[0]).to_degrees();
+    let mut acc = QualityAccumulator::default();
+    for ((p, m), magnetic) in fits
+        .iter()
+        .zip(&log.mag)
+        .zip(&log.true_magnetic_heading_deg)
+    {
+        let m_cal = p.apply(*m);
+        acc.push(&QualitySample {
+            m_cal,
+            f_ref: log.f_ref[0],
+            heading_deg: level_heading_deg(m_cal)
+                .map(|h| calib::heading::true_heading_deg(h, declination)),
+            course_deg: Some(magnetic + declination),
+            speed_mps: Some(15.0),
+            ..Default::default()
+        });
+    }
+    let q = acc.finish(None);
+    assert!(q.magnitude.unwrap().rmse < 1e-3 * log.f_ref[0], "{q:?}");
+    assert!(
+        q.heading.unwrap().rms_deg > MIN_PER_SAMPLE_HEADING_RMS_DEG,
+        "{q:?}"
+    );
+    let v = verdict(
+        &q,
+        &Thresholds {
+            min_coverage: None,
+            ..Thresholds::default()
+        },
+    );
+    assert!(
+        !v.pass && v.reasons.iter().any(|r| r.contains("gps course")),
+        "{v:?}"
+    );
+}
