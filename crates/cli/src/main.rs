@@ -5,7 +5,14 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod apply;
+mod calibrate;
+mod demo;
 mod field;
+mod pipeline;
+mod progress;
+mod report_data;
+mod simulate;
 
 /// Calibrate low-cost three-axis magnetometers against the IGRF field with an
 /// improved particle swarm optimizer.
@@ -20,6 +27,14 @@ struct Cli {
 enum Command {
     /// The geomagnetic field (IGRF-14, WMM2025 or a coefficient file) at one point or a CSV of points.
     Field(field::FieldArgs),
+    /// Calibrate a sensor log: write the calibrated log, and optionally a summary, the parameters and a report.
+    Calibrate(Box<calibrate::CalibrateArgs>),
+    /// Apply saved parameters to a sensor log.
+    Apply(apply::ApplyArgs),
+    /// Simulate the paper's route or rotation test with known truth.
+    Simulate(simulate::SimulateArgs),
+    /// Run the paper's experiments on built-in simulated data: Table III, the method comparison, the report.
+    Demo(demo::DemoArgs),
 }
 
 /// Exit code 1: the job ran but a quality check failed.
@@ -38,6 +53,10 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Field(args) => field::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
+        Command::Apply(args) => apply::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
+        Command::Demo(args) => demo::run(&args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

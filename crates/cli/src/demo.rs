@@ -1,0 +1,508 @@
+//! `magswarm demo`: the paper's experiments on simulated data with known
+//! truth, Table III beside the paper's, the honesty check (parameter and
+//! heading error of the per-sample method), the method comparison, the logs
+//! and the report.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use calib::heading::wrap_180;
+use calib::metrics::ErrorStats;
+use logio::{ReadOptions, SensorLog};
+use serde::Serialize;
+
+use crate::calibrate::calibrate_log;
+use crate::pipeline::{Calibrated, Method, ReferenceSpec, RunOptions};
+use crate::report_data;
+
+/// Arguments of `magswarm demo`.
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// Output folder for the simulated and calibrated logs, the tables and the report.
+    #[arg(long, default_value = "magswarm-demo")]
+    pub out: PathBuf,
+    /// Seed of the simulations and the PSO.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// The paper's Table III: (test, method, RMSE, STD, MEAN), gauss.
+const PAPER_TABLE_III: [(&str, &str, f64, f64, f64); 6] = [
+    ("Section 1", "standard PSO", 0.0998, 0.0825, 0.0561),
+    ("Section 1", "improved PSO", 0.0033, 0.0033, 2.21e-5),
+    ("Section 2", "standard PSO", 0.0809, 0.0777, 0.0225),
+    ("Section 2", "improved PSO", 0.0037, 0.0037, 4.7e-5),
+    ("360° rotation", "standard PSO", 0.0363, 0.0359, 0.0059),
+    ("360° rotation", "improved PSO", 2.836e-4, 2.836e-4, 5e-7),
+];
+
+/// One line of the demo's Table III.
+#[derive(Debug, Clone, Serialize)]
+pub struct TableRow {
+    /// Test.
+    pub test: String,
+    /// Method.
+    pub method: String,
+    /// This project's figures, gauss.
+    pub rmse: f64,
+    /// Standard deviation of the error, gauss.
+    pub std: f64,
+    /// Mean error, gauss.
+    pub mean: f64,
+    /// The paper's RMSE, gauss.
+    pub paper_rmse: f64,
+}
+
+/// The honesty figures of one calibration, from the simulated truth.
+#[derive(Debug, Clone, Serialize)]
+pub struct TruthScore {
+    /// Test.
+    pub test: String,
+    /// Method.
+    pub method: String,
+    /// Magnitude RMSE outside the distorted sections, gauss.
+    pub magnitude_rmse: f64,
+    /// Heading RMSE against the true heading outside the distorted sections, degrees.
+    pub heading_rmse_deg: f64,
+    /// RMS over samples of |b - b_true|, gauss.
+    pub bias_error: f64,
+    /// RMS over samples of the Frobenius norm of W - W_true.
+    pub soft_iron_error: f64,
+}
+
+/// What the demo measured (written as `demo.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct DemoResults {
+    /// Seed.
+    pub seed: u64,
+    /// Table III.
+    pub table_iii: Vec<TableRow>,
+    /// Improved-over-standard RMSE ratios: Section 1, Section 2, rotation.
+    pub improvement: Vec<(String, f64)>,
+    /// Scores from the truth, every method.
+    pub truth_scores: Vec<TruthScore>,
+}
+
+struct Test {
+    name: &'static str,
+    sim: sim::Simulation,
+    log: SensorLog,
+}
+
+fn simulate(test: sim::Test, seed: u64, out: &Path) -> Result<Test> {
+    let simulation = sim::simulate(test, seed)?;
+    let name = test.name();
+    let log_path = out.join(format!("{name}.csv"));
+    crate::simulate::write(
+        &simulation,
+        &log_path,
+        Some(&out.join(format!("{name}_truth.json"))),
+    )?;
+    let options = ReadOptions {
+        mag_unit: Some(logio::MagUnit::Gauss),
+        ..ReadOptions::default()
+    };
+    let log = SensorLog::read(&log_path, &options)?;
+    Ok(Test {
+        name,
+        sim: simulation,
+        log,
+    })
+}
+
+fn options(method: Method, rule: swarm::Rule, seed: u64) -> RunOptions {
+    let settings = swarm::Settings {
+        rule,
+        ..swarm::Settings::default()
+    };
+    let mut per_sample = calib::per_sample::PerSampleOptions::paper(1.0, settings);
+    per_sample.seed = seed;
+    RunOptions {
+        method,
+        model: calib::batch::Model::Diag,
+        per_sample,
+        seed,
+        window_s: 120.0,
+        disturbance_k: 4.0,
+        reference: ReferenceSpec::Model(geomag::Model::igrf14(), "igrf14".into()),
+        keep_rows: true,
+    }
+}
+
+/// Scores a calibrated run against the simulation's truth, outside the
+/// distorted sections of the route (the rotation has none).
+fn score(test: &Test, method: &str, out: &Calibrated) -> TruthScore {
+    let rows = out.rows.as_ref().expect("demo keeps rows");
+    let truth = test.sim.truth.calibration();
+    let distorted = |r: &sim::Row| r.disturbance_gauss.iter().any(|d| *d != 0.0);
+    let mut mag = Vec::new();
+    let mut head = Vec::new();
+    for (row, sim_row) in rows.iter().zip(&test.sim.rows) {
+        if distorted(sim_row) {
+            continue;
+        }
+        mag.push(row.err);
+        if row.heading_true_deg.is_finite() {
+            head.push(wrap_180(row.heading_true_deg - sim_row.true_heading_deg));
+        }
+    }
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let (bias_error, soft_iron_error) = parameter_error(out, &truth, rows.len());
+    TruthScore {
+        test: test.name.into(),
+        method: method.into(),
+        magnitude_rmse: rms(&mag),
+        heading_rmse_deg: if head.is_empty() {
+            f64::NAN
+        } else {
+            rms(&head)
+        },
+        bias_error,
+        soft_iron_error,
+    }
+}
+
+/// RMS parameter error: per sample for the per-sample method (its drawn rows),
+/// else of the one set.
+fn parameter_error(out: &Calibrated, truth: &calib::Calibration, n: usize) -> (f64, f64) {
+    let diff = |c: &calib::Calibration| {
+        let b: f64 = (0..3).map(|j| (c.bias[j] - truth.bias[j]).powi(2)).sum();
+        let w: f64 = (0..3)
+            .flat_map(|i| (0..3).map(move |j| (i, j)))
+            .map(|(i, j)| (c.soft_iron[i][j] - truth.soft_iron[i][j]).powi(2))
+            .sum();
+        (b, w)
+    };
+    let sets: Vec<calib::Calibration> = if !out.per_sample_params.is_empty() {
+        out.per_sample_params
+            .iter()
+            .map(|p| calib::Calibration::from_bias_scale([p[0], p[1], p[2]], [p[3], p[4], p[5]]))
+            .collect()
+    } else if let Some(c) = out.calibration {
+        vec![c]
+    } else if let Some(w) = out.fit.as_ref().and_then(|f| f.window.as_ref()) {
+        w.calibrations.clone()
+    } else {
+        return (f64::NAN, f64::NAN);
+    };
+    let _ = n;
+    let (sb, sw) = sets
+        .iter()
+        .map(diff)
+        .fold((0.0, 0.0), |a, d| (a.0 + d.0, a.1 + d.1));
+    let k = sets.len() as f64;
+    ((sb / k).sqrt(), (sw / k).sqrt())
+}
+
+fn stats_row(test: &str, method: &str, s: Option<&ErrorStats>, paper_rmse: f64) -> TableRow {
+    let (rmse, std, mean) = s.map_or((f64::NAN, f64::NAN, f64::NAN), |s| (s.rmse, s.std, s.mean));
+    TableRow {
+        test: test.into(),
+        method: method.into(),
+        rmse,
+        std,
+        mean,
+        paper_rmse,
+    }
+}
+
+fn run_method(test: &Test, label: &str, opts: &RunOptions, out_dir: &Path) -> Result<Calibrated> {
+    let path = out_dir.join(format!("{}_{}.csv", test.name, label));
+    eprintln!("magswarm demo: {} with {label}", test.name);
+    calibrate_log(&test.log, opts, Some(&path))
+        .with_context(|| format!("{} with {label}", test.name))
+}
+
+/// Runs `magswarm demo`.
+pub fn run(args: &DemoArgs) -> Result<u8> {
+    let out_dir = &args.out;
+    std::fs::create_dir_all(out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let seed = args.seed;
+    let route = simulate(sim::Test::Route, seed, out_dir)?;
+    let rotation = simulate(sim::Test::Rotation, seed, out_dir)?;
+    let improved = swarm::Rule::Improved { m: 0.74 };
+    let standard = swarm::Rule::Standard;
+
+    // Table III: the paper's per-sample method, both rules.
+    let mut table = Vec::new();
+    let mut scores = Vec::new();
+    let mut improvement = Vec::new();
+    let mut per_sample_runs = Vec::new();
+    for test in [&route, &rotation] {
+        let std_out = run_method(
+            test,
+            "per-sample_standard",
+            &options(Method::PerSample, standard, seed),
+            out_dir,
+        )?;
+        let imp_out = run_method(
+            test,
+            "per-sample_improved",
+            &options(Method::PerSample, improved, seed),
+            out_dir,
+        )?;
+        let pairs: Vec<(String, Option<ErrorStats>, Option<ErrorStats>)> = if test.name == "route" {
+            ["1", "2"]
+                .iter()
+                .map(|l| {
+                    (
+                        format!("Section {l}"),
+                        std_out.sections.get(*l).copied(),
+                        imp_out.sections.get(*l).copied(),
+                    )
+                })
+                .collect()
+        } else {
+            vec![("360° rotation".into(), std_out.overall, imp_out.overall)]
+        };
+        for (name, s, i) in pairs {
+            let paper = |m: &str| {
+                PAPER_TABLE_III
+                    .iter()
+                    .find(|p| p.0 == name && p.1 == m)
+                    .map_or(f64::NAN, |p| p.2)
+            };
+            table.push(stats_row(
+                &name,
+                "standard PSO",
+                s.as_ref(),
+                paper("standard PSO"),
+            ));
+            table.push(stats_row(
+                &name,
+                "improved PSO",
+                i.as_ref(),
+                paper("improved PSO"),
+            ));
+            if let (Some(s), Some(i)) = (s, i) {
+                improvement.push((name.clone(), s.rmse / i.rmse));
+            }
+        }
+        scores.push(score(test, "per-sample standard", &std_out));
+        scores.push(score(test, "per-sample improved", &imp_out));
+        per_sample_runs.push((std_out, imp_out));
+    }
+
+    // The well-posed methods on both tests, scored from the truth.
+    let mut best_runs = Vec::new();
+    for test in [&route, &rotation] {
+        let mut auto_out = None;
+        for method in [
+            Method::Batch,
+            Method::Window,
+            Method::Ellipsoid,
+            Method::Vector,
+            Method::Auto,
+        ] {
+            if method == Method::Vector && test.name == "rotation" {
+                continue; // no GPS course at a fixed place
+            }
+            match run_method(
+                test,
+                method.name(),
+                &options(method, improved, seed),
+                out_dir,
+            ) {
+                Ok(out) => {
+                    scores.push(score(test, method.name(), &out));
+                    if method == Method::Auto {
+                        auto_out = Some(out);
+                    }
+                }
+                Err(e) => eprintln!("magswarm demo: {} with {}: {e:#}", test.name, method.name()),
+            }
+        }
+        best_runs.push(auto_out);
+    }
+
+    let text = render_tables(&table, &improvement, &scores);
+    print!("{text}");
+    std::fs::write(out_dir.join("tables.md"), &text)?;
+    let results = DemoResults {
+        seed,
+        table_iii: table.clone(),
+        improvement,
+        truth_scores: scores.clone(),
+    };
+    std::fs::write(
+        out_dir.join("demo.json"),
+        serde_json::to_string_pretty(&results)? + "\n",
+    )?;
+
+    let report = demo_report(
+        &route,
+        &rotation,
+        &per_sample_runs,
+        &best_runs,
+        &table,
+        &scores,
+        seed,
+    )?;
+    let report_path = out_dir.join("report.html");
+    report_data::write(&report, &report_path)?;
+    eprintln!(
+        "magswarm demo: logs, tables.md, demo.json and {} written",
+        report_path.display()
+    );
+    Ok(0)
+}
+
+fn render_tables(
+    table: &[TableRow],
+    improvement: &[(String, f64)],
+    scores: &[TruthScore],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\nTable III: magnitude error e = |m_cal| - F (gauss), the paper's per-sample method\n"
+    );
+    let _ = writeln!(s, "| test | method | RMSE | STD | MEAN | paper RMSE |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for r in table {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.3e} | {:.3e} | {:+.2e} | {:.3e} |",
+            r.test, r.method, r.rmse, r.std, r.mean, r.paper_rmse
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nImproved over standard PSO (RMSE ratio; the paper: about 30x, 22x, 128x):"
+    );
+    for (name, ratio) in improvement {
+        let _ = writeln!(s, "  {name}: {ratio:.1}x");
+    }
+    let _ = writeln!(
+        s,
+        "\nFrom the simulated truth, outside the distorted sections. The per-sample method solves one scalar \
+         equation for six unknowns per sample: its magnitude error is tiny, its parameters and heading are not.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| test | method | magnitude RMSE (G) | heading RMSE (deg) | bias error (G) | W error |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for r in scores {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.3e} | {:.2} | {:.3e} | {:.3e} |",
+            r.test, r.method, r.magnitude_rmse, r.heading_rmse_deg, r.bias_error, r.soft_iron_error
+        );
+    }
+    s
+}
+
+fn demo_report(
+    route: &Test,
+    rotation: &Test,
+    per_sample_runs: &[(Calibrated, Calibrated)],
+    best_runs: &[Option<Calibrated>],
+    table: &[TableRow],
+    scores: &[TruthScore],
+    seed: u64,
+) -> Result<report::ReportData> {
+    let mut runs = Vec::new();
+    for (k, test) in [route, rotation].into_iter().enumerate() {
+        let (std_out, imp_out) = &per_sample_runs[k];
+        let shown = best_runs[k].as_ref().unwrap_or(imp_out);
+        let mut run = report_data::run_data(
+            &format!(
+                "{} test, {} ({})",
+                test.name,
+                shown.choice.method.name(),
+                shown.choice.reason
+            ),
+            &test.log,
+            shown,
+        );
+        let drawn = &shown.series.rows;
+        run.true_heading_deg = drawn
+            .iter()
+            .map(|&r| test.sim.rows[r].true_heading_deg)
+            .collect();
+        run.truth = drawn
+            .iter()
+            .map(|&r| test.sim.rows[r].true_mag_gauss)
+            .collect();
+        if let Some(c) = shown.calibration {
+            run.params = report_data::param_rows(&c, Some(&test.sim.truth.calibration()), "G");
+        }
+        if test.name == "rotation" {
+            let flat = test.log.section_labels.iter().position(|l| l == "flat");
+            if let (Some(flat), Some(sec)) = (flat, &test.log.section) {
+                let first = drawn.iter().position(|&r| usize::from(sec[r]) == flat);
+                let last = drawn.iter().rposition(|&r| usize::from(sec[r]) == flat);
+                if let (Some(a), Some(b)) = (first, last) {
+                    run.level_span = Some([a, b + 1]);
+                }
+            }
+        }
+        // Convergence of the per-sample PSO on a few samples, both rules.
+        let picks = [test.log.len() / 5, test.log.len() / 2];
+        for (rule_name, opts) in [
+            (
+                "improved",
+                options(Method::PerSample, swarm::Rule::Improved { m: 0.74 }, seed),
+            ),
+            (
+                "standard",
+                options(Method::PerSample, swarm::Rule::Standard, seed),
+            ),
+        ] {
+            for &row in &picks {
+                let f_ref = imp_out.rows.as_ref().map_or(f64::NAN, |r| r[row].f_ref);
+                run.convergence.push(report_data::convergence(
+                    &test.log,
+                    f_ref,
+                    row,
+                    &opts.per_sample,
+                    format!("{rule_name} PSO, sample {row}"),
+                )?);
+            }
+        }
+        let _ = std_out;
+        runs.push(run);
+    }
+    let mut comparison: Vec<report::ComparisonRow> = table
+        .iter()
+        .map(|r| report::ComparisonRow {
+            test: r.test.clone(),
+            method: r.method.clone(),
+            rmse: r.rmse,
+            std: r.std,
+            mean: r.mean,
+            heading_rmse_deg: None,
+        })
+        .collect();
+    comparison.extend(scores.iter().map(|s| report::ComparisonRow {
+        test: format!("{} (truth, undistorted)", s.test),
+        method: s.method.clone(),
+        rmse: s.magnitude_rmse,
+        std: f64::NAN,
+        mean: f64::NAN,
+        heading_rmse_deg: s.heading_rmse_deg.is_finite().then_some(s.heading_rmse_deg),
+    }));
+    Ok(report::ReportData {
+        title: "magswarm demo: the paper's experiments on simulated data".into(),
+        meta: report::Meta {
+            tool_version: format!("magswarm {}", env!("CARGO_PKG_VERSION")),
+            input: "simulated route and rotation tests".into(),
+            method: "per-sample PSO (standard, improved) and the well-posed fits".into(),
+            reference: "IGRF-14".into(),
+            unit: "G".into(),
+            generated: String::new(),
+            extra: vec![("seed".into(), seed.to_string())],
+        },
+        runs,
+        comparison,
+        notes: vec![
+            "The per-sample method fits six parameters to one scalar equation per sample: its magnitude error is \
+             near zero by construction and says nothing about direction. The heading column of the comparison, \
+             scored against the simulated truth, shows it."
+                .into(),
+        ],
+    })
+}

@@ -1,0 +1,85 @@
+//! `magswarm simulate route|rotation`: the paper's tests with known truth.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+/// Which test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TestArg {
+    /// The 22 km Montreal drive with two distorted sections.
+    Route,
+    /// The 360-degree flat turn, then rotation about all three axes.
+    Rotation,
+}
+
+impl From<TestArg> for sim::Test {
+    fn from(t: TestArg) -> sim::Test {
+        match t {
+            TestArg::Route => sim::Test::Route,
+            TestArg::Rotation => sim::Test::Rotation,
+        }
+    }
+}
+
+/// Arguments of `magswarm simulate`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// The test to simulate.
+    #[arg(value_enum)]
+    pub test: TestArg,
+    /// Seed of the sensor errors, noise and path.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The simulated log (CSV, gauss; `-` for stdout).
+    #[arg(long, short)]
+    pub output: PathBuf,
+    /// Write the true calibration parameters and the test's shape (JSON).
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+}
+
+/// Opens `path` for writing; `-` is stdout.
+pub fn create(path: &Path) -> Result<Box<dyn Write>> {
+    if path == Path::new("-") {
+        return Ok(Box::new(BufWriter::new(std::io::stdout().lock())));
+    }
+    let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    Ok(Box::new(BufWriter::new(file)))
+}
+
+/// Writes a simulation's log and, optionally, its truth.
+pub fn write(simulation: &sim::Simulation, output: &Path, truth: Option<&Path>) -> Result<()> {
+    let mut w = create(output)?;
+    simulation
+        .write_csv(&mut w)
+        .with_context(|| format!("writing {}", output.display()))?;
+    w.flush()
+        .with_context(|| format!("writing {}", output.display()))?;
+    if let Some(path) = truth {
+        let mut w = create(path)?;
+        simulation
+            .write_truth(&mut w)
+            .with_context(|| format!("writing {}", path.display()))?;
+        w.flush()
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Runs `magswarm simulate`.
+pub fn run(args: &SimulateArgs) -> Result<u8> {
+    let simulation = sim::simulate(args.test.into(), args.seed)?;
+    write(&simulation, &args.output, args.truth.as_deref())?;
+    eprintln!(
+        "magswarm: simulated {} (seed {}): {} rows, {:.0} s, {:.1} km",
+        simulation.truth.test.name(),
+        args.seed,
+        simulation.rows.len(),
+        simulation.truth.duration_s,
+        simulation.truth.distance_m / 1000.0
+    );
+    Ok(0)
+}
