@@ -7,7 +7,9 @@
 #
 # Without a report it builds the sample one (cargo run -p report --example
 # sample_report). Installs Debian's `chromium` when it is missing (needs root).
-# Tiles stop at the first (nearly) empty one or after MAX_TILES (default 30).
+# Tiles stop at the first (nearly) empty one or after MAX_TILES (default 30);
+# START_PX (default 0) starts the first tile that far down the page, e.g.
+#   START_PX=3080 MAX_TILES=1 scripts/screenshot_report.sh r.html docs 1800
 set -euo pipefail
 
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -16,6 +18,7 @@ out="${2:-$here/target/report-shots}"
 tile_h="${3:-1600}"
 width="${WIDTH:-1400}"
 max_tiles="${MAX_TILES:-30}"
+start_px="${START_PX:-0}"
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
 
@@ -43,7 +46,7 @@ shot() { # wrapper.html png height
 }
 
 for ((k = 0; k < max_tiles; k++)); do
-  top=$((k * tile_h))
+  top=$((start_px + k * tile_h))
   wrapper="$out/.tile_$k.html"
   cat >"$wrapper" <<HTML
 <!doctype html><html><head><meta charset="utf-8"><style>

@@ -38,7 +38,7 @@ pub enum FigureContent {
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 /// A per-sample value, by sample index.
 type ValueAt<'d> = Box<dyn Fn(usize) -> f64 + 'd>;
-type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, Ticked>>;
 
 /// A drawing failure, as text (plotters' error types are generic over the backend).
 pub(crate) struct Draw(String);
@@ -50,9 +50,9 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for Draw 
 }
 
 const FONT: &str = "sans-serif";
-/// plotters' SVG backend writes `size / 1.24` as the font size: 16 is ~13 px.
-const LABEL_PT: f64 = 16.0;
-const TITLE_PT: f64 = 18.0;
+/// plotters' SVG backend writes `size / 1.24` as the font size: 14 px and 16 px.
+const LABEL_PT: f64 = 17.36;
+const TITLE_PT: f64 = 19.84;
 /// Width of the wide figures in SVG pixels; the page scales them to fit.
 const WIDE: u32 = 1200;
 const LEGEND_ROW: u32 = 26;
@@ -123,8 +123,8 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
             "The reference field the model predicts at each GPS fix: north, east and down components and the intensity F, in {unit}. \
              Over a short route it barely changes; over a long one it does, which is why a model and not a constant is used.")),
         "raw-field" => ("Raw field", format!(
-            "The magnetometer as recorded (sensor frame), components and magnitude |m| in {unit}, with the reference F for comparison. \
-             Shaded bands are the labelled sections (e.g. distortion under power lines).")),
+            "The magnetometer as recorded (sensor frame), components and magnitude |m| in {unit}, with the reference F for comparison.{}",
+            if whole { "" } else { " Shaded bands are the labelled sections (e.g. distortion under power lines)." })),
         "section-magnitude" => ("Magnitude around each section", if whole {
             "No section labels: the whole run. Raw |m|, reference F and calibrated |m_cal|; calibrated should lie on the reference.".to_string()
         } else {
@@ -274,7 +274,14 @@ fn chart<'a, 'b>(
     y: (f64, f64),
     x_desc: Option<&str>,
     y_desc: &str,
+    y_keys: Option<Vec<f64>>,
 ) -> Result<Chart<'a, 'b>, Draw> {
+    use plotters::coord::ranged1d::Ranged;
+    // About one x label per 80 pixels, so narrow panels do not crowd.
+    let x_labels = (area.dim_in_pixel().0 as usize / 80).clamp(3, 10);
+    let x_keys = RangedCoordf64::from(x.0..x.1).key_points(x_labels);
+    let y_keys = y_keys.unwrap_or_else(|| RangedCoordf64::from(y.0..y.1).key_points(5));
+    let (fx, fy) = (tick_format(&x_keys), tick_format(&y_keys));
     let mut c = ChartBuilder::on(area)
         .margin_top(6)
         .margin_right(34)
@@ -282,8 +289,13 @@ fn chart<'a, 'b>(
         .margin_left(4)
         .x_label_area_size(if x_desc.is_some() { 46 } else { 26 })
         .y_label_area_size(Y_LABEL_AREA - 4)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
-    let (fx, fy) = (tick_format(x, 10), tick_format(y, 5));
+        .build_cartesian_2d(
+            x.0..x.1,
+            Ticked {
+                inner: (y.0..y.1).into(),
+                keys: y_keys,
+            },
+        )?;
     let mut mesh = c.configure_mesh();
     mesh.label_style(label_font())
         .x_label_formatter(&fx)
@@ -292,7 +304,7 @@ fn chart<'a, 'b>(
         .light_line_style(TRANSPARENT)
         .bold_line_style(GRID_BOLD)
         .axis_style(GREY)
-        .x_labels(10)
+        .x_labels(x_labels)
         .y_labels(5)
         .y_desc(y_desc);
     if let Some(d) = x_desc {
@@ -302,12 +314,38 @@ fn chart<'a, 'b>(
     Ok(c)
 }
 
+/// A linear f64 axis with ticks where the caller wants them (e.g. every 90
+/// degrees of heading), which plotters' own 1-2-5 steps cannot give.
+struct Ticked {
+    inner: RangedCoordf64,
+    keys: Vec<f64>,
+}
+
+impl plotters::coord::ranged1d::Ranged for Ticked {
+    type ValueType = f64;
+    // Labels always come from `tick_format`; this only satisfies the mesh.
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+
+    fn key_points<Hint: plotters::coord::ranged1d::KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            Vec::new()
+        } else {
+            self.keys.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.inner.range()
+    }
+}
+
 /// Tick labels with the decimals the tick step needs, the same for every
-/// tick, and no "-0". The step is the one plotters itself picks for at most
-/// `labels` ticks over the range.
-fn tick_format((lo, hi): (f64, f64), labels: usize) -> impl Fn(&f64) -> String {
-    use plotters::coord::ranged1d::Ranged;
-    let keys = RangedCoordf64::from(lo.min(hi)..lo.max(hi)).key_points(labels);
+/// tick, and no "-0".
+fn tick_format(keys: &[f64]) -> impl Fn(&f64) -> String {
     let step = keys
         .windows(2)
         .map(|w| w[1] - w[0])
@@ -405,7 +443,7 @@ fn time_panel(
     if zero_line {
         y = (y.0.min(0.0), y.1.max(0.0));
     }
-    let mut c = chart(area, x, y, x_desc, y_desc)?;
+    let mut c = chart(area, x, y, x_desc, y_desc, None)?;
     let visible: Vec<_> = bands
         .iter()
         .filter(|(s, e, _)| *e >= x.0 && *s <= x.1)
@@ -635,7 +673,7 @@ fn scatter_panel(
 ) -> Result<(), Draw> {
     let dims = plot_dims(area, true)?;
     let (x, y) = equal_aspect(range, range, 1.0, dims);
-    let mut c = chart(area, x, y, Some(x_desc), y_desc)?;
+    let mut c = chart(area, x, y, Some(x_desc), y_desc, None)?;
     c.draw_series(LineSeries::new(
         [(x.0, 0.0), (x.1, 0.0)],
         GREY.stroke_width(1),
@@ -844,6 +882,7 @@ fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
                 (0.0, 360.0),
                 reference.is_none().then_some("time [s]"),
                 "heading [deg]",
+                Some(vec![0.0, 90.0, 180.0, 270.0, 360.0]),
             )?;
             c.draw_series(bands.iter().map(|(s, e, _)| {
                 Rectangle::new([(*s, 0.0), (*e, 360.0)], BAND.mix(0.55).filled())
@@ -924,7 +963,7 @@ fn track(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
         let x = padded_range(run.lon_deg.iter().copied(), 0.05);
         let y = padded_range(run.lat_deg.iter().copied(), 0.05);
         let (x, y) = equal_aspect(x, y, x_scale, dims);
-        let mut c = chart(&main, x, y, Some("longitude [deg]"), "latitude [deg]")?;
+        let mut c = chart(&main, x, y, Some("longitude [deg]"), "latitude [deg]", None)?;
         // The path, strided to about 3000 vertices (it only guides the eye).
         let stride = (n / 3000).max(1);
         let path: Vec<_> = (0..n)
@@ -970,7 +1009,10 @@ fn track(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
             .right_y_label_area_size(64)
             .x_label_area_size(0)
             .build_cartesian_2d(0.0..1.0, 0.0..top)?;
-        let fmt = tick_format((0.0, top), 10);
+        let fmt = {
+            use plotters::coord::ranged1d::Ranged;
+            tick_format(&RangedCoordf64::from(0.0..top).key_points(10))
+        };
         cb.configure_mesh()
             .y_label_formatter(&fmt)
             .disable_x_mesh()
@@ -1096,10 +1138,10 @@ mod tests {
 
     #[test]
     fn tick_labels_have_the_decimals_of_the_step() {
-        assert_eq!(tick_format((0.0, 1200.0), 10)(&200.0), "200");
-        assert_eq!(tick_format((-0.0025, 0.0025), 6)(&0.001), "0.001");
-        assert_eq!(tick_format((0.1779, 0.1781), 6)(&0.17805), "0.17805");
-        assert_eq!(tick_format((-1.0, 1.0), 6)(&-0.0), "0.0");
+        assert_eq!(tick_format(&[0.0, 200.0, 400.0])(&200.0), "200");
+        assert_eq!(tick_format(&[-0.002, -0.001, 0.0])(&0.001), "0.001");
+        assert_eq!(tick_format(&[0.1779, 0.17795, 0.178])(&0.17805), "0.17805");
+        assert_eq!(tick_format(&[-0.5, 0.0, 0.5])(&-0.0), "0.0");
     }
 
     #[test]
