@@ -356,11 +356,11 @@ fn stream(
         .from_reader(BufReader::with_capacity(1 << 16, reader));
     let headers = rdr.headers().map_err(|e| csv_error(file, &e))?.clone();
     let cols = find_columns(file, &headers)?;
-    let mut wtr = csv::WriterBuilder::new().from_writer(BufWriter::with_capacity(1 << 16, writer));
+    let mut out = BufWriter::with_capacity(1 << 16, writer);
     let echoed = [cols.date, cols.lat, cols.lon, cols.height];
 
     let mut record = csv::StringRecord::new();
-    let mut text = String::with_capacity(32);
+    let mut line_buf: Vec<u8> = Vec::with_capacity(256);
     let mut rows = 0u64;
     while rdr
         .read_record(&mut record)
@@ -378,16 +378,22 @@ fn stream(
                 e.message
             )
         })?;
+        line_buf.clear();
         if rows == 0 {
             // The header goes out with the first good row, so bad input
             // leaves no output that looks like a start.
             for &c in &echoed {
-                wtr.write_field(headers[c].trim())?;
+                line_buf.extend_from_slice(headers[c].trim().as_bytes());
+                line_buf.push(b',');
             }
-            wtr.write_record(OUTPUT_COLUMNS)?;
+            line_buf.extend_from_slice(OUTPUT_COLUMNS.join(",").as_bytes());
+            line_buf.push(b'\n');
         }
+        // The echoed cells parsed as numbers or RFC 3339 times, so they
+        // hold no comma, quote or line break and need no quoting.
         for &c in &echoed {
-            wtr.write_field(record[c].trim())?;
+            line_buf.extend_from_slice(record[c].trim().as_bytes());
+            line_buf.push(b',');
         }
         let values = [
             (b.x_nt, 6),
@@ -402,17 +408,95 @@ fn stream(
             (b.dz_nt_per_yr, 6),
             (b.df_nt_per_yr, 6),
         ];
-        for (v, decimals) in values {
-            text.clear();
-            let _ = write!(text, "{v:.decimals$}");
-            wtr.write_field(&text)?;
+        for (i, (v, decimals)) in values.into_iter().enumerate() {
+            if i > 0 {
+                line_buf.push(b',');
+            }
+            push_fixed(&mut line_buf, v, decimals);
         }
-        wtr.write_record(None::<&[u8]>)?;
+        line_buf.push(b'\n');
+        out.write_all(&line_buf)
+            .context("cannot write the output")?;
         rows += 1;
     }
     if rows == 0 {
         bail!("{file}: no data rows after the header (need {NEEDED})");
     }
-    wtr.flush().context("cannot write the output")?;
+    out.flush().context("cannot write the output")?;
     Ok(())
+}
+
+/// Appends `v` with exactly `decimals` decimals, like `{v:.decimals$}` but
+/// through integers: rounding `|v| 10^decimals` to the nearest integer, which
+/// can differ from exact decimal rounding only by one unit in the last place
+/// at near-ties. A value that rounds to zero prints without a minus sign.
+fn push_fixed(buf: &mut Vec<u8>, v: f64, decimals: u32) {
+    let scale = 10f64.powi(decimals as i32);
+    let scaled = (v.abs() * scale).round();
+    // Exact integers only below 2^53; beyond that (never for field values)
+    // fall back to the standard formatter.
+    if !(scaled < 9.0e15) {
+        let _ = write!(buf, "{v:.prec$}", prec = decimals as usize);
+        return;
+    }
+    let mut n = scaled as u64;
+    if v < 0.0 && n != 0 {
+        buf.push(b'-');
+    }
+    let mut digits = [0u8; 20];
+    let mut len = 0;
+    while n > 0 || len <= decimals as usize {
+        digits[len] = b'0' + (n % 10) as u8;
+        n /= 10;
+        len += 1;
+    }
+    for i in (0..len).rev() {
+        buf.push(digits[i]);
+        if i == decimals as usize && decimals > 0 {
+            buf.push(b'.');
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_fixed;
+
+    #[test]
+    fn fixed_decimals_match_the_standard_formatter() {
+        let cases = [
+            0.0,
+            1.0,
+            -1.0,
+            0.7e-6,
+            1.25e-7,
+            -4.4e-7,
+            17691.03347,
+            -4604.780301,
+            88.161284396,
+            123456789.123456,
+            -0.000001,
+            9.9999996,
+        ];
+        for v in cases {
+            for d in [0u32, 1, 6, 9] {
+                let mut b = Vec::new();
+                push_fixed(&mut b, v, d);
+                let std = format!("{v:.prec$}", prec = d as usize);
+                let std = if std
+                    .trim_start_matches('-')
+                    .bytes()
+                    .all(|c| c == b'0' || c == b'.')
+                {
+                    std.trim_start_matches('-').to_string()
+                } else {
+                    std
+                };
+                assert_eq!(String::from_utf8(b).unwrap(), std, "{v} with {d}");
+            }
+        }
+        let mut b = Vec::new();
+        push_fixed(&mut b, 1e300, 6);
+        assert!(String::from_utf8(b).unwrap().starts_with("1000000000"));
+    }
 }

@@ -8,7 +8,7 @@ use std::hint::black_box;
 fn one_point(c: &mut Criterion) {
     let montreal = Geodetic::new(45.50, -73.57, 0.05).unwrap();
     let cases = [
-        ("igrf14 2015.39 field+sv", Model::igrf14(), 2015.394_52),
+        ("igrf14 2015.39 field+sv", Model::igrf14(), 2015.39452),
         ("igrf14 2027.5 field+sv", Model::igrf14(), 2027.5),
         ("wmm2025 2027.5 field+sv", Model::wmm2025(), 2027.5),
     ];
@@ -19,7 +19,7 @@ fn one_point(c: &mut Criterion) {
         });
     }
     let model = Model::igrf14();
-    let t = DecimalYear::new(2015.394_52).unwrap();
+    let t = DecimalYear::new(2015.39452).unwrap();
     c.bench_function("igrf14 2015.39 field_ned (vector+sv only)", |b| {
         b.iter(|| model.field_ned(black_box(&montreal), black_box(t)).unwrap())
     });

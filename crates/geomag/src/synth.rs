@@ -85,10 +85,10 @@ struct Sums {
 impl Sums {
     #[inline(always)]
     fn add(&mut self, c: [f64; 4], kdp: f64, kq: f64, kp: f64) {
-        for i in 0..4 {
-            self.x[i] += kdp * c[i];
-            self.y[i] += kq * c[i];
-            self.z[i] += kp * c[i];
+        for (i, ci) in c.into_iter().enumerate() {
+            self.x[i] += kdp * ci;
+            self.y[i] += kq * ci;
+            self.z[i] += kp * ci;
         }
     }
 }

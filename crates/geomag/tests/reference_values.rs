@@ -80,7 +80,7 @@ fn check(model: &Model, path: &str) -> (f64, f64) {
                 _ => (SV_TOL_NT_PER_YR, &mut worst_sv),
             };
             *worst = worst.max(err);
-            if !(err <= tol) {
+            if err > tol || err.is_nan() {
                 failures.push(format!(
                     "row {} (t={} lat={} lon={} h={}): {} = {} expected {} (err {:.3e})",
                     i + 2,
