@@ -56,6 +56,8 @@ const TITLE_PT: f64 = 19.84;
 /// Width of the wide figures in SVG pixels; the page scales them to fit.
 const WIDE: u32 = 1200;
 const LEGEND_ROW: u32 = 26;
+/// Most section windows Fig. 6 and 7 draw (the page stays a page).
+const MAX_WINDOWS: usize = 8;
 const Y_LABEL_AREA: u32 = 84;
 
 const BLUE: RGBColor = RGBColor(0x1F, 0x77, 0xB4);
@@ -128,7 +130,8 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
         "section-magnitude" => ("Magnitude around each section", if whole {
             "No section labels: the whole run. Raw |m|, reference F and calibrated |m_cal|; calibrated should lie on the reference.".to_string()
         } else {
-            "A window around each labelled section (the section shaded, half its length shown each side): raw |m|, reference F and calibrated |m_cal|. Calibrated should lie on the reference.".to_string()
+            format!("A window around each labelled section (the section shaded, half its length shown each side{}): raw |m|, reference F and calibrated |m_cal|. Calibrated should lie on the reference.",
+                if run.section_labels.len() > MAX_WINDOWS { format!("; the first {MAX_WINDOWS} sections only") } else { String::new() })
         }),
         "section-error" => ("Magnitude error per section", format!(
             "Signed error |m_cal| − F in {unit} over the same windows; the black line is 0. {}",
@@ -498,6 +501,7 @@ fn windows(run: &RunData) -> Vec<(String, usize, usize)> {
     }
     spans
         .into_iter()
+        .take(MAX_WINDOWS)
         .map(|(label, a, b)| {
             let pad = ((b - a) / 2).max(10);
             (label, a.saturating_sub(pad), (b + 1 + pad).min(n))

@@ -284,3 +284,28 @@ fn size_is_bounded_for_100k_samples() {
     eprintln!("100k route + 100k rotation report: {} bytes", html.len());
     assert!(html.len() < MAX_BYTES_100K, "{} bytes", html.len());
 }
+
+#[test]
+fn many_sections_draw_at_most_eight_windows() {
+    let mut run = tiny_run();
+    let n = 400;
+    run.t_s = (0..n).map(f64::from).collect();
+    run.raw = (0..n)
+        .map(|i| [f64::from(i).sin(), f64::from(i).cos(), 0.5])
+        .collect();
+    run.err = vec![0.001; n as usize];
+    run.section_labels = (0..20).map(|k| format!("S{k}")).collect();
+    run.section = (0..n).map(|i| Some((i / 20) as u16)).collect();
+    let figs = figures(&run, "G").unwrap();
+    let err = figs.iter().find(|f| f.id == "section-error").unwrap();
+    let FigureContent::Svg(svg) = &err.content else {
+        panic!("section-error not drawn")
+    };
+    let titles = (0..20)
+        .filter(|k| {
+            svg.contains(&format!(">\nS{k}\n</text>")) || svg.contains(&format!(">S{k}</text>"))
+        })
+        .count();
+    assert!(titles <= 8 * 2, "{titles} section titles drawn");
+    assert!(!svg.contains("S19"), "window of section 19 drawn");
+}
