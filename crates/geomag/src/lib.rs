@@ -272,6 +272,12 @@ impl MagneticField {
     /// Derives H, F, D, I and their secular variation from the NED vector and
     /// its SV. Where H = 0 (exactly on a dip pole) D and its SV are reported
     /// as 0 and the SV of H as the magnitude of the horizontal SV.
+    ///
+    /// ```
+    /// use geomag::{FieldNed, MagneticField};
+    /// let b = MagneticField::from_ned(FieldNed { b_ned_nt: [3.0, 4.0, 12.0], sv_ned_nt_per_yr: [0.0; 3] });
+    /// assert_eq!((b.h_nt, b.f_nt), (5.0, 13.0));
+    /// ```
     pub fn from_ned(ned: FieldNed) -> MagneticField {
         let [x, y, z] = ned.b_ned_nt;
         let [dx, dy, dz] = ned.sv_ned_nt_per_yr;
@@ -306,6 +312,11 @@ impl MagneticField {
     }
 
     /// (X north, Y east, Z down), nT.
+    ///
+    /// ```
+    /// let b = geomag::MagneticField { x_nt: 1.0, y_nt: 2.0, z_nt: 3.0, ..Default::default() };
+    /// assert_eq!(b.ned_nt(), [1.0, 2.0, 3.0]);
+    /// ```
     pub fn ned_nt(&self) -> [f64; 3] {
         [self.x_nt, self.y_nt, self.z_nt]
     }
@@ -439,6 +450,10 @@ impl Model {
         (self.valid_from, self.valid_to)
     }
     /// Highest spherical-harmonic degree.
+    ///
+    /// ```
+    /// assert_eq!(geomag::Model::wmm2025().degree(), 12);
+    /// ```
     pub fn degree(&self) -> usize {
         self.degree
     }
