@@ -441,6 +441,7 @@ impl Settings {
     }
 
     /// Inertia weight at iteration `k` (1-based) of `max_iterations`.
+    #[inline(always)]
     fn inertia(&self, k: usize) -> f64 {
         if self.max_iterations <= 1 || self.w_start == self.w_end {
             return self.w_start;
@@ -817,7 +818,52 @@ impl<const D: usize> Swarm<D> {
         Ok(())
     }
 
+    /// Runs the same code compiled for the best SIMD extension the CPU has
+    /// (detected at run time). The arithmetic is the same IEEE operations in
+    /// the same order on every path (no fused multiply-add, no reassociation),
+    /// so the bits do not depend on the path taken.
+    #[allow(unsafe_code)]
     fn run<O: Objective<D>, B: Observer<D>>(
+        &mut self,
+        objective: &O,
+        observer: &mut B,
+    ) -> Outcome<D> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F, checked just above.
+                return unsafe { self.run_avx512(objective, observer) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { self.run_avx2(objective, observer) };
+            }
+        }
+        self.run_portable(objective, observer)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn run_avx512<O: Objective<D>, B: Observer<D>>(
+        &mut self,
+        objective: &O,
+        observer: &mut B,
+    ) -> Outcome<D> {
+        self.run_portable(objective, observer)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn run_avx2<O: Objective<D>, B: Observer<D>>(
+        &mut self,
+        objective: &O,
+        observer: &mut B,
+    ) -> Outcome<D> {
+        self.run_portable(objective, observer)
+    }
+
+    #[inline(always)]
+    fn run_portable<O: Objective<D>, B: Observer<D>>(
         &mut self,
         objective: &O,
         observer: &mut B,
@@ -888,6 +934,7 @@ impl<const D: usize> Swarm<D> {
     }
 
     /// Velocity and position update (eq. 5-6 or 7-8) and the boundary rule.
+    #[inline(always)]
     fn step(&mut self, w: f64) {
         let n = self.n;
         let s = &self.settings;
@@ -902,85 +949,63 @@ impl<const D: usize> Swarm<D> {
         let len = (draws * n * D).next_multiple_of(rng::LANES);
         self.rng.fill_unit(&mut rand[..len]);
         let rand = &*rand;
+        // Vector loops run over whole chunks of LANES particles; the padding
+        // particles (n..np) compute on leftovers and never feed back: they are
+        // not evaluated, not in the global best, and draw no random numbers.
+        let np = n.next_multiple_of(rng::LANES);
         for d in 0..D {
-            let r1 = &rand[d * n..(d + 1) * n];
-            let r2 = &rand[(D + d) * n..(D + d + 1) * n];
-            let x = &mut self.x[d][..n];
-            let v = &mut self.v[d][..n];
-            let pb = &self.pbest[d][..n];
-            let g = self.gbest[d];
-            if improved {
-                let rv = &rand[(2 * D + d) * n..(2 * D + d + 1) * n];
-                for p in 0..n {
-                    let vn =
-                        rv[p] * w * v[p] + c1 * r1[p] * (pb[p] - x[p]) + c2 * r2[p] * (g - x[p]);
-                    v[p] = vn;
-                    x[p] += step * vn;
-                }
+            let r1 = &rand[d * n..d * n + np];
+            let r2 = &rand[(D + d) * n..(D + d) * n + np];
+            let rv = if improved {
+                &rand[(2 * D + d) * n..(2 * D + d) * n + np]
             } else {
-                for p in 0..n {
-                    let vn = w * v[p] + c1 * r1[p] * (pb[p] - x[p]) + c2 * r2[p] * (g - x[p]);
-                    v[p] = vn;
-                    x[p] += step * vn;
-                }
-            }
+                r1
+            };
+            let x = &mut self.x[d][..np];
+            let v = &mut self.v[d][..np];
+            let pb = &self.pbest[d][..np];
+            let k = Coefficients {
+                w,
+                c1,
+                c2,
+                step,
+                g: self.gbest[d],
+            };
             let (lo, hi) = (self.bounds.lo[d], self.bounds.hi[d]);
-            match s.boundary {
-                Boundary::ClampZeroVelocity => {
-                    for p in 0..n {
-                        let xp = x[p];
-                        let inside = xp >= lo && xp <= hi;
-                        x[p] = if xp >= lo {
-                            if xp <= hi {
-                                xp
-                            } else {
-                                hi
-                            }
-                        } else {
-                            lo
-                        };
-                        v[p] = if inside { v[p] } else { 0.0 };
+            match (improved, s.boundary) {
+                (true, Boundary::ClampZeroVelocity) => {
+                    update::<true, CLAMP>(x, v, pb, r1, r2, rv, k, lo, hi)
+                }
+                (false, Boundary::ClampZeroVelocity) => {
+                    update::<false, CLAMP>(x, v, pb, r1, r2, rv, k, lo, hi)
+                }
+                (true, Boundary::Reflect) => {
+                    update::<true, REFLECT>(x, v, pb, r1, r2, rv, k, lo, hi)
+                }
+                (false, Boundary::Reflect) => {
+                    update::<false, REFLECT>(x, v, pb, r1, r2, rv, k, lo, hi)
+                }
+                (true, Boundary::Redraw) => update::<true, NONE>(x, v, pb, r1, r2, rv, k, lo, hi),
+                (false, Boundary::Redraw) => update::<false, NONE>(x, v, pb, r1, r2, rv, k, lo, hi),
+            }
+            if s.boundary == Boundary::Redraw {
+                for p in 0..n {
+                    let xp = x[p];
+                    if !(xp >= lo && xp <= hi) {
+                        x[p] = (lo + self.redraw_rng.next_f64() * (hi - lo)).min(hi);
+                        v[p] = 0.0;
                     }
                 }
-                Boundary::Reflect => {
-                    for p in 0..n {
-                        let xp = x[p];
-                        let below = xp < lo || xp.is_nan();
-                        let above = xp > hi;
-                        let r = if below {
-                            lo + (lo - xp)
-                        } else if above {
-                            hi - (xp - hi)
-                        } else {
-                            xp
-                        };
-                        x[p] = if r >= lo {
-                            if r <= hi {
-                                r
-                            } else {
-                                hi
-                            }
-                        } else {
-                            lo
-                        };
-                        v[p] = if below || above { -v[p] } else { v[p] };
-                    }
-                }
-                Boundary::Redraw => {
-                    for p in 0..n {
-                        let xp = x[p];
-                        if !(xp >= lo && xp <= hi) {
-                            x[p] = (lo + self.redraw_rng.next_f64() * (hi - lo)).min(hi);
-                            v[p] = 0.0;
-                        }
-                    }
+                for p in n..np {
+                    (x[p], v[p]) = clamp(x[p], v[p], lo, hi);
                 }
             }
         }
     }
 
+    #[inline(always)]
     fn update_personal(&mut self) {
-        let n = self.n;
+        let n = self.n.next_multiple_of(rng::LANES); // padding lanes harmless, as in `step`
         let (fit, pfit) = (&self.fit[..n], &mut self.pbest_fit[..n]);
         for d in 0..D {
             let (x, pb) = (&self.x[d][..n], &mut self.pbest[d][..n]);
@@ -994,6 +1019,7 @@ impl<const D: usize> Swarm<D> {
     }
 
     /// The first particle with the lowest personal best becomes the global best.
+    #[inline(always)]
     fn update_global(&mut self) {
         let mut best = 0;
         for p in 1..self.n {
@@ -1003,5 +1029,139 @@ impl<const D: usize> Swarm<D> {
         }
         self.gbest_fit = self.pbest_fit[best];
         self.gbest = std::array::from_fn(|d| self.pbest[d][best]);
+    }
+}
+
+/// Scalars of one dimension's update.
+#[derive(Clone, Copy)]
+struct Coefficients {
+    w: f64,
+    c1: f64,
+    c2: f64,
+    step: f64,
+    g: f64,
+}
+
+const NONE: u8 = 0;
+const CLAMP: u8 = 1;
+const REFLECT: u8 = 2;
+
+/// Eq. 5-6 (`IMPROVED = false`) or 7-8 on one dimension of every particle,
+/// fused with the clamp or reflect boundary rule.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn update<const IMPROVED: bool, const BOUNDARY: u8>(
+    x: &mut [f64],
+    v: &mut [f64],
+    pb: &[f64],
+    r1: &[f64],
+    r2: &[f64],
+    rv: &[f64],
+    k: Coefficients,
+    lo: f64,
+    hi: f64,
+) {
+    let n = x.len();
+    let (v, pb, r1, r2, rv) = (&mut v[..n], &pb[..n], &r1[..n], &r2[..n], &rv[..n]);
+    for p in 0..n {
+        let inertia = if IMPROVED { rv[p] * k.w } else { k.w };
+        let vn = inertia * v[p] + k.c1 * r1[p] * (pb[p] - x[p]) + k.c2 * r2[p] * (k.g - x[p]);
+        let xn = x[p] + k.step * vn;
+        (x[p], v[p]) = match BOUNDARY {
+            CLAMP => clamp(xn, vn, lo, hi),
+            REFLECT => reflect(xn, vn, lo, hi),
+            _ => (xn, vn),
+        };
+    }
+}
+
+/// Clamp to the box and zero the velocity component if outside (NaN goes to `lo`).
+#[inline(always)]
+fn clamp(x: f64, v: f64, lo: f64, hi: f64) -> (f64, f64) {
+    let inside = x >= lo && x <= hi;
+    let c = if x >= lo {
+        if x <= hi {
+            x
+        } else {
+            hi
+        }
+    } else {
+        lo
+    };
+    (c, if inside { v } else { 0.0 })
+}
+
+/// Mirror once at the wall crossed and reverse the velocity component; clamp
+/// what is still outside.
+#[inline(always)]
+fn reflect(x: f64, v: f64, lo: f64, hi: f64) -> (f64, f64) {
+    let below = x < lo || x.is_nan();
+    let above = x > hi;
+    let r = if below {
+        lo + (lo - x)
+    } else if above {
+        hi - (x - hi)
+    } else {
+        x
+    };
+    let c = if r >= lo {
+        if r <= hi {
+            r
+        } else {
+            hi
+        }
+    } else {
+        lo
+    };
+    (c, if below || above { -v } else { v })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The SIMD path chosen at run time gives the same bits as the portable one.
+    #[test]
+    fn dispatched_path_matches_portable_path() {
+        let f = |x: &[f64; 5]| {
+            x.iter().map(|v| (v - 0.2).abs().sqrt()).sum::<f64>() / (1.0 + x[0] * x[0])
+        };
+        for settings in [
+            Settings::paper_improved(),
+            Settings::paper_standard(),
+            Settings::linear_decreasing_inertia(),
+        ] {
+            for boundary in [
+                Boundary::ClampZeroVelocity,
+                Boundary::Reflect,
+                Boundary::Redraw,
+            ] {
+                let settings = Settings {
+                    boundary,
+                    particles: 37,
+                    max_iterations: 80,
+                    ..settings.clone()
+                };
+                let mut a =
+                    Swarm::new(settings, Bounds::new([-1.0; 5], [1.5; 5]).unwrap(), 11).unwrap();
+                let mut b = a.clone();
+                let (oa, ob) = (a.minimize(&f), b.run_portable(&f, &mut NoObserver));
+                assert_eq!(oa.best_fitness.to_bits(), ob.best_fitness.to_bits());
+                assert_eq!(
+                    oa.best_position.map(f64::to_bits),
+                    ob.best_position.map(f64::to_bits)
+                );
+                for i in 0..a.particles() {
+                    assert_eq!(
+                        a.position(i).map(f64::to_bits),
+                        b.position(i).map(f64::to_bits)
+                    );
+                    assert_eq!(
+                        a.velocity(i).map(f64::to_bits),
+                        b.velocity(i).map(f64::to_bits)
+                    );
+                }
+            }
+        }
     }
 }
