@@ -91,7 +91,7 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         |n| progress.set(n),
     )?;
     progress.finish();
-    let verdict = calib::quality::verdict(&out.quality, &calib::quality::Thresholds::default());
+    let verdict = calib::quality::verdict(&out.quality, &crate::calibrate::thresholds(&log, &out));
     if let Some(s) = &out.overall {
         eprintln!(
             "magswarm: {} rows; RMSE {:.6} {} STD {:.6} MEAN {:+.3e}",

@@ -287,7 +287,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
         bail!("--save-params: the per-sample method has no single parameter set (its parameters are output columns)");
     }
     let out = calibrate_log(&log, &options, Some(&args.io.output))?;
-    let verdict = calib::quality::verdict(&out.quality, &calib::quality::Thresholds::default());
+    let verdict = calib::quality::verdict(&out.quality, &thresholds(&log, &out));
     let reference_name = options.reference.name();
     print_summary(&log, &out, &verdict);
     if let Some(path) = &args.save_params {
@@ -307,6 +307,27 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
         report_data::write(&data, path)?;
     }
     Ok(if verdict.pass { 0 } else { crate::EXIT_QUALITY })
+}
+
+/// The verdict's thresholds: orientation coverage is required only of fits
+/// that rest on the magnitude alone; the vector, dip and course constraints do
+/// not need the sensor tumbled.
+pub fn thresholds(log: &SensorLog, out: &Calibrated) -> calib::quality::Thresholds {
+    let constrained = match out.choice.method {
+        Method::Vector => true,
+        Method::Batch | Method::Window | Method::Auto => {
+            log.accel.is_some() && out.quality.dip.is_some()
+        }
+        Method::PerSample | Method::Ellipsoid => false,
+    };
+    calib::quality::Thresholds {
+        min_coverage: if constrained {
+            None
+        } else {
+            calib::quality::Thresholds::default().min_coverage
+        },
+        ..Default::default()
+    }
 }
 
 /// The params file content of a one-set calibration.

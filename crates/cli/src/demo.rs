@@ -65,6 +65,8 @@ pub struct TruthScore {
     pub magnitude_rmse: f64,
     /// Heading RMSE against the true heading outside the distorted sections, degrees.
     pub heading_rmse_deg: f64,
+    /// RMS of |m_cal - m_true| (the calibrated vector against the true field), gauss.
+    pub vector_rmse: f64,
     /// RMS over samples of |b - b_true|, gauss.
     pub bias_error: f64,
     /// RMS over samples of the Frobenius norm of W - W_true.
@@ -138,11 +140,16 @@ fn score(test: &Test, method: &str, out: &Calibrated) -> TruthScore {
     let distorted = |r: &sim::Row| r.disturbance_gauss.iter().any(|d| *d != 0.0);
     let mut mag = Vec::new();
     let mut head = Vec::new();
+    let mut vector = Vec::new();
     for (row, sim_row) in rows.iter().zip(&test.sim.rows) {
         if distorted(sim_row) {
             continue;
         }
         mag.push(row.err);
+        let d: f64 = (0..3)
+            .map(|j| (row.m_cal[j] - sim_row.true_mag_gauss[j]).powi(2))
+            .sum();
+        vector.push(d.sqrt());
         if row.heading_true_deg.is_finite() {
             head.push(wrap_180(row.heading_true_deg - sim_row.true_heading_deg));
         }
@@ -153,6 +160,7 @@ fn score(test: &Test, method: &str, out: &Calibrated) -> TruthScore {
         test: test.name.into(),
         method: method.into(),
         magnitude_rmse: rms(&mag),
+        vector_rmse: rms(&vector),
         heading_rmse_deg: if head.is_empty() {
             f64::NAN
         } else {

@@ -233,9 +233,9 @@ impl FitSet {
         let mut cursor = reference.cursor();
         let refs: Vec<RefAt> = rows.iter().map(|&r| cursor.at(log.t_s[r])).collect();
         let has_vec = matches!(reference, Reference::Track(..));
-        let f32col = |c: &Option<Vec<f32>>| {
+        let gps = |c: &Option<Vec<f32>>, circular: bool| {
             c.as_ref()
-                .map(|v| rows.iter().map(|&r| f64::from(v[r])).collect())
+                .map(|v| fill_between_fixes(v, &log.t_s, &rows, circular))
         };
         FitSet {
             mag: rows.iter().map(|&r| log.mag[r]).collect(),
@@ -250,8 +250,8 @@ impl FitSet {
                     .map(|&r| log.accel_f64(r).unwrap_or([f64::NAN; 3]))
                     .collect()
             }),
-            course: f32col(&log.course_deg),
-            speed: f32col(&log.speed_mps),
+            course: gps(&log.course_deg, true),
+            speed: gps(&log.speed_mps, false),
             t_s: rows.iter().map(|&r| log.t_s[r]).collect(),
             rows,
         }
@@ -269,6 +269,47 @@ impl FitSet {
             t_s: &self.t_s,
         }
     }
+}
+
+/// GPS speed and course are filled between fixes only across gaps up to this, seconds.
+pub const GPS_FILL_MAX_GAP_S: f64 = 2.0;
+
+/// A GPS column (given on fix rows, NaN between) at `rows` (ascending),
+/// interpolated linearly in time between the fixes around each row (course on
+/// the circle), across gaps up to [`GPS_FILL_MAX_GAP_S`]; NaN elsewhere.
+fn fill_between_fixes(column: &[f32], t_s: &[f64], rows: &[usize], circular: bool) -> Vec<f64> {
+    let finite = |i: usize| column[i].is_finite();
+    let (mut prev, mut next) = (None::<usize>, 0usize);
+    let mut scanned = 0usize;
+    rows.iter()
+        .map(|&r| {
+            while scanned <= r {
+                if finite(scanned) {
+                    prev = Some(scanned);
+                }
+                scanned += 1;
+            }
+            if next < r {
+                next = r;
+            }
+            while next < column.len() && !finite(next) {
+                next += 1;
+            }
+            match prev {
+                Some(p) if p == r => f64::from(column[r]),
+                Some(p) if next < column.len() && t_s[next] - t_s[p] <= GPS_FILL_MAX_GAP_S => {
+                    let (a, b) = (f64::from(column[p]), f64::from(column[next]));
+                    let u = (t_s[r] - t_s[p]) / (t_s[next] - t_s[p]);
+                    if circular {
+                        (a + u * calib::heading::wrap_180(b - a)).rem_euclid(360.0)
+                    } else {
+                        a + u * (b - a)
+                    }
+                }
+                _ => f64::NAN,
+            }
+        })
+        .collect()
 }
 
 /// What was fitted.
@@ -398,8 +439,6 @@ pub struct RowOut {
     pub f_ref: f64,
     /// Signed magnitude error, data unit.
     pub err: f64,
-    /// Magnetic heading, degrees (NaN where undefined).
-    pub heading_deg: f64,
     /// True heading, degrees (NaN without declination).
     pub heading_true_deg: f64,
 }
@@ -582,7 +621,6 @@ pub fn calibrate_rows(
                     m_cal,
                     f_ref: p.f,
                     err,
-                    heading_deg: heading,
                     heading_true_deg: heading_true,
                 });
             }

@@ -1,0 +1,311 @@
+//! End-to-end tests of `simulate`, `calibrate`, `apply` and `demo` through the binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn magswarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_magswarm"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstderr: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn rotation_log(dir: &Path) -> PathBuf {
+    let log = dir.join("rotation.csv");
+    let out = magswarm(&[
+        "simulate",
+        "rotation",
+        "--seed",
+        "3",
+        "--output",
+        s(&log),
+        "--truth",
+        s(&dir.join("truth.json")),
+    ]);
+    ok(&out);
+    log
+}
+
+/// Reads a CSV into its header and rows of cells.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|rec| rec.unwrap().iter().map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+fn column(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+#[test]
+fn simulate_is_deterministic_for_a_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+    ok(&magswarm(&[
+        "simulate",
+        "rotation",
+        "--seed",
+        "7",
+        "--output",
+        s(&a),
+    ]));
+    ok(&magswarm(&[
+        "simulate",
+        "rotation",
+        "--seed",
+        "7",
+        "--output",
+        s(&b),
+    ]));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
+
+#[test]
+fn per_sample_output_keeps_every_row_and_column_and_is_thread_count_independent() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = rotation_log(dir.path());
+    let one = dir.path().join("one.csv");
+    let all = dir.path().join("all.csv");
+    let run = |out: &Path, threads: &str| {
+        Command::new(env!("CARGO_BIN_EXE_magswarm"))
+            .args([
+                "calibrate",
+                "--input",
+                s(&log),
+                "--output",
+                s(out),
+                "--method",
+                "per-sample",
+                "--seed",
+                "5",
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap()
+    };
+    let a = run(&one, "1");
+    let b = run(&all, "2");
+    // The per-sample method fails the heading/coverage verdict honestly: exit 0 or 1, never 2.
+    for o in [&a, &b] {
+        assert!(
+            matches!(o.status.code(), Some(0 | 1)),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    assert_eq!(
+        std::fs::read(&one).unwrap(),
+        std::fs::read(&all).unwrap(),
+        "thread count changed the output"
+    );
+    let (in_header, in_rows) = read_csv(&log);
+    let (out_header, out_rows) = read_csv(&one);
+    assert_eq!(in_rows.len(), out_rows.len());
+    assert_eq!(&out_header[..in_header.len()], &in_header[..]);
+    for name in [
+        "mx_cal",
+        "my_cal",
+        "mz_cal",
+        "F_ref",
+        "err",
+        "heading_deg",
+        "bx",
+        "sx",
+        "fitness",
+    ] {
+        column(&out_header, name);
+    }
+    for (i, o) in in_rows.iter().zip(&out_rows) {
+        assert_eq!(&o[..i.len()], &i[..]);
+    }
+    // The paper's method drives the magnitude error to nearly zero.
+    let err = column(&out_header, "err");
+    let rms = (out_rows
+        .iter()
+        .map(|r| r[err].parse::<f64>().unwrap().powi(2))
+        .sum::<f64>()
+        / out_rows.len() as f64)
+        .sqrt();
+    assert!(rms < 1e-3, "per-sample improved RMSE {rms} G");
+}
+
+#[test]
+fn save_params_then_apply_reproduces_the_calibration() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = rotation_log(dir.path());
+    let cal = dir.path().join("cal.csv");
+    let params = dir.path().join("params.json");
+    let summary = dir.path().join("summary.json");
+    let out = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&log),
+        "--output",
+        s(&cal),
+        "--method",
+        "ellipsoid",
+        "--save-params",
+        s(&params),
+        "--summary",
+        s(&summary),
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&params).unwrap()).unwrap();
+    for key in ["bias", "soft_iron", "unit", "method", "reference"] {
+        assert!(p.get(key).is_some(), "params lack {key}");
+    }
+    let sm: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(sm["samples"], 7500);
+    for key in ["rmse", "std", "mean"] {
+        assert!(sm["metrics"][key].is_number());
+    }
+    assert!(sm["sections"]["flat"]["rmse"].is_number());
+
+    let applied = dir.path().join("applied.csv");
+    ok(&magswarm(&[
+        "apply",
+        "--params",
+        s(&params),
+        "--input",
+        s(&log),
+        "--output",
+        s(&applied),
+    ]));
+    let (h1, r1) = read_csv(&cal);
+    let (h2, r2) = read_csv(&applied);
+    assert_eq!(r1.len(), r2.len());
+    for name in ["mx_cal", "my_cal", "mz_cal", "F_ref", "err"] {
+        let (c1, c2) = (column(&h1, name), column(&h2, name));
+        for (a, b) in r1.iter().zip(&r2) {
+            assert_eq!(a[c1], b[c2], "{name} differs between calibrate and apply");
+        }
+    }
+}
+
+#[test]
+fn a_log_without_a_date_asks_for_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("nodate.csv");
+    std::fs::write(&log, "t_s,mx,my,mz,lat_deg,lon_deg,height_m\n0,0.2,0.1,0.45,45.5,-73.5,30\n0.02,0.21,0.1,0.45,,,\n").unwrap();
+    let out = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&log),
+        "--output",
+        s(&dir.path().join("o.csv")),
+        "--mag-unit",
+        "gauss",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--start"), "{err}");
+}
+
+#[test]
+fn a_missing_magnetometer_column_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("nomz.csv");
+    std::fs::write(&log, "t_s,mx,my\n0,0.2,0.1\n").unwrap();
+    let out = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&log),
+        "--output",
+        s(&dir.path().join("o.csv")),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("mz") && err.contains("nomz.csv"), "{err}");
+}
+
+#[test]
+fn a_location_free_log_needs_a_location_or_the_sphere() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("noloc.csv");
+    std::fs::write(
+        &log,
+        "utc,mx,my,mz\n2020-01-01T00:00:00Z,0.2,0.1,0.45\n2020-01-01T00:00:01Z,0.21,0.1,0.45\n",
+    )
+    .unwrap();
+    let out = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&log),
+        "--output",
+        s(&dir.path().join("o.csv")),
+        "--mag-unit",
+        "gauss",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--reference sphere"), "{err}");
+}
+
+#[test]
+fn demo_reproduces_the_papers_improvement_and_reports_the_heading_honestly() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("demo");
+    let out = magswarm(&["demo", "--out", s(&out_dir)]);
+    ok(&out);
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("demo.json")).unwrap()).unwrap();
+    let improvement = results["improvement"].as_array().unwrap();
+    assert_eq!(improvement.len(), 3, "Section 1, Section 2, rotation");
+    for pair in improvement {
+        let ratio = pair[1].as_f64().unwrap();
+        assert!(
+            ratio >= 10.0,
+            "{}: improved only {ratio:.1}x better than standard",
+            pair[0]
+        );
+    }
+    // Honesty: the per-sample method's heading is no better than chance.
+    for score in results["truth_scores"].as_array().unwrap() {
+        if score["method"].as_str().unwrap().starts_with("per-sample") {
+            assert!(
+                score["heading_rmse_deg"].as_f64().unwrap() > 45.0,
+                "{score}"
+            );
+        }
+    }
+    for file in [
+        "route.csv",
+        "rotation.csv",
+        "report.html",
+        "tables.md",
+        "route_per-sample_improved.csv",
+    ] {
+        assert!(out_dir.join(file).exists(), "demo did not write {file}");
+    }
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("Table III") && stdout.contains("paper RMSE"),
+        "{stdout}"
+    );
+}
