@@ -1005,16 +1005,26 @@ impl<const D: usize> Swarm<D> {
 
     #[inline(always)]
     fn update_personal(&mut self) {
-        let n = self.n.next_multiple_of(rng::LANES); // padding lanes harmless, as in `step`
-        let (fit, pfit) = (&self.fit[..n], &mut self.pbest_fit[..n]);
-        for d in 0..D {
-            let (x, pb) = (&self.x[d][..n], &mut self.pbest[d][..n]);
-            for p in 0..n {
-                pb[p] = if fit[p] < pfit[p] { x[p] } else { pb[p] };
-            }
+        const L: usize = rng::LANES;
+        let np = self.n.next_multiple_of(L); // padding lanes harmless, as in `step`
+        let mut better = [false; MAX_PARTICLES];
+        for ((b, f), pf) in better[..np]
+            .iter_mut()
+            .zip(&self.fit[..np])
+            .zip(&mut self.pbest_fit[..np])
+        {
+            *b = *f < *pf;
+            *pf = if *b { *f } else { *pf };
         }
-        for p in 0..n {
-            pfit[p] = if fit[p] < pfit[p] { fit[p] } else { pfit[p] };
+        for d in 0..D {
+            let chunks = self.pbest[d][..np]
+                .chunks_exact_mut(L)
+                .zip(self.x[d][..np].chunks_exact(L));
+            for ((pb, x), b) in chunks.zip(better[..np].chunks_exact(L)) {
+                for l in 0..L {
+                    pb[l] = if b[l] { x[l] } else { pb[l] };
+                }
+            }
         }
     }
 
