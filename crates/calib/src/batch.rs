@@ -93,7 +93,7 @@ pub struct StaticOptions {
 
 impl Default for StaticOptions {
     fn default() -> Self {
-        StaticOptions { magnitude_tol_mps2: 0.3, deviation_tol_mps2: 0.4, half_window_s: 0.25, vehicle_accel_tol_mps2: 0.25 }
+        StaticOptions { magnitude_tol_mps2: 0.3, deviation_tol_mps2: 0.4, half_window_s: 0.25, vehicle_accel_tol_mps2: 0.05 }
     }
 }
 
@@ -719,6 +719,9 @@ pub(crate) fn polish(
             typical: typical.clone(),
         };
         let rep = lm::minimize(&prob, &x, &lm::Settings::default())?;
+        if std::env::var_os("MAGSWARM_DEBUG").is_some() {
+            eprintln!("pass {pass}: sm {sm:.3e} sd {sd:.3e} n_mag {} n_dip {} x0 {:?} -> x {:?} cost {} {:?}", prob.mag.len(), prob.dip.len(), x, rep.x, rep.cost, rep.termination);
+        }
         iterations += rep.iterations;
         let change = rep.x.iter().zip(&x).zip(&typical).map(|((a, b), t)| (a - b).abs() / t).fold(0.0, f64::max);
         x = rep.x.clone();
@@ -847,7 +850,9 @@ pub(crate) fn global_search(data: &Data, layout: Layout, opts: &BatchOptions) ->
     let mid = (mn + mx) * 0.5;
     let mut radii: Vec<f64> = data.m.iter().map(|m| (m - mid).norm()).collect();
     let raw_radius = median(&mut radii).max(1e-12 * data.f_mean);
-    let s0 = (data.f_mean / raw_radius).clamp(opts.bounds.diag_min, opts.bounds.diag_max);
+    // The data and the model share a unit, so W is near 1; only a sphere
+    // reference (radius unknown to the caller) needs the data's own scale.
+    let s0 = if data.inc.is_none() { (data.f_mean / raw_radius).clamp(opts.bounds.diag_min, opts.bounds.diag_max) } else { 1.0 };
     let fm = data.f_mean;
     let pso_layout = Layout { free_dip: false, mounting: false, ..layout };
     let np = pso_layout.n();
@@ -891,7 +896,8 @@ pub(crate) fn global_search(data: &Data, layout: Layout, opts: &BatchOptions) ->
             f64::INFINITY
         }
     };
-    let (best, fit) = pso_dyn(&obj, &lo, &hi, &opts.pso, opts.seed)?;
+    let pso = opts.pso.clone();
+    let (best, fit) = pso_dyn(&obj, &lo, &hi, &pso, opts.seed)?;
     let mut guess = mid.as_slice().to_vec();
     for j in 3..np {
         let diag = match layout.model {
@@ -900,7 +906,31 @@ pub(crate) fn global_search(data: &Data, layout: Layout, opts: &BatchOptions) ->
         };
         guess.push(if diag { s0 } else { 0.0 });
     }
-    let mut x = if obj(&guess) < fit { guess } else { best };
+    // Data-centred candidates beside the swarm's best: W = s0 I with the
+    // centre at the middle of the data, or, for a level log whose vertical
+    // axis barely varies, shifted by the model's vertical field along each
+    // axis (either sign: sensors differ on which way is up).
+    let z_field = data.inc.as_ref().map_or(0.0, |inc| fm * (inc.iter().sum::<f64>() / inc.len() as f64).sin().abs());
+    let mean = data.m.iter().sum::<Vector3<f64>>() / n as f64;
+    let mut x = best;
+    let mut x_cost = fit;
+    let mut consider = |c: Vec<f64>| {
+        let v = obj(&c);
+        if v < x_cost {
+            x_cost = v;
+            x = c;
+        }
+    };
+    consider(guess.clone());
+    if z_field > 0.0 {
+        for j in 0..3 {
+            for sign in [-1.0, 1.0] {
+                let mut c = guess.clone();
+                c[j] = mean[j] + sign * z_field / s0;
+                consider(c);
+            }
+        }
+    }
     x.resize(layout.n(), 0.0);
     if layout.free_dip {
         x[pso_layout.n()] = initial_dip(data, &layout, &x);

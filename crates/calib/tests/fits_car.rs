@@ -1,0 +1,77 @@
+//! The level car: batch with the dip constraint and the vector method get
+//! the heading right outside the distorted section.
+
+mod fits_common;
+use calib::batch::{fit_batch, BatchOptions, Model, Robust};
+use calib::vector::{fit_vector, vehicle_calibration, VectorOptions};
+use fits_common::*;
+use nalgebra::Matrix3;
+
+/// The bound on heading RMSE outside the distorted sections, deg.
+const HEADING_RMSE_MAX_DEG: f64 = 1.5;
+/// Parameters within this many of their own sigmas of the truth.
+const PARAM_SIGMAS: f64 = 3.0;
+/// Magnetometer noise, gauss (0.54 G field).
+const NOISE_G: f64 = 0.002;
+/// The distortion section: 0.2 G for 45 s.
+const DISTORTION_G: f64 = 0.2;
+
+fn car_log(sym: bool, mount: Matrix3<f64>) -> Sim {
+    car(7, lsm303_truth(sym), mount, NOISE_G, 600.0, 20.0, DISTORTION_G, (300.0, 345.0))
+}
+
+#[test]
+fn batch_with_dip_gets_heading_and_parameters() {
+    let sim = car_log(false, Matrix3::identity());
+    let fit = fit_batch(&sim.inputs(), &BatchOptions::default()).unwrap();
+    let h = sim.heading_rmse_deg(&|_| fit.calibration, &Matrix3::identity());
+    let (z, name) = worst_sigma(&fit, &sim.truth);
+    eprintln!("batch diag: heading rmse {h:.3} deg, worst param {name} at {z:.2} sigma, dip samples {}, params {:?} sigma {:?}", fit.dip_samples, fit.params, fit.param_sigma);
+    assert!(h <= HEADING_RMSE_MAX_DEG, "heading rmse {h} deg");
+    assert!(z <= PARAM_SIGMAS, "{name} is {z} sigma off");
+    // The distorted section is flagged, the rest mostly not.
+    let flagged_in = (0..sim.mag.len()).filter(|&i| sim.distorted[i] && fit.flags[i] & calib::batch::FLAG_MAGNITUDE != 0).count();
+    let n_in = sim.distorted.iter().filter(|d| **d).count();
+    assert!(flagged_in as f64 > 0.8 * n_in as f64, "{flagged_in} of {n_in} distorted samples flagged");
+}
+
+#[test]
+fn robust_loss_keeps_the_distortion_from_dragging_the_fit() {
+    let sim = car_log(false, Matrix3::identity());
+    let robust = fit_batch(&sim.inputs(), &BatchOptions::default()).unwrap();
+    let plain = fit_batch(&sim.inputs(), &BatchOptions { robust: Robust { huber_k: 1e9, reject_k: 1e9, passes: 1 }, ..Default::default() }).unwrap();
+    let err = |c: &calib::Calibration| (0..3).map(|j| (c.bias[j] - sim.truth.bias[j]).abs()).fold(0.0, f64::max);
+    let (hr, hp) = (sim.heading_rmse_deg(&|_| robust.calibration, &Matrix3::identity()), sim.heading_rmse_deg(&|_| plain.calibration, &Matrix3::identity()));
+    eprintln!("bias error robust {:.5} G vs least squares {:.5} G; heading {hr:.2} vs {hp:.2} deg", err(&robust.calibration), err(&plain.calibration));
+    assert!(err(&robust.calibration) * 3.0 < err(&plain.calibration));
+    assert!(hr <= HEADING_RMSE_MAX_DEG);
+}
+
+#[test]
+fn magnitude_only_leaves_the_vertical_axis_free() {
+    // The reason for the dip constraint, shown: without it the level car's z
+    // axis is unconstrained and the parameters' sigma says so.
+    let sim = car_log(false, Matrix3::identity());
+    let opts = BatchOptions { use_dip: false, bounds: calib::batch::Plausibility { cond_max: 1e9, diag_min: 1e-3, diag_max: 1e3, bias_max_f: 1e3, radius_ratio_max: 1e3, ..Default::default() }, ..Default::default() };
+    let fit = fit_batch(&sim.inputs(), &opts).unwrap();
+    let j = fit.param_names.iter().position(|n| *n == "bz").unwrap();
+    let with_dip = fit_batch(&sim.inputs(), &BatchOptions::default()).unwrap();
+    eprintln!("sigma(bz): magnitude only {:.4} G, with dip {:.4} G", fit.param_sigma[j], with_dip.param_sigma[j]);
+    assert!(fit.param_sigma[j] > 3.0 * with_dip.param_sigma[j]);
+}
+
+#[test]
+fn vector_method_recovers_mounting_and_heading() {
+    let mount = mounting(-2.0, 1.0, 3.0);
+    let sim = car_log(true, mount);
+    let opts = VectorOptions { batch: BatchOptions { model: Model::Sym, ..Default::default() }, ..Default::default() };
+    let fit = fit_vector(&sim.inputs(), &opts).unwrap();
+    let m = fit.mounting.unwrap();
+    let vc = vehicle_calibration(&fit.calibration, &m);
+    let h = sim.heading_rmse_deg(&|_| vc, &Matrix3::identity());
+    let (z, name) = worst_sigma(&fit, &sim.truth);
+    eprintln!("vector sym: heading rmse {h:.3} deg, mounting rpy {:?} deg, worst param {name} at {z:.2} sigma", m.roll_pitch_yaw_deg);
+    assert!(h <= HEADING_RMSE_MAX_DEG, "heading rmse {h} deg");
+    assert!((m.roll_pitch_yaw_deg[2] - 3.0).abs() < 0.5, "mount yaw {:?}", m.roll_pitch_yaw_deg);
+    assert!(z <= PARAM_SIGMAS, "{name} is {z} sigma off");
+}
