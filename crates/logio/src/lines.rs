@@ -30,7 +30,9 @@ struct State {
     passed_newlines: u64,
 }
 
-/// Shared view of the line ends a [`LineCounter`] has seen.
+/// Shared view of the line ends a [`LineCounter`] has seen. Query it for
+/// every record: a query releases the line ends before that record, so the
+/// memory held is bounded by the csv reader's read-ahead.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct LineIndex(Rc<RefCell<State>>);
 
@@ -145,5 +147,42 @@ mod tests {
         assert_eq!(lines("\n\nh\n\"a\r\n\nx\"\r\nb\n"), [3, 4, 7]);
         assert_eq!(lines("\u{feff}h\r\na\r\n\r\n\r\nb\r\n\n\nc"), [1, 2, 5, 8]);
         assert_eq!(lines("h\ra\rb"), [1, 2, 3]);
+    }
+
+    proptest::proptest! {
+        /// Against a plain count: any mix of line ends, blank lines and
+        /// quoted fields holding line ends.
+        #[test]
+        fn lines_match_a_plain_count(
+            records in proptest::collection::vec(
+                (0usize..3, 0usize..3, proptest::bool::ANY, 0usize..3),
+                1..40,
+            )
+        ) {
+            const ENDS: [&str; 3] = ["\n", "\r\n", "\r"];
+            let mut text = String::new();
+            let mut expected = Vec::new();
+            let mut line = 1u64;
+            for (end, blanks, quoted, inner) in records {
+                expected.push(line);
+                text.push_str("a,");
+                if quoted {
+                    text.push('"');
+                    for _ in 0..inner {
+                        text.push('x');
+                        text.push_str(ENDS[end]);
+                        line += 1;
+                    }
+                    text.push('"');
+                } else {
+                    text.push('b');
+                }
+                for _ in 0..=blanks {
+                    text.push_str(ENDS[end]);
+                    line += 1;
+                }
+            }
+            proptest::prop_assert_eq!(lines(&text), expected);
+        }
     }
 }

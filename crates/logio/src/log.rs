@@ -205,10 +205,10 @@ impl SensorLog {
                     let extra = ((total as f64 / per_row) * 1.02) as usize;
                     t_s.reserve(extra);
                     mag.reserve(extra);
-                    accel.as_mut().map(|v| v.reserve(extra));
-                    speed.as_mut().map(|v| v.reserve(extra));
-                    course.as_mut().map(|v| v.reserve(extra));
-                    section.as_mut().map(|v| v.reserve(extra));
+                    accel.iter_mut().for_each(|v| v.reserve(extra));
+                    speed.iter_mut().for_each(|v| v.reserve(extra));
+                    course.iter_mut().for_each(|v| v.reserve(extra));
+                    section.iter_mut().for_each(|v| v.reserve(extra));
                 }
             }
             counts.rows += 1;
@@ -283,10 +283,10 @@ impl SensorLog {
         }
         t_s.shrink_to_fit();
         mag.shrink_to_fit();
-        accel.as_mut().map(Vec::shrink_to_fit);
-        speed.as_mut().map(Vec::shrink_to_fit);
-        course.as_mut().map(Vec::shrink_to_fit);
-        section.as_mut().map(Vec::shrink_to_fit);
+        accel.iter_mut().for_each(Vec::shrink_to_fit);
+        speed.iter_mut().for_each(Vec::shrink_to_fit);
+        course.iter_mut().for_each(Vec::shrink_to_fit);
+        section.iter_mut().for_each(Vec::shrink_to_fit);
         fixes.shrink_to_fit();
 
         let (unit, unit_note) = match (options.mag_unit, header_unit) {
@@ -419,6 +419,40 @@ impl SensorLog {
     pub fn accel_f64(&self, row: usize) -> Option<[f64; 3]> {
         let a = self.accel.as_ref()?[row];
         a.iter().all(|v| v.is_finite()).then(|| a.map(f64::from))
+    }
+
+    /// The accelerometer column widened to f64 (NaN where empty), for
+    /// `calib::Inputs`; 24 B a row on top of the 12 B of the log.
+    pub fn accel_f64_vec(&self) -> Option<Vec<[f64; 3]>> {
+        Some(
+            self.accel
+                .as_ref()?
+                .iter()
+                .map(|a| a.map(f64::from))
+                .collect(),
+        )
+    }
+
+    /// The speed column widened to f64 (NaN where empty), for `calib::Inputs`.
+    pub fn speed_f64_vec(&self) -> Option<Vec<f64>> {
+        Some(
+            self.speed_mps
+                .as_ref()?
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect(),
+        )
+    }
+
+    /// The course column widened to f64 (NaN where empty), for `calib::Inputs`.
+    pub fn course_f64_vec(&self) -> Option<Vec<f64>> {
+        Some(
+            self.course_deg
+                .as_ref()?
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect(),
+        )
     }
 
     /// The fixes around a row (None when the log has no fix).

@@ -312,7 +312,8 @@ impl<'a> LogReader<'a> {
             (i, u, u - s0, Some(s0))
         };
         if let Some((previous, previous_line)) = self.prev_time {
-            if !(key > previous) {
+            // Both finite (checked above), so `<=` is the negation of `>`.
+            if key <= previous {
                 return Err(LogError::TimeNotIncreasing {
                     file: self.file.clone(),
                     line,

@@ -8,7 +8,8 @@ use std::path::Path;
 use csv::ByteRecord;
 
 use crate::error::LogError;
-use crate::reader::{csv_error, csv_reader, read_header, CsvReader};
+use crate::lines::LineIndex;
+use crate::reader::{csv_error, csv_reader, read_header, record_line, CsvReader};
 use crate::source::SensorLogSource;
 
 /// Writes records with appended numeric columns to a file or `-` (stdout).
@@ -121,6 +122,7 @@ impl RecordWriter {
 pub struct CalibratedWriter<'a> {
     source: &'a SensorLogSource,
     input: CsvReader<'a>,
+    lines: LineIndex,
     record: ByteRecord,
     next_record: u64,
     next_rejected: usize,
@@ -138,10 +140,13 @@ impl<'a> CalibratedWriter<'a> {
     ) -> Result<CalibratedWriter<'a>, LogError> {
         let (mut csv, lines) = csv_reader(input.reader()?);
         let (header, _) = read_header(&mut csv, &lines, input.name())?;
+        // The line index is queried on every record below only to release
+        // the line ends it holds: memory must not grow with the rows.
         let out = RecordWriter::create(output, input.name(), &header, extra_headers)?;
         Ok(CalibratedWriter {
             source: input,
             input: csv,
+            lines,
             record: ByteRecord::new(),
             next_record: 0,
             next_rejected: 0,
@@ -200,6 +205,7 @@ impl<'a> CalibratedWriter<'a> {
             {
                 return Ok(false);
             }
+            record_line(&self.lines, &self.record);
             let index = self.next_record;
             self.next_record += 1;
             if rejected.get(self.next_rejected) == Some(&index) {
