@@ -18,6 +18,21 @@ use crate::source::SensorLogSource;
 ///
 /// `apply` can stream with it directly: [`crate::LogReader::record`] gives
 /// each input record.
+///
+/// ```
+/// use logio::{LogReader, RecordWriter, SensorLogSource};
+/// let source = SensorLogSource::from_bytes("in.csv", b"t_s,mx,my,mz\n0,3,4,0\n1,0,0,5\n".to_vec());
+/// let mut reader = LogReader::new(&source, None).unwrap();
+/// let dir = tempfile::tempdir().unwrap();
+/// let out = dir.path().join("out.csv");
+/// let mut writer = RecordWriter::create(&out, reader.file(), reader.header_record(), &["norm"]).unwrap();
+/// while let Some(row) = reader.next_row().unwrap() {
+///     let norm = row.mag.iter().map(|v| v * v).sum::<f64>().sqrt();
+///     writer.write(reader.record(), &[norm]).unwrap();
+/// }
+/// writer.finish().unwrap();
+/// assert_eq!(std::fs::read_to_string(&out).unwrap(), "t_s,mx,my,mz,norm\n0,3,4,0,5\n1,0,0,5,5\n");
+/// ```
 pub struct RecordWriter {
     out: csv::Writer<Box<dyn Write>>,
     name: String,
