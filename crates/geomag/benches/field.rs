@@ -25,5 +25,29 @@ fn one_point(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, one_point);
+/// The `world_magnetic_model` crate (WMM2025 in f32, field only, uom units)
+/// at the same point, as a peer measured in the same run.
+fn peer_world_magnetic_model(c: &mut Criterion) {
+    use world_magnetic_model::uom::si::angle::degree;
+    use world_magnetic_model::uom::si::f32::{Angle, Length};
+    use world_magnetic_model::uom::si::length::meter;
+    use world_magnetic_model::GeomagneticField;
+    let date = time::Date::from_ordinal_date(2027, 182).unwrap();
+    c.bench_function(
+        "peer world_magnetic_model 0.4 wmm2025 2027.5 field only (f32)",
+        |b| {
+            b.iter(|| {
+                GeomagneticField::new(
+                    Length::new::<meter>(black_box(50.0)),
+                    Angle::new::<degree>(black_box(45.50)),
+                    Angle::new::<degree>(black_box(-73.57)),
+                    black_box(date),
+                )
+                .unwrap()
+            })
+        },
+    );
+}
+
+criterion_group!(benches, one_point, peer_world_magnetic_model);
 criterion_main!(benches);

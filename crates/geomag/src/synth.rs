@@ -109,9 +109,12 @@ pub(crate) fn synthesize(
     let (x, s) = (at.cos_theta, at.sin_theta);
     let ar = REFERENCE_RADIUS_KM / at.r_km;
     let ar3 = ar * ar * ar;
-    let coeff = |idx: usize| {
+    // The sums are linear in the coefficients, so they are taken over the
+    // segment's start values and slopes as stored; the field at t is then
+    // S(start) + dt S(slope) and the SV is S(slope).
+    let coeff = |idx: usize| -> [f64; 4] {
         let c = &coeffs[idx * VALUES_PER_PAIR..(idx + 1) * VALUES_PER_PAIR];
-        [c[0] + dt * c[2], c[1] + dt * c[3], c[2], c[3]]
+        [c[0], c[1], c[2], c[3]]
     };
     // Geocentric north, east, down: field in [0], SV in [1].
     let mut b = [[0.0f64; 3]; 2];
@@ -130,8 +133,8 @@ pub(crate) fn synthesize(
             (p2, p1, d2, d1) = (p1, p, d1, dp);
             k *= ar;
         }
-        b[0][0] += sums.x[0];
-        b[0][2] -= sums.z[0];
+        b[0][0] += sums.x[0] + dt * sums.x[2];
+        b[0][2] -= sums.z[0] + dt * sums.z[2];
         b[1][0] += sums.x[2];
         b[1][2] -= sums.z[2];
     }
@@ -166,11 +169,13 @@ pub(crate) fn synthesize(
             idx += n + 1;
         }
         let mf = m as f64;
+        let at_t = |v: &[f64; 4]| [v[0] + dt * v[2], v[1] + dt * v[3], v[2], v[3]];
+        let (sx, sy, sz) = (at_t(&sums.x), at_t(&sums.y), at_t(&sums.z));
         for (out, i) in [(0, 0), (1, 2)] {
             let (g, h) = (i, i + 1);
-            b[out][0] += sums.x[g] * cos_m + sums.x[h] * sin_m;
-            b[out][1] += mf * (sums.y[g] * sin_m - sums.y[h] * cos_m);
-            b[out][2] -= sums.z[g] * cos_m + sums.z[h] * sin_m;
+            b[out][0] += sx[g] * cos_m + sx[h] * sin_m;
+            b[out][1] += mf * (sy[g] * sin_m - sy[h] * cos_m);
+            b[out][2] -= sz[g] * cos_m + sz[h] * sin_m;
         }
     }
     (at.to_geodetic(b[0]), at.to_geodetic(b[1]))
