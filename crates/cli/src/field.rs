@@ -435,7 +435,7 @@ fn push_fixed(buf: &mut Vec<u8>, v: f64, decimals: u32) {
     let scaled = (v.abs() * scale).round();
     // Exact integers only below 2^53; beyond that (never for field values)
     // fall back to the standard formatter.
-    if !(scaled < 9.0e15) {
+    if scaled.is_nan() || scaled >= 9.0e15 {
         let _ = write!(buf, "{v:.prec$}", prec = decimals as usize);
         return;
     }
