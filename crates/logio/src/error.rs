@@ -245,6 +245,12 @@ pub enum LogError {
         /// The clashing name.
         column: String,
     },
+    /// The output path is the input file.
+    #[error("{file}: the output is the input file; write the calibrated log to another file")]
+    OutputIsInput {
+        /// The input file.
+        file: String,
+    },
     /// The input changed between the first and the second pass.
     #[error("{file}: the file changed while it was being read ({detail}); do not edit a log during calibration")]
     InputChanged {

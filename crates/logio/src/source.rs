@@ -79,6 +79,18 @@ impl SensorLogSource {
         self.kept
     }
 
+    /// True if `output` is this source's file: writing it would destroy the
+    /// input before its second read.
+    pub fn is_same_file(&self, output: &Path) -> bool {
+        let Kind::File(input) = &self.kind else {
+            return false;
+        };
+        match (std::fs::canonicalize(input), std::fs::canonicalize(output)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        }
+    }
+
     /// Size in bytes, to size the column storage before reading.
     pub(crate) fn len_bytes(&self) -> Option<u64> {
         match &self.kind {

@@ -153,6 +153,11 @@ impl<'a> CalibratedWriter<'a> {
         output: &Path,
         extra_headers: &[&str],
     ) -> Result<CalibratedWriter<'a>, LogError> {
+        if input.is_same_file(output) {
+            return Err(LogError::OutputIsInput {
+                file: input.name().to_string(),
+            });
+        }
         let (mut csv, lines) = csv_reader(input.reader()?);
         let (header, _) = read_header(&mut csv, &lines, input.name())?;
         // The line index is queried on every record below only to release

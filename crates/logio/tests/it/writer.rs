@@ -179,3 +179,20 @@ fn a_file_that_shrinks_between_passes_is_detected() {
     let e = w.write_row(1, &[1.0]).unwrap_err();
     assert!(matches!(e, LogError::InputChanged { .. }), "{e}");
 }
+
+#[test]
+fn writing_over_the_input_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.csv");
+    std::fs::write(&input, "t_s,mx,my,mz\n0,1,2,3\n").unwrap();
+    let log = SensorLog::read(&input, &gauss()).unwrap();
+    let same = dir.path().join(".").join("in.csv");
+    let e = CalibratedWriter::create(&log.source, &same, &["a"])
+        .err()
+        .unwrap();
+    assert!(matches!(e, LogError::OutputIsInput { .. }), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(&input).unwrap(),
+        "t_s,mx,my,mz\n0,1,2,3\n"
+    );
+}
