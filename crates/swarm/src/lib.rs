@@ -5,8 +5,9 @@
 //! The swarm keeps its particles in structure-of-arrays form (one array per
 //! dimension, particles side by side) so that the update, the random numbers
 //! and a batch objective ([`Objective::eval_batch`]) vectorise. Nothing is
-//! allocated on the heap, ever: a [`Swarm`] is a plain value holding up to
-//! [`MAX_PARTICLES`] particles.
+//! allocated on the heap: a [`Swarm`] is a plain value holding up to
+//! [`MAX_PARTICLES`] particles (the only allocation is std's one-time CPU
+//! feature detection at the first run in a process).
 //!
 //! ```
 //! use swarm::{Bounds, Settings, Swarm};
@@ -25,6 +26,10 @@ use rng::{LaneRng, SplitMix64, Xoshiro256pp};
 
 /// The largest swarm a [`Swarm`] holds (fixed-size storage, no heap).
 pub const MAX_PARTICLES: usize = 64;
+
+/// Vector loops over particles run in whole chunks of this many (padding
+/// lanes compute but never feed back); 8 f64 fill one AVX-512 register.
+const PAD: usize = 8;
 
 /// What the swarm minimises. Implemented for closures `Fn(&[f64; D]) -> f64`.
 ///
@@ -470,7 +475,8 @@ impl Stall {
     ///
     /// Not recommended: the global best often does not move for one
     /// iteration, so this stops after about 3 iterations with a fitness far
-    /// (hundreds to thousands of times) worse than the full budget reaches.
+    /// worse than the full budget reaches (measured on the paper's per-sample
+    /// objective over 200 seeds: 2.98 iterations, median fitness 7,900x worse).
     ///
     /// ```
     /// assert_eq!(swarm::Stall::fitness_unchanged(1e-12).patience, 1);
@@ -949,10 +955,10 @@ impl<const D: usize> Swarm<D> {
         let len = (draws * n * D).next_multiple_of(rng::LANES);
         self.rng.fill_unit(&mut rand[..len]);
         let rand = &*rand;
-        // Vector loops run over whole chunks of LANES particles; the padding
+        // Vector loops run over whole chunks of PAD particles; the padding
         // particles (n..np) compute on leftovers and never feed back: they are
         // not evaluated, not in the global best, and draw no random numbers.
-        let np = n.next_multiple_of(rng::LANES);
+        let np = n.next_multiple_of(PAD);
         for d in 0..D {
             let r1 = &rand[d * n..d * n + np];
             let r2 = &rand[(D + d) * n..(D + d) * n + np];
@@ -1005,7 +1011,7 @@ impl<const D: usize> Swarm<D> {
 
     #[inline(always)]
     fn update_personal(&mut self) {
-        const L: usize = rng::LANES;
+        const L: usize = PAD;
         let np = self.n.next_multiple_of(L); // padding lanes harmless, as in `step`
         let mut better = [false; MAX_PARTICLES];
         for ((b, f), pf) in better[..np]

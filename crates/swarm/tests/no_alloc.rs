@@ -1,6 +1,8 @@
 //! No heap allocation in a run: a counting global allocator sees none during
 //! `Swarm::new`, `reinitialize`, `minimize` (cold and warm) or
-//! `minimize_observed`, for both rules and every boundary rule.
+//! `minimize_observed`, for both rules and every boundary rule. The only
+//! allocation is std's one-time CPU-feature detection at the first run in the
+//! process (it reads an environment variable), done here before counting.
 #![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -40,6 +42,9 @@ fn runs_allocate_nothing() {
     let f = |x: &[f64; 6]| x.iter().map(|v| (v - 0.3) * (v - 0.3)).sum::<f64>();
     let g = |x: &[f64; 6]| x.iter().map(|v| (v + 0.3).abs()).sum::<f64>();
     let mut best = [0.0f64; 200];
+    Swarm::new(Settings::default(), bounds, 0)
+        .unwrap()
+        .minimize(&f); // CPU-feature detection
     for rule in [Rule::Standard, Rule::Improved { m: 0.74 }] {
         for boundary in [
             Boundary::ClampZeroVelocity,
