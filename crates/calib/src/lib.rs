@@ -13,6 +13,7 @@ pub mod heading;
 pub mod lm;
 pub mod metrics;
 pub mod model;
+pub mod motion;
 pub mod per_sample;
 pub mod quality;
 pub mod reference;

@@ -63,7 +63,7 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
     };
     let options = RunOptions {
         method: Method::Batch,
-        model: calib::batch::Model::Diag,
+        model: None,
         per_sample: calib::per_sample::PerSampleOptions::paper(1.0, swarm::Settings::default()),
         seed: 0,
         window_s: 60.0,

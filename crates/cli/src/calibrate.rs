@@ -142,9 +142,10 @@ pub struct CalibrateArgs {
     /// PSO update rule of the per-sample method.
     #[arg(long, value_enum, default_value_t = PsoRule::Improved)]
     pub pso: PsoRule,
-    /// Soft-iron model of the one-set methods.
-    #[arg(long, value_enum, default_value_t = SoftIron::Diag)]
-    pub model: SoftIron,
+    /// Soft-iron model of the one-set methods [default: diag for batch and window
+    /// (the paper's), sym for vector].
+    #[arg(long, value_enum)]
+    pub model: Option<SoftIron>,
     /// The reference magnitude.
     #[arg(long, value_enum, default_value_t = ReferenceKind::Model)]
     pub reference: ReferenceKind,
@@ -240,11 +241,11 @@ impl CalibrateArgs {
         }
         Ok(RunOptions {
             method: self.method,
-            model: match self.model {
+            model: self.model.map(|m| match m {
                 SoftIron::Bias => calib::batch::Model::Bias,
                 SoftIron::Diag => calib::batch::Model::Diag,
                 SoftIron::Sym => calib::batch::Model::Sym,
-            },
+            }),
             per_sample,
             seed: self.seed,
             window_s: self.window_s,

@@ -122,7 +122,7 @@ fn options(method: Method, rule: swarm::Rule, seed: u64) -> RunOptions {
     per_sample.seed = seed;
     RunOptions {
         method,
-        model: calib::batch::Model::Diag,
+        model: None,
         per_sample,
         seed,
         window_s: 120.0,
@@ -390,14 +390,20 @@ fn render_tables(
     );
     let _ = writeln!(
         s,
-        "| test | method | magnitude RMSE (G) | heading RMSE (deg) | bias error (G) | W error |"
+        "| test | method | magnitude RMSE (G) | heading RMSE (deg) | vector RMSE (G) | bias error (G) | W error |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
     for r in scores {
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3e} | {:.2} | {:.3e} | {:.3e} |",
-            r.test, r.method, r.magnitude_rmse, r.heading_rmse_deg, r.bias_error, r.soft_iron_error
+            "| {} | {} | {:.3e} | {:.2} | {:.3e} | {:.3e} | {:.3e} |",
+            r.test,
+            r.method,
+            r.magnitude_rmse,
+            r.heading_rmse_deg,
+            r.vector_rmse,
+            r.bias_error,
+            r.soft_iron_error
         );
     }
     s

@@ -13,6 +13,7 @@ use anyhow::{bail, Context, Result};
 use calib::batch::{self, BatchOptions, Fit};
 use calib::heading::{magnetic_heading_deg, true_heading_deg};
 use calib::metrics::{ErrorStats, SectionStats};
+use calib::motion::{GravitySmoother, MotionTrack};
 use calib::per_sample::{Init, PerSampleOptions, PerSampleRunner, CHUNK};
 use calib::quality::{Quality, QualityAccumulator, QualitySample};
 use calib::reference::{FixTime, Interpolator, ReferenceTrack, SphereReference};
@@ -75,8 +76,10 @@ impl ReferenceSpec {
 pub struct RunOptions {
     /// The method asked for.
     pub method: Method,
-    /// Soft-iron model of the one-set methods.
-    pub model: batch::Model,
+    /// Soft-iron model of the one-set methods; None: the method's own default
+    /// (diag, as the paper, for batch and window; sym for vector, which the
+    /// full-vector reference constrains).
+    pub model: Option<batch::Model>,
     /// The paper's per-sample settings (PSO rule and every setting).
     pub per_sample: PerSampleOptions,
     /// Seed of the batch methods' global search.
@@ -246,9 +249,17 @@ impl FitSet {
                     .collect()
             }),
             accel: log.accel.as_ref().map(|_| {
-                rows.iter()
-                    .map(|&r| log.accel_f64(r).unwrap_or([f64::NAN; 3]))
-                    .collect()
+                let motion = motion_track(log);
+                let gravity = GravitySmoother::new(&log.t_s, |r| log.accel_f64(r), &motion, None);
+                let mut want = rows.iter().peekable();
+                let mut out = Vec::with_capacity(rows.len());
+                for (r, g) in gravity.enumerate() {
+                    if want.peek() == Some(&&r) {
+                        out.push(g.unwrap_or([f64::NAN; 3]));
+                        want.next();
+                    }
+                }
+                out
             }),
             course: gps(&log.course_deg, true),
             speed: gps(&log.speed_mps, false),
@@ -268,6 +279,14 @@ impl FitSet {
             speed_mps: self.speed.as_deref(),
             t_s: &self.t_s,
         }
+    }
+}
+
+/// The vehicle's own acceleration from the log's GPS speed and course (empty without them).
+pub fn motion_track(log: &SensorLog) -> MotionTrack {
+    match (&log.speed_mps, &log.course_deg) {
+        (Some(v), Some(c)) => MotionTrack::from_gps(&log.t_s, v, c),
+        _ => MotionTrack::default(),
     }
 }
 
@@ -375,8 +394,12 @@ pub fn fit(
     options: &RunOptions,
 ) -> Result<Fitted> {
     let file = log.source.name();
+    let model = options.model.unwrap_or(match choice.method {
+        Method::Vector => batch::Model::Sym,
+        _ => batch::Model::Diag,
+    });
     let batch_options = || BatchOptions {
-        model: options.model,
+        model,
         seed: options.seed,
         ..BatchOptions::default()
     };
@@ -536,6 +559,12 @@ pub fn calibrate_rows(
     let n = log.len();
     let stride = n.div_ceil(SERIES_MAX_POINTS).max(1);
     let mut cursor = reference.cursor();
+    let motion = motion_track(log);
+    let mounting = match &fitted {
+        Fitted::Set { fit: Some(f), .. } => f.mounting.map(|m| m.sensor_to_vehicle),
+        _ => None,
+    };
+    let mut gravity = GravitySmoother::new(&log.t_s, |r| log.accel_f64(r), &motion, mounting);
     let mut sections = SectionStats::default();
     let mut quality = QualityAccumulator::default();
     let mut series = Series::default();
@@ -559,7 +588,10 @@ pub fn calibrate_rows(
         for (k, row) in (start..end).enumerate() {
             let p = refs[k];
             let m = log.mag[row];
-            let accel = log.accel_f64(row);
+            // Gravity in the sensor frame: the vehicle's own acceleration
+            // (from GPS) taken out through the mounting, vibration averaged out.
+            let accel = gravity.next().flatten();
+            let accel_heading = accel.map(|a| mounting.map_or(a, |r| mul(&r, a)));
             let (m_cal, m_heading, flags) = match &fitted {
                 Fitted::PerSample(_) => {
                     let f = fits.as_ref().expect("per-sample fits")[k];
@@ -585,7 +617,7 @@ pub fn calibrate_rows(
                 }
             };
             let err = norm(m_cal) - p.f;
-            let heading = magnetic_heading_deg(m_heading, accel).unwrap_or(f64::NAN);
+            let heading = magnetic_heading_deg(m_heading, accel_heading).unwrap_or(f64::NAN);
             let heading_true = match p.d_deg {
                 Some(d) if heading.is_finite() => true_heading_deg(heading, d),
                 _ => f64::NAN,
@@ -702,6 +734,10 @@ fn flag_at(fit: &Fit, log: &SensorLog, row: usize) -> u8 {
     } else {
         0
     }
+}
+
+fn mul(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
 }
 
 fn norm(v: [f64; 3]) -> f64 {

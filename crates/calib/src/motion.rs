@@ -1,0 +1,266 @@
+//! The vehicle's own acceleration from GPS, so that the accelerometer gives
+//! gravity on a car that speeds up, brakes and turns.
+//!
+//! An accelerometer measures specific force `f = a - g`. Tilt from `f` alone
+//! is off by `atan(a / g)`: 3 m/s^2 of braking tilts the estimate by 17
+//! degrees, and at a dip of 70 degrees that turns into tens of degrees of
+//! heading error. GPS gives the acceleration in the vehicle frame (x forward,
+//! y right, z down): `dv/dt` forward and `v * d(course)/dt` to the right
+//! (centripetal, positive in a right turn). Subtracting it leaves gravity.
+
+use crate::heading::wrap_180;
+
+/// Derivatives are taken over at least this span of GPS samples, seconds:
+/// long enough to average the receiver's speed noise, short enough to follow
+/// braking.
+pub const DIFF_SPAN_S: f64 = 1.0;
+/// No acceleration is assumed across GPS gaps longer than this, seconds.
+pub const MAX_GAP_S: f64 = 2.0;
+/// Below this speed the course is noise: no centripetal term.
+pub const MIN_TURN_SPEED_MPS: f64 = 2.0;
+
+/// The vehicle-frame acceleration at the GPS samples of a log.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MotionTrack {
+    t_s: Vec<f64>,
+    accel: Vec<[f64; 2]>,
+}
+
+impl MotionTrack {
+    /// From per-row time, speed (m/s) and course (degrees); rows without GPS
+    /// hold NaN and are skipped.
+    ///
+    /// ```
+    /// // 2 m/s^2 forward, straight north, GPS at 5 Hz.
+    /// let t: Vec<f64> = (0..50).map(|k| k as f64 * 0.2).collect();
+    /// let v: Vec<f32> = t.iter().map(|t| (2.0 * t) as f32).collect();
+    /// let c = vec![0.0f32; 50];
+    /// let track = calib::motion::MotionTrack::from_gps(&t, &v, &c);
+    /// let a = track.cursor().at(5.0);
+    /// assert!((a[0] - 2.0).abs() < 1e-3 && a[1].abs() < 1e-9);
+    /// ```
+    pub fn from_gps(t_s: &[f64], speed_mps: &[f32], course_deg: &[f32]) -> MotionTrack {
+        let rows: Vec<usize> = (0..t_s.len().min(speed_mps.len()).min(course_deg.len()))
+            .filter(|&r| speed_mps[r].is_finite())
+            .collect();
+        let t: Vec<f64> = rows.iter().map(|&r| t_s[r]).collect();
+        let mut track = MotionTrack::default();
+        for (k, &r) in rows.iter().enumerate() {
+            let lo = t.partition_point(|&x| x <= t[k] - 0.5 * DIFF_SPAN_S).min(k);
+            let hi = (t.partition_point(|&x| x < t[k] + 0.5 * DIFF_SPAN_S)).clamp(k, t.len() - 1);
+            let (a, b) = (rows[lo], rows[hi]);
+            let dt = t_s[b] - t_s[a];
+            if !(dt > 0.0 && dt <= DIFF_SPAN_S + MAX_GAP_S) {
+                continue;
+            }
+            let v = f64::from(speed_mps[r]);
+            let forward = (f64::from(speed_mps[b]) - f64::from(speed_mps[a])) / dt;
+            let (ca, cb) = (f64::from(course_deg[a]), f64::from(course_deg[b]));
+            let right = if v > MIN_TURN_SPEED_MPS && ca.is_finite() && cb.is_finite() {
+                v * wrap_180(cb - ca).to_radians() / dt
+            } else {
+                0.0
+            };
+            track.t_s.push(t_s[r]);
+            track.accel.push([forward, right]);
+        }
+        track
+    }
+
+    /// A forward cursor (O(1) per row in time order).
+    pub fn cursor(&self) -> MotionCursor<'_> {
+        MotionCursor { track: self, k: 0 }
+    }
+
+    /// True if the log gave no usable GPS speed.
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+}
+
+/// Interpolates a [`MotionTrack`] in time.
+#[derive(Debug, Clone)]
+pub struct MotionCursor<'a> {
+    track: &'a MotionTrack,
+    k: usize,
+}
+
+impl MotionCursor<'_> {
+    /// The vehicle-frame acceleration at `t_s` (m/s^2, z = 0): linear between
+    /// GPS samples, zero across gaps longer than [`MAX_GAP_S`] and outside the track.
+    pub fn at(&mut self, t_s: f64) -> [f64; 3] {
+        let t = &self.track.t_s;
+        if t.is_empty() {
+            return [0.0; 3];
+        }
+        if t_s < t[self.k] {
+            self.k = t.partition_point(|&x| x <= t_s).saturating_sub(1);
+        }
+        while self.k + 1 < t.len() && t[self.k + 1] <= t_s {
+            self.k += 1;
+        }
+        let k = self.k;
+        let a = self.track.accel[k];
+        if k + 1 == t.len() || t_s < t[k] {
+            let near = (t_s - t[k]).abs() <= MAX_GAP_S;
+            return if near { [a[0], a[1], 0.0] } else { [0.0; 3] };
+        }
+        let gap = t[k + 1] - t[k];
+        if gap > MAX_GAP_S {
+            return [0.0; 3];
+        }
+        let u = (t_s - t[k]) / gap;
+        let b = self.track.accel[k + 1];
+        [a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), 0.0]
+    }
+}
+
+/// The gravity part of a specific-force reading: `f - a_vehicle`, both in
+/// the vehicle frame.
+pub fn gravity_only(specific_force: [f64; 3], vehicle_accel: [f64; 3]) -> [f64; 3] {
+    [
+        specific_force[0] - vehicle_accel[0],
+        specific_force[1] - vehicle_accel[1],
+        specific_force[2] - vehicle_accel[2],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TOL: f64 = 1e-6;
+
+    #[test]
+    fn a_steady_right_turn_gives_centripetal_acceleration_to_the_right() {
+        // 10 m/s, turning right at 10 deg/s: a = v * omega = 10 * 0.1745 m/s^2.
+        let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.2).collect();
+        let v = vec![10.0f32; 100];
+        let c: Vec<f32> = t.iter().map(|t| ((10.0 * t) % 360.0) as f32).collect();
+        let track = MotionTrack::from_gps(&t, &v, &c);
+        let a = track.cursor().at(10.0);
+        assert!(a[0].abs() < TOL);
+        assert!((a[1] - 10.0 * 10f64.to_radians()).abs() < 1e-4, "{a:?}");
+    }
+
+    #[test]
+    fn rows_without_gps_are_interpolated_and_gaps_give_zero() {
+        let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
+        let v: Vec<f32> = t
+            .iter()
+            .enumerate()
+            .map(|(k, t)| {
+                if k % 10 == 0 {
+                    (3.0 * t) as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        let c = vec![0.0f32; 200];
+        let track = MotionTrack::from_gps(&t, &v, &c);
+        let mut cur = track.cursor();
+        assert!((cur.at(1.13)[0] - 3.0).abs() < 1e-3);
+        assert_eq!(cur.at(100.0), [0.0; 3]);
+    }
+
+    #[test]
+    fn gravity_only_removes_the_vehicle_acceleration() {
+        let g = gravity_only([2.0, -1.0, -9.8], [2.0, -1.0, 0.0]);
+        assert_eq!(g, [0.0, 0.0, -9.8]);
+    }
+}
+
+/// Gravity on a car changes slowly; accelerometer noise and vibration do
+/// not. Each row gets the mean over this window, centred, seconds.
+pub const GRAVITY_WINDOW_S: f64 = 1.0;
+
+/// Gravity per row, in the sensor frame: the accelerometer minus the
+/// vehicle's own acceleration (taken into the sensor frame through the
+/// mounting), averaged over a centred window of [`GRAVITY_WINDOW_S`].
+/// Streams in row order with a window's worth of memory.
+///
+/// ```
+/// use calib::motion::{GravitySmoother, MotionTrack};
+/// let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
+/// // Alternating vibration of +-1 m/s^2 on x around gravity.
+/// let accel = |k: usize| Some([if k % 2 == 0 { 1.0 } else { -1.0 }, 0.0, -9.8]);
+/// let track = MotionTrack::default();
+/// let g: Vec<_> = GravitySmoother::new(&t, accel, &track, None).collect();
+/// let mid = g[100].unwrap();
+/// assert!(mid[0].abs() < 0.05 && (mid[2] + 9.8).abs() < 1e-9);
+/// ```
+pub struct GravitySmoother<'a, A> {
+    t_s: &'a [f64],
+    accel: A,
+    motion: MotionCursor<'a>,
+    sensor_to_vehicle: Option<[[f64; 3]; 3]>,
+    window: std::collections::VecDeque<(usize, [f64; 3])>,
+    sum: [f64; 3],
+    next_in: usize,
+    row: usize,
+}
+
+impl<'a, A: Fn(usize) -> Option<[f64; 3]>> GravitySmoother<'a, A> {
+    /// Over rows with times `t_s` and the accelerometer reading of a row
+    /// (None where absent).
+    pub fn new(
+        t_s: &'a [f64],
+        accel: A,
+        motion: &'a MotionTrack,
+        sensor_to_vehicle: Option<[[f64; 3]; 3]>,
+    ) -> GravitySmoother<'a, A> {
+        GravitySmoother {
+            t_s,
+            accel,
+            motion: motion.cursor(),
+            sensor_to_vehicle,
+            window: std::collections::VecDeque::new(),
+            sum: [0.0; 3],
+            next_in: 0,
+            row: 0,
+        }
+    }
+
+    fn compensated(&mut self, i: usize) -> Option<[f64; 3]> {
+        let a = (self.accel)(i)?;
+        let m = self.motion.at(self.t_s[i]);
+        let m = match &self.sensor_to_vehicle {
+            Some(r) => std::array::from_fn(|k| r[0][k] * m[0] + r[1][k] * m[1] + r[2][k] * m[2]),
+            None => m,
+        };
+        Some(gravity_only(a, m))
+    }
+}
+
+impl<A: Fn(usize) -> Option<[f64; 3]>> Iterator for GravitySmoother<'_, A> {
+    type Item = Option<[f64; 3]>;
+
+    fn next(&mut self) -> Option<Option<[f64; 3]>> {
+        let n = self.t_s.len();
+        if self.row >= n {
+            return None;
+        }
+        let (r, h) = (self.row, 0.5 * GRAVITY_WINDOW_S);
+        while self.next_in < n && self.t_s[self.next_in] <= self.t_s[r] + h {
+            if let Some(g) = self.compensated(self.next_in) {
+                self.window.push_back((self.next_in, g));
+                (0..3).for_each(|k| self.sum[k] += g[k]);
+            }
+            self.next_in += 1;
+        }
+        while let Some(&(i, g)) = self.window.front() {
+            if self.t_s[i] >= self.t_s[r] - h {
+                break;
+            }
+            (0..3).for_each(|k| self.sum[k] -= g[k]);
+            self.window.pop_front();
+        }
+        self.row += 1;
+        if (self.accel)(r).is_none() || self.window.is_empty() {
+            return Some(None);
+        }
+        let k = self.window.len() as f64;
+        Some(Some(self.sum.map(|s| s / k)))
+    }
+}
