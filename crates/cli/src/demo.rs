@@ -63,6 +63,10 @@ pub struct TruthScore {
     pub method: String,
     /// Magnitude RMSE outside the distorted sections, gauss.
     pub magnitude_rmse: f64,
+    /// Standard deviation of the magnitude error there, gauss.
+    pub magnitude_std: f64,
+    /// Mean of the magnitude error there, gauss.
+    pub magnitude_mean: f64,
     /// Heading RMSE against the true heading outside the distorted sections, degrees.
     pub heading_rmse_deg: f64,
     /// RMS of |m_cal - m_true| (the calibrated vector against the true field), gauss.
@@ -155,11 +159,14 @@ fn score(test: &Test, method: &str, out: &Calibrated) -> TruthScore {
         }
     }
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
-    let (bias_error, soft_iron_error) = parameter_error(out, &truth, rows.len());
+    let (bias_error, soft_iron_error) = parameter_error(out, &truth);
+    let stats = calib::metrics::error_stats(&mag);
     TruthScore {
         test: test.name.into(),
         method: method.into(),
         magnitude_rmse: rms(&mag),
+        magnitude_std: stats.map_or(f64::NAN, |s| s.std),
+        magnitude_mean: stats.map_or(f64::NAN, |s| s.mean),
         vector_rmse: rms(&vector),
         heading_rmse_deg: if head.is_empty() {
             f64::NAN
@@ -173,7 +180,7 @@ fn score(test: &Test, method: &str, out: &Calibrated) -> TruthScore {
 
 /// RMS parameter error: per sample for the per-sample method (its drawn rows),
 /// else of the one set.
-fn parameter_error(out: &Calibrated, truth: &calib::Calibration, n: usize) -> (f64, f64) {
+fn parameter_error(out: &Calibrated, truth: &calib::Calibration) -> (f64, f64) {
     let diff = |c: &calib::Calibration| {
         let b: f64 = (0..3).map(|j| (c.bias[j] - truth.bias[j]).powi(2)).sum();
         let w: f64 = (0..3)
@@ -194,7 +201,6 @@ fn parameter_error(out: &Calibrated, truth: &calib::Calibration, n: usize) -> (f
     } else {
         return (f64::NAN, f64::NAN);
     };
-    let _ = n;
     let (sb, sw) = sets
         .iter()
         .map(diff)
@@ -495,8 +501,8 @@ fn demo_report(
         test: format!("{} (truth, undistorted)", s.test),
         method: s.method.clone(),
         rmse: s.magnitude_rmse,
-        std: f64::NAN,
-        mean: f64::NAN,
+        std: s.magnitude_std,
+        mean: s.magnitude_mean,
         heading_rmse_deg: s.heading_rmse_deg.is_finite().then_some(s.heading_rmse_deg),
     }));
     Ok(report::ReportData {

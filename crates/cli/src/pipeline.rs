@@ -355,6 +355,12 @@ pub struct Choice {
     pub reason: String,
 }
 
+/// `auto` takes the vector method only with this many GPS fixes faster than
+/// [`AUTO_MIN_SPEED_MPS`] (a minute of driving at 1 Hz).
+pub const AUTO_MIN_MOVING_FIXES: usize = 60;
+/// Ground speed above which GPS course counts as a heading reference, m/s.
+pub const AUTO_MIN_SPEED_MPS: f64 = 5.0;
+
 /// Picks the method for `auto`: the best-posed one the columns allow.
 pub fn choose(log: &SensorLog, options: &RunOptions) -> Choice {
     if options.method != Method::Auto {
@@ -364,7 +370,14 @@ pub fn choose(log: &SensorLog, options: &RunOptions) -> Choice {
         };
     }
     let model = matches!(options.reference, ReferenceSpec::Model(..));
-    let course = log.course_deg.is_some() && log.speed_mps.is_some();
+    // GPS course is a heading reference only while moving.
+    let moving = |v: &Vec<f32>| {
+        v.iter()
+            .filter(|&&v| f64::from(v) > AUTO_MIN_SPEED_MPS)
+            .count()
+    };
+    let course = log.course_deg.is_some()
+        && log.speed_mps.as_ref().map_or(0, moving) >= AUTO_MIN_MOVING_FIXES;
     if model && course {
         return Choice {
             method: Method::Vector,
