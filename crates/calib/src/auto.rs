@@ -16,6 +16,12 @@
 //! vehicle, so the course says nothing of its heading), the next one is
 //! tried and the reason says so.
 
+#![allow(
+    clippy::needless_range_loop,
+    clippy::too_many_arguments,
+    clippy::neg_cmp_op_on_partial_ord
+)]
+
 use nalgebra::Vector3;
 
 use crate::batch::{self, fit_batch, BatchOptions, Fit, Model};
@@ -65,7 +71,11 @@ pub struct Choice {
 /// assert!((c - 8.0 / 26.0).abs() < 1e-9);
 /// ```
 pub fn orientation_coverage(mag: &[[f64; 3]]) -> f64 {
-    let pts: Vec<Vector3<f64>> = mag.iter().map(|m| Vector3::from(*m)).filter(|m| m.iter().all(|v| v.is_finite())).collect();
+    let pts: Vec<Vector3<f64>> = mag
+        .iter()
+        .map(|m| Vector3::from(*m))
+        .filter(|m| m.iter().all(|v| v.is_finite()))
+        .collect();
     if pts.is_empty() {
         return 0.0;
     }
@@ -95,13 +105,19 @@ pub fn orientation_coverage(mag: &[[f64; 3]]) -> f64 {
         counts[cell(d.x) * 9 + cell(d.y) * 3 + cell(d.z)] += 1;
     }
     let min = (pts.len() / 500).max(1);
-    let occupied = counts.iter().enumerate().filter(|&(c, &n)| c != 13 && n >= min).count();
+    let occupied = counts
+        .iter()
+        .enumerate()
+        .filter(|&(c, &n)| c != 13 && n >= min)
+        .count();
     occupied as f64 / 26.0
 }
 
 /// Heading sectors (of 8) covered by the straight samples' course.
 fn heading_sectors(inputs: &Inputs, straight: &[usize]) -> usize {
-    let Some(course) = inputs.course_deg else { return 0 };
+    let Some(course) = inputs.course_deg else {
+        return 0;
+    };
     let mut seen = [0usize; 8];
     for &i in straight {
         seen[((course[i].rem_euclid(360.0) / 45.0) as usize).min(7)] += 1;
@@ -122,7 +138,13 @@ fn heading_sectors(inputs: &Inputs, straight: &[usize]) -> usize {
 /// ```
 pub fn choose(inputs: &Inputs) -> Choice {
     let cov = orientation_coverage(inputs.mag);
-    let statics = inputs.accel.map(|_| batch::quasi_static(inputs, &Default::default()).map_or(0, |q| q.iter().filter(|s| **s).count())).unwrap_or(0);
+    let statics = inputs
+        .accel
+        .map(|_| {
+            batch::quasi_static(inputs, &Default::default())
+                .map_or(0, |q| q.iter().filter(|s| **s).count())
+        })
+        .unwrap_or(0);
     let cov_text = format!("orientation coverage {:.0}%", cov * 100.0);
     if inputs.field_ned.is_none() {
         let model = if cov >= 0.6 {
@@ -166,7 +188,11 @@ pub fn choose(inputs: &Inputs) -> Choice {
             reason: format!("the accelerometer gives {statics} quasi-static samples whose dip angle pins the vertical axis; diag model, {cov_text}"),
         };
     }
-    let model = if cov >= 0.45 { Model::Diag } else { Model::Bias };
+    let model = if cov >= 0.45 {
+        Model::Diag
+    } else {
+        Model::Bias
+    };
     Choice {
         method: Method::Batch,
         model,
@@ -189,9 +215,20 @@ pub fn choose(inputs: &Inputs) -> Choice {
 /// ```
 pub fn fit_auto(inputs: &Inputs, seed: u64) -> Result<(Choice, Fit), CalibError> {
     let mut choice = choose(inputs);
-    let bopts = BatchOptions { model: choice.model, use_dip: choice.use_dip, seed, ..Default::default() };
+    let bopts = BatchOptions {
+        model: choice.model,
+        use_dip: choice.use_dip,
+        seed,
+        ..Default::default()
+    };
     if choice.method == Method::Vector {
-        match fit_vector(inputs, &VectorOptions { batch: bopts.clone(), ..Default::default() }) {
+        match fit_vector(
+            inputs,
+            &VectorOptions {
+                batch: bopts.clone(),
+                ..Default::default()
+            },
+        ) {
             Ok(fit) => return Ok((choice, fit)),
             Err(e) => {
                 let statics = inputs.accel.is_some();
@@ -199,12 +236,23 @@ pub fn fit_auto(inputs: &Inputs, seed: u64) -> Result<(Choice, Fit), CalibError>
                     method: Method::Batch,
                     model: Model::Diag,
                     use_dip: statics,
-                    reason: format!("the vector fit failed ({e}); fell back to batch, diag model{}", if statics { " with the dip constraint" } else { "" }),
+                    reason: format!(
+                        "the vector fit failed ({e}); fell back to batch, diag model{}",
+                        if statics {
+                            " with the dip constraint"
+                        } else {
+                            ""
+                        }
+                    ),
                 };
             }
         }
     }
-    let opts = BatchOptions { model: choice.model, use_dip: choice.use_dip, ..bopts };
+    let opts = BatchOptions {
+        model: choice.model,
+        use_dip: choice.use_dip,
+        ..bopts
+    };
     let fit = fit_batch(inputs, &opts)?;
     Ok((choice, fit))
 }

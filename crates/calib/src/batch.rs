@@ -15,6 +15,12 @@
 //! plausibility bounds like ArduPilot's `CompassCalibrator` (diagonal 0.2 to
 //! 5, off-diagonal below 1, condition number, field radius and bias size).
 
+#![allow(
+    clippy::needless_range_loop,
+    clippy::too_many_arguments,
+    clippy::neg_cmp_op_on_partial_ord
+)]
+
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -69,7 +75,10 @@ impl std::str::FromStr for Model {
             "bias" => Ok(Model::Bias),
             "diag" => Ok(Model::Diag),
             "sym" => Ok(Model::Sym),
-            _ => Err(CalibError::FitFailed { method: "batch", why: format!("unknown --model {s:?}: use bias, diag or sym") }),
+            _ => Err(CalibError::FitFailed {
+                method: "batch",
+                why: format!("unknown --model {s:?}: use bias, diag or sym"),
+            }),
         }
     }
 }
@@ -93,7 +102,12 @@ pub struct StaticOptions {
 
 impl Default for StaticOptions {
     fn default() -> Self {
-        StaticOptions { magnitude_tol_mps2: 0.3, deviation_tol_mps2: 0.4, half_window_s: 0.25, vehicle_accel_tol_mps2: 0.05 }
+        StaticOptions {
+            magnitude_tol_mps2: 0.3,
+            deviation_tol_mps2: 0.4,
+            half_window_s: 0.25,
+            vehicle_accel_tol_mps2: 0.05,
+        }
     }
 }
 
@@ -118,7 +132,14 @@ pub struct Plausibility {
 
 impl Default for Plausibility {
     fn default() -> Self {
-        Plausibility { diag_min: 0.2, diag_max: 5.0, offdiag_max: 1.0, cond_max: 10.0, bias_max_f: 4.0, radius_ratio_max: 5.0 }
+        Plausibility {
+            diag_min: 0.2,
+            diag_max: 5.0,
+            offdiag_max: 1.0,
+            cond_max: 10.0,
+            bias_max_f: 4.0,
+            radius_ratio_max: 5.0,
+        }
     }
 }
 
@@ -132,11 +153,21 @@ pub struct Robust {
     pub reject_k: f64,
     /// Maximum re-weighting passes.
     pub passes: usize,
+    /// Sigma of the weak prior that keeps each entry of `W` near its nominal
+    /// value (1 on the diagonal, 0 off it), relative: it only decides what
+    /// the data leave free, such as `W_zz` against `b_z` on a level log.
+    /// Infinity turns it off.
+    pub w_prior_sigma: f64,
 }
 
 impl Default for Robust {
     fn default() -> Self {
-        Robust { huber_k: 1.345, reject_k: 6.0, passes: 8 }
+        Robust {
+            huber_k: 1.345,
+            reject_k: 6.0,
+            passes: 8,
+            w_prior_sigma: 0.25,
+        }
     }
 }
 
@@ -169,7 +200,13 @@ pub struct BatchOptions {
 
 impl Default for BatchOptions {
     fn default() -> Self {
-        let pso = swarm::Settings { particles: 40, max_iterations: 250, stall: None, target_fitness: None, ..swarm::Settings::paper_improved() };
+        let pso = swarm::Settings {
+            particles: 40,
+            max_iterations: 250,
+            stall: None,
+            target_fitness: None,
+            ..swarm::Settings::paper_improved()
+        };
         BatchOptions {
             model: Model::Diag,
             seed: 1,
@@ -246,7 +283,12 @@ impl Fit {
     /// else the one calibration.
     pub fn calibration_for(&self, i: usize) -> Calibration {
         match &self.window {
-            Some(w) => w.index.get(i).and_then(|&k| w.calibrations.get(k as usize)).copied().unwrap_or(self.calibration),
+            Some(w) => w
+                .index
+                .get(i)
+                .and_then(|&k| w.calibrations.get(k as usize))
+                .copied()
+                .unwrap_or(self.calibration),
             None => self.calibration,
         }
     }
@@ -273,7 +315,17 @@ pub(crate) struct Data {
 
 pub(crate) fn check_lengths(inputs: &Inputs) -> Result<(), CalibError> {
     let n = inputs.mag.len();
-    let check = |what: &'static str, got: usize| if got == n { Ok(()) } else { Err(CalibError::LengthMismatch { what, expected: n, got }) };
+    let check = |what: &'static str, got: usize| {
+        if got == n {
+            Ok(())
+        } else {
+            Err(CalibError::LengthMismatch {
+                what,
+                expected: n,
+                got,
+            })
+        }
+    };
     check("f_ref", inputs.f_ref.len())?;
     check("t_s", inputs.t_s.len())?;
     if let Some(v) = inputs.field_ned {
@@ -366,7 +418,9 @@ pub fn quasi_static(inputs: &Inputs, opts: &StaticOptions) -> Option<Vec<bool>> 
             let v = speed[i];
             if v.is_finite() && v > 0.5 {
                 let lateral = v * cr[i].to_radians();
-                if !(lateral.abs() <= opts.vehicle_accel_tol_mps2 && sr[i].abs() <= opts.vehicle_accel_tol_mps2) {
+                if !(lateral.abs() <= opts.vehicle_accel_tol_mps2
+                    && sr[i].abs() <= opts.vehicle_accel_tol_mps2)
+                {
                     continue;
                 }
             }
@@ -377,10 +431,27 @@ pub fn quasi_static(inputs: &Inputs, opts: &StaticOptions) -> Option<Vec<bool>> 
 }
 
 impl Data {
-    pub(crate) fn prepare(inputs: &Inputs, use_dip: bool, statics: &StaticOptions) -> Result<Data, CalibError> {
+    pub(crate) fn prepare(
+        inputs: &Inputs,
+        use_dip: bool,
+        statics: &StaticOptions,
+    ) -> Result<Data, CalibError> {
         check_lengths(inputs)?;
-        let qs = if use_dip { quasi_static(inputs, statics) } else { None };
-        let mut d = Data { n_in: inputs.mag.len(), idx: vec![], m: vec![], f: vec![], down: vec![], inc: inputs.field_ned.map(|_| vec![]), f_mean: 0.0, t: vec![] };
+        let qs = if use_dip {
+            quasi_static(inputs, statics)
+        } else {
+            None
+        };
+        let mut d = Data {
+            n_in: inputs.mag.len(),
+            idx: vec![],
+            m: vec![],
+            f: vec![],
+            down: vec![],
+            inc: inputs.field_ned.map(|_| vec![]),
+            f_mean: 0.0,
+            t: vec![],
+        };
         for i in 0..inputs.mag.len() {
             let m = Vector3::from(inputs.mag[i]);
             let f = inputs.f_ref[i];
@@ -411,7 +482,11 @@ impl Data {
             }
         }
         if d.m.len() < 12 {
-            return Err(CalibError::TooFewSamples { what: "finite magnetometer samples", needed: 12, got: d.m.len() });
+            return Err(CalibError::TooFewSamples {
+                what: "finite magnetometer samples",
+                needed: 12,
+                got: d.m.len(),
+            });
         }
         d.f_mean = d.f.iter().sum::<f64>() / d.f.len() as f64;
         Ok(d)
@@ -488,7 +563,14 @@ impl Layout {
     pub fn calibration(&self, p: &[f64]) -> Calibration {
         let w = self.w(p);
         let b = self.b(p);
-        Calibration { bias: [b.x, b.y, b.z], soft_iron: [[w[(0, 0)], w[(0, 1)], w[(0, 2)]], [w[(1, 0)], w[(1, 1)], w[(1, 2)]], [w[(2, 0)], w[(2, 1)], w[(2, 2)]]] }
+        Calibration {
+            bias: [b.x, b.y, b.z],
+            soft_iron: [
+                [w[(0, 0)], w[(0, 1)], w[(0, 2)]],
+                [w[(1, 0)], w[(1, 1)], w[(1, 2)]],
+                [w[(2, 0)], w[(2, 1)], w[(2, 2)]],
+            ],
+        }
     }
     pub fn names(&self) -> Vec<&'static str> {
         let mut v = vec!["bx", "by", "bz"];
@@ -559,7 +641,10 @@ impl Problem for Weighted<'_> {
         self.layout.n()
     }
     fn n_residuals(&self) -> usize {
-        self.mag.len() + self.dip.len() + 3 * self.vec.len() + self.prior.map_or(0, |p| p.centre.len())
+        self.mag.len()
+            + self.dip.len()
+            + 3 * self.vec.len()
+            + self.prior.map_or(0, |p| p.centre.len())
     }
     fn typical(&self, j: usize) -> f64 {
         self.typical[j]
@@ -643,7 +728,6 @@ pub(crate) struct Polished {
     pub iterations: usize,
     pub sigma_mag: f64,
     pub sigma_dip: Option<f64>,
-    pub sigma_vec: Option<f64>,
     /// Flags per prepared sample.
     pub flags: Vec<u8>,
     pub param_sigma: Vec<f64>,
@@ -658,9 +742,20 @@ struct Raw {
     vec: Vec<(VecRef, f64)>,
 }
 
-fn raw_residuals(data: &Data, layout: &Layout, p: &[f64], active: &[usize], vecs: &[VecRef], r0: &Matrix3<f64>) -> Raw {
+fn raw_residuals(
+    data: &Data,
+    layout: &Layout,
+    p: &[f64],
+    active: &[usize],
+    vecs: &[VecRef],
+    r0: &Matrix3<f64>,
+) -> Raw {
     let (b, w) = (layout.b(p), layout.w(p));
-    let mut raw = Raw { mag: Vec::with_capacity(active.len()), dip: vec![], vec: vec![] };
+    let mut raw = Raw {
+        mag: Vec::with_capacity(active.len()),
+        dip: vec![],
+        vec: vec![],
+    };
     for &k in active {
         let u = w * (data.m[k] - b);
         raw.mag.push((k, u.norm() - data.f[k]));
@@ -678,6 +773,38 @@ fn raw_residuals(data: &Data, layout: &Layout, p: &[f64], active: &[usize], vecs
     raw
 }
 
+/// The weak prior that settles directions the data leave free (on a level
+/// log, `W_zz` against `b_z`): the diagonal of `W` near 1 (the data and the
+/// reference share a unit), the off-diagonals near 0, each with sigma `sigma`. `None` when
+/// `sigma` is infinite or not positive.
+fn weak_prior(data: &Data, layout: &Layout, x0: &[f64], sigma: f64) -> Option<Prior> {
+    if !(sigma > 0.0 && sigma.is_finite()) {
+        return None;
+    }
+    let n = layout.n();
+    let w0 = layout.w(x0);
+    let scale = if data.inc.is_some() {
+        1.0
+    } else {
+        w0.trace() / 3.0
+    };
+    let mut centre = x0.to_vec();
+    let mut sig = vec![1e6 * data.f_mean.max(1.0); n];
+    let n_w = match layout.model {
+        Model::Bias => usize::from(layout.iso),
+        Model::Diag => 3,
+        Model::Sym => 6,
+    };
+    for j in 3..3 + n_w {
+        centre[j] = if j < 6 { scale } else { 0.0 };
+        sig[j] = sigma * scale;
+    }
+    if n_w == 0 {
+        return None;
+    }
+    Some(Prior { centre, sigma: sig })
+}
+
 /// Iteratively re-weighted Levenberg-Marquardt from `x0` on the `active`
 /// samples (positions in `data`), plus full-vector observations `vecs` (with
 /// the mounting `r0 * exp(rotvec)`) and an optional prior.
@@ -691,6 +818,14 @@ pub(crate) fn polish(
     prior: Option<&Prior>,
     robust: &Robust,
 ) -> Result<Polished, CalibError> {
+    let weak;
+    let prior = match prior {
+        Some(p) => Some(p),
+        None => {
+            weak = weak_prior(data, &layout, &x0, robust.w_prior_sigma);
+            weak.as_ref()
+        }
+    };
     let mut x = x0;
     let mut iterations = 0;
     let floor = 1e-9 * data.f_mean;
@@ -707,30 +842,57 @@ pub(crate) fn polish(
         // Vector residual norms are chi(3)-like: their MAD-sigma is about 1.6
         // times the per-axis sigma; normalise per axis.
         let sv_axis = sv / 1.6;
-        let weight = |z: f64| if z.abs() > robust.reject_k { 0.0 } else { huber_weight(z, robust.huber_k).sqrt() };
+        let weight = |z: f64| {
+            if z.abs() > robust.reject_k {
+                0.0
+            } else {
+                huber_weight(z, robust.huber_k).sqrt()
+            }
+        };
         let prob = Weighted {
             data,
             layout,
-            mag: raw.mag.iter().map(|&(k, r)| (k, weight(r / sm) / sm)).filter(|v| v.1 > 0.0).collect(),
-            dip: raw.dip.iter().map(|&(k, r)| (k, weight(r / sd) / sd)).filter(|v| v.1 > 0.0).collect(),
-            vec: raw.vec.iter().map(|&(v, r)| (v, weight(r / sv) / sv_axis)).filter(|v| v.1 > 0.0).collect(),
+            mag: raw
+                .mag
+                .iter()
+                .map(|&(k, r)| (k, weight(r / sm) / sm))
+                .filter(|v| v.1 > 0.0)
+                .collect(),
+            dip: raw
+                .dip
+                .iter()
+                .map(|&(k, r)| (k, weight(r / sd) / sd))
+                .filter(|v| v.1 > 0.0)
+                .collect(),
+            vec: raw
+                .vec
+                .iter()
+                .map(|&(v, r)| (v, weight(r / sv) / sv_axis))
+                .filter(|v| v.1 > 0.0)
+                .collect(),
             r0,
             prior,
             typical: typical.clone(),
         };
         let rep = lm::minimize(&prob, &x, &lm::Settings::default())?;
-        if std::env::var_os("MAGSWARM_DEBUG").is_some() {
-            eprintln!("pass {pass}: sm {sm:.3e} sd {sd:.3e} n_mag {} n_dip {} x0 {:?} -> x {:?} cost {} {:?}", prob.mag.len(), prob.dip.len(), x, rep.x, rep.cost, rep.termination);
-        }
         iterations += rep.iterations;
-        let change = rep.x.iter().zip(&x).zip(&typical).map(|((a, b), t)| (a - b).abs() / t).fold(0.0, f64::max);
+        let change = rep
+            .x
+            .iter()
+            .zip(&x)
+            .zip(&typical)
+            .map(|((a, b), t)| (a - b).abs() / t)
+            .fold(0.0, f64::max);
         x = rep.x.clone();
         last = Some(rep);
         if pass > 0 && change < 1e-9 {
             break;
         }
     }
-    let rep = last.ok_or_else(|| CalibError::FitFailed { method: "batch", why: "no pass ran".into() })?;
+    let rep = last.ok_or_else(|| CalibError::FitFailed {
+        method: "batch",
+        why: "no pass ran".into(),
+    })?;
     let raw = raw_residuals(data, &layout, &x, active, vecs, &r0);
     let (sm, sd, sv) = sig;
     let mut flags = vec![0u8; data.m.len()];
@@ -762,14 +924,15 @@ pub(crate) fn polish(
         }
     }
     let cov = lm::covariance(&rep.jtj, 1.0);
-    let param_sigma = (0..layout.n()).map(|j| cov[(j, j)].max(0.0).sqrt()).collect();
+    let param_sigma = (0..layout.n())
+        .map(|j| cov[(j, j)].max(0.0).sqrt())
+        .collect();
     Ok(Polished {
         x,
         cost: cost / count.max(1) as f64,
         iterations,
         sigma_mag: sm,
         sigma_dip: (!raw.dip.is_empty()).then_some(sd),
-        sigma_vec: (!raw.vec.is_empty()).then_some(sv / 1.6),
         flags,
         param_sigma,
         dip_used: raw.dip.len(),
@@ -777,7 +940,12 @@ pub(crate) fn polish(
 }
 
 /// Checks a fitted calibration against the plausibility bounds.
-pub(crate) fn check_plausible(method: &'static str, c: &Calibration, f_mean: f64, bounds: &Plausibility) -> Result<(), CalibError> {
+pub(crate) fn check_plausible(
+    method: &'static str,
+    c: &Calibration,
+    f_mean: f64,
+    bounds: &Plausibility,
+) -> Result<(), CalibError> {
     let fail = |why: String| Err(CalibError::FitFailed { method, why });
     if !c.is_finite() {
         return fail("the fit is not finite: check the input for outliers".into());
@@ -810,14 +978,28 @@ pub(crate) fn check_plausible(method: &'static str, c: &Calibration, f_mean: f64
     let scale = (w[0][0] + w[1][1] + w[2][2]) / 3.0;
     let ratio = 1.0 / scale;
     if ratio > bounds.radius_ratio_max || ratio < 1.0 / bounds.radius_ratio_max {
-        return fail(format!("the data's radius is {ratio:.2} times the reference field: check --mag-unit"));
+        return fail(format!(
+            "the data's radius is {ratio:.2} times the reference field: check --mag-unit"
+        ));
     }
     Ok(())
 }
 
 /// A PSO over a box, dispatched to the swarm's const dimension.
-fn pso_dyn(obj: &dyn Fn(&[f64]) -> f64, lo: &[f64], hi: &[f64], settings: &swarm::Settings, seed: u64) -> Result<(Vec<f64>, f64), CalibError> {
-    fn run<const D: usize>(obj: &dyn Fn(&[f64]) -> f64, lo: &[f64], hi: &[f64], settings: &swarm::Settings, seed: u64) -> Result<(Vec<f64>, f64), CalibError> {
+fn pso_dyn(
+    obj: &dyn Fn(&[f64]) -> f64,
+    lo: &[f64],
+    hi: &[f64],
+    settings: &swarm::Settings,
+    seed: u64,
+) -> Result<(Vec<f64>, f64), CalibError> {
+    fn run<const D: usize>(
+        obj: &dyn Fn(&[f64]) -> f64,
+        lo: &[f64],
+        hi: &[f64],
+        settings: &swarm::Settings,
+        seed: u64,
+    ) -> Result<(Vec<f64>, f64), CalibError> {
         let mut l = [0.0; D];
         let mut h = [0.0; D];
         l.copy_from_slice(lo);
@@ -831,18 +1013,42 @@ fn pso_dyn(obj: &dyn Fn(&[f64]) -> f64, lo: &[f64], hi: &[f64], settings: &swarm
         4 => run::<4>(obj, lo, hi, settings, seed),
         6 => run::<6>(obj, lo, hi, settings, seed),
         9 => run::<9>(obj, lo, hi, settings, seed),
-        n => Err(CalibError::FitFailed { method: "batch", why: format!("no global search for {n} parameters") }),
+        n => Err(CalibError::FitFailed {
+            method: "batch",
+            why: format!("no global search for {n} parameters"),
+        }),
     }
 }
 
 /// The global search: PSO over the plausibility box on a decimated subset,
 /// minimising Huber on the magnitude (relative to F) and the dip (radians)
 /// residuals. Returns the best of the swarm and a data-centred guess.
-pub(crate) fn global_search(data: &Data, layout: Layout, opts: &BatchOptions) -> Result<Vec<f64>, CalibError> {
+pub(crate) fn global_search(
+    data: &Data,
+    layout: Layout,
+    opts: &BatchOptions,
+) -> Result<Vec<f64>, CalibError> {
+    if layout.model == Model::Sym {
+        // Search the six diagonal parameters globally, start the cross terms
+        // at zero: a 9-D box search wastes the swarm on a small correction.
+        let diag = Layout {
+            model: Model::Diag,
+            ..layout
+        };
+        let xd = global_search(data, diag, opts)?;
+        let mut x = xd[..6].to_vec();
+        x.extend([0.0; 3]);
+        x.extend_from_slice(&xd[6..]);
+        x.resize(layout.n(), 0.0);
+        return Ok(x);
+    }
     let n = data.m.len();
     let step = (n / opts.pso_samples.max(12)).max(1);
     let sub: Vec<usize> = (0..n).step_by(step).collect();
-    let (mut mn, mut mx) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    let (mut mn, mut mx) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
     for m in &data.m {
         mn = mn.inf(m);
         mx = mx.sup(m);
@@ -852,9 +1058,17 @@ pub(crate) fn global_search(data: &Data, layout: Layout, opts: &BatchOptions) ->
     let raw_radius = median(&mut radii).max(1e-12 * data.f_mean);
     // The data and the model share a unit, so W is near 1; only a sphere
     // reference (radius unknown to the caller) needs the data's own scale.
-    let s0 = if data.inc.is_none() { (data.f_mean / raw_radius).clamp(opts.bounds.diag_min, opts.bounds.diag_max) } else { 1.0 };
+    let s0 = if data.inc.is_none() {
+        (data.f_mean / raw_radius).clamp(opts.bounds.diag_min, opts.bounds.diag_max)
+    } else {
+        1.0
+    };
     let fm = data.f_mean;
-    let pso_layout = Layout { free_dip: false, mounting: false, ..layout };
+    let pso_layout = Layout {
+        free_dip: false,
+        mounting: false,
+        ..layout
+    };
     let np = pso_layout.n();
     let mut lo = vec![0.0; np];
     let mut hi = vec![0.0; np];
@@ -910,7 +1124,9 @@ pub(crate) fn global_search(data: &Data, layout: Layout, opts: &BatchOptions) ->
     // centre at the middle of the data, or, for a level log whose vertical
     // axis barely varies, shifted by the model's vertical field along each
     // axis (either sign: sensors differ on which way is up).
-    let z_field = data.inc.as_ref().map_or(0.0, |inc| fm * (inc.iter().sum::<f64>() / inc.len() as f64).sin().abs());
+    let z_field = data.inc.as_ref().map_or(0.0, |inc| {
+        fm * (inc.iter().sum::<f64>() / inc.len() as f64).sin().abs()
+    });
     let mean = data.m.iter().sum::<Vector3<f64>>() / n as f64;
     let mut x = best;
     let mut x_cost = fit;
@@ -967,7 +1183,12 @@ pub(crate) fn to_input_flags(data: &Data, local: &[u8]) -> Vec<u8> {
 
 pub(crate) fn layout_for(data: &Data, model: Model, iso_scale: Option<bool>) -> Layout {
     let sphere = data.inc.is_none();
-    Layout { model, iso: model == Model::Bias && iso_scale.unwrap_or(sphere), free_dip: sphere && data.dip_count() >= 3, mounting: false }
+    Layout {
+        model,
+        iso: model == Model::Bias && iso_scale.unwrap_or(sphere),
+        free_dip: sphere && data.dip_count() >= 3,
+        mounting: false,
+    }
 }
 
 /// Fits one calibration to the whole log (see the module doc).
@@ -995,15 +1216,35 @@ pub fn fit_batch(inputs: &Inputs, opts: &BatchOptions) -> Result<Fit, CalibError
 }
 
 /// Polishes `x0` on all samples and packages the result.
-pub(crate) fn fit_from(data: &Data, layout: Layout, x0: Vec<f64>, opts: &BatchOptions) -> Result<Fit, CalibError> {
+pub(crate) fn fit_from(
+    data: &Data,
+    layout: Layout,
+    x0: Vec<f64>,
+    opts: &BatchOptions,
+) -> Result<Fit, CalibError> {
     let active: Vec<usize> = (0..data.m.len()).collect();
-    let pol = polish(data, layout, x0, &active, &[], Matrix3::identity(), None, &opts.robust)?;
+    let pol = polish(
+        data,
+        layout,
+        x0,
+        &active,
+        &[],
+        Matrix3::identity(),
+        None,
+        &opts.robust,
+    )?;
     let calibration = layout.calibration(&pol.x);
     check_plausible("batch", &calibration, data.f_mean, &opts.bounds)?;
     Ok(package("batch", data, layout, pol, calibration))
 }
 
-pub(crate) fn package(method: &'static str, data: &Data, layout: Layout, pol: Polished, calibration: Calibration) -> Fit {
+pub(crate) fn package(
+    method: &'static str,
+    data: &Data,
+    layout: Layout,
+    pol: Polished,
+    calibration: Calibration,
+) -> Fit {
     Fit {
         method,
         model: layout.model,

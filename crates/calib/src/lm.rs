@@ -7,6 +7,12 @@
 //! Cholesky. The Jacobian is the problem's own when it has one, else central
 //! differences.
 
+#![allow(
+    clippy::needless_range_loop,
+    clippy::too_many_arguments,
+    clippy::neg_cmp_op_on_partial_ord
+)]
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::CalibError;
@@ -69,7 +75,13 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { max_iterations: 100, cost_tol: 1e-12, step_tol: 1e-10, gradient_tol: 1e-10, lambda_initial: 1e-3 }
+        Settings {
+            max_iterations: 100,
+            cost_tol: 1e-12,
+            step_tol: 1e-10,
+            gradient_tol: 1e-10,
+            lambda_initial: 1e-3,
+        }
     }
 }
 
@@ -138,20 +150,35 @@ fn cost_of(r: &[f64]) -> f64 {
 /// let fit = minimize(&Exp, &[1.0, 0.0], &Settings::default()).unwrap();
 /// assert!((fit.x[0] - 2.0).abs() < 1e-8 && (fit.x[1] + 0.5).abs() < 1e-8);
 /// ```
-pub fn minimize<P: Problem + ?Sized>(p: &P, x0: &[f64], settings: &Settings) -> Result<Report, CalibError> {
+pub fn minimize<P: Problem + ?Sized>(
+    p: &P,
+    x0: &[f64],
+    settings: &Settings,
+) -> Result<Report, CalibError> {
     let n = p.n_params();
     let m = p.n_residuals();
     if x0.len() != n {
-        return Err(CalibError::LengthMismatch { what: "initial parameters", expected: n, got: x0.len() });
+        return Err(CalibError::LengthMismatch {
+            what: "initial parameters",
+            expected: n,
+            got: x0.len(),
+        });
     }
     if m < n {
-        return Err(CalibError::TooFewSamples { what: "residuals for the least-squares fit", needed: n, got: m });
+        return Err(CalibError::TooFewSamples {
+            what: "residuals for the least-squares fit",
+            needed: n,
+            got: m,
+        });
     }
     let mut x = x0.to_vec();
     let mut r = vec![0.0; m];
     p.residuals(&x, &mut r);
     if let Some(i) = r.iter().position(|v| !v.is_finite()) {
-        return Err(CalibError::NotFinite { what: "residual at the initial parameters", index: i });
+        return Err(CalibError::NotFinite {
+            what: "residual at the initial parameters",
+            index: i,
+        });
     }
     let mut cost = cost_of(&r);
     let mut jac = DMatrix::<f64>::zeros(m, n);
@@ -201,7 +228,11 @@ pub fn minimize<P: Problem + ?Sized>(p: &P, x0: &[f64], settings: &Settings) -> 
             trial[j] = x[j] + delta[j];
         }
         p.residuals(&trial, &mut r_trial);
-        let new_cost = if r_trial.iter().all(|v| v.is_finite()) { cost_of(&r_trial) } else { f64::INFINITY };
+        let new_cost = if r_trial.iter().all(|v| v.is_finite()) {
+            cost_of(&r_trial)
+        } else {
+            f64::INFINITY
+        };
         if new_cost < cost {
             let xnorm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
             let dnorm = delta.norm();
@@ -231,7 +262,13 @@ pub fn minimize<P: Problem + ?Sized>(p: &P, x0: &[f64], settings: &Settings) -> 
         p.jacobian(&x, &mut jac);
         jtj = jac.tr_mul(&jac);
     }
-    Ok(Report { x, cost, iterations, termination, jtj })
+    Ok(Report {
+        x,
+        cost,
+        iterations,
+        termination,
+        jtj,
+    })
 }
 
 /// The parameters' covariance `sigma2 * pinv(J^T J)`, with `sigma2` the
@@ -240,7 +277,9 @@ pub fn minimize<P: Problem + ?Sized>(p: &P, x0: &[f64], settings: &Settings) -> 
 pub fn covariance(jtj: &DMatrix<f64>, sigma2: f64) -> DMatrix<f64> {
     let svd = jtj.clone().svd(true, true);
     let max = svd.singular_values.max();
-    let pinv = svd.pseudo_inverse(max * 1e-14).unwrap_or_else(|_| DMatrix::from_element(jtj.nrows(), jtj.ncols(), f64::INFINITY));
+    let pinv = svd
+        .pseudo_inverse(max * 1e-14)
+        .unwrap_or_else(|_| DMatrix::from_element(jtj.nrows(), jtj.ncols(), f64::INFINITY));
     pinv * sigma2
 }
 
@@ -295,15 +334,26 @@ mod tests {
     fn rosenbrock_from_the_classic_start() {
         let fit = minimize(&Rosenbrock, &[-1.2, 1.0], &Settings::default()).unwrap();
         assert!(fit.termination.converged(), "{:?}", fit.termination);
-        assert!((fit.x[0] - 1.0).abs() < TIGHT && (fit.x[1] - 1.0).abs() < TIGHT, "{:?}", fit.x);
+        assert!(
+            (fit.x[0] - 1.0).abs() < TIGHT && (fit.x[1] - 1.0).abs() < TIGHT,
+            "{:?}",
+            fit.x
+        );
     }
 
     #[test]
     fn line_fit_matches_the_closed_form_and_its_covariance() {
         // Residuals with known values: y = 1 + 2 t + e, e = +-0.1 alternating.
         let t: Vec<f64> = (0..20).map(|i| i as f64 * 0.5).collect();
-        let y: Vec<f64> = t.iter().enumerate().map(|(i, t)| 1.0 + 2.0 * t + if i % 2 == 0 { 0.1 } else { -0.1 }).collect();
-        let p = Line { t: t.clone(), y: y.clone() };
+        let y: Vec<f64> = t
+            .iter()
+            .enumerate()
+            .map(|(i, t)| 1.0 + 2.0 * t + if i % 2 == 0 { 0.1 } else { -0.1 })
+            .collect();
+        let p = Line {
+            t: t.clone(),
+            y: y.clone(),
+        };
         let fit = minimize(&p, &[0.0, 0.0], &Settings::default()).unwrap();
         // Closed form ordinary least squares.
         let n = t.len() as f64;
@@ -322,7 +372,10 @@ mod tests {
 
     #[test]
     fn numerical_jacobian_matches_analytic() {
-        let p = Line { t: vec![0.0, 1.0, 3.0], y: vec![0.0; 3] };
+        let p = Line {
+            t: vec![0.0, 1.0, 3.0],
+            y: vec![0.0; 3],
+        };
         let mut num = DMatrix::zeros(3, 2);
         let mut ana = DMatrix::zeros(3, 2);
         central_differences(&p, &[0.3, -0.7], &mut num);
@@ -344,8 +397,17 @@ mod tests {
                 r[0] = x[0].ln();
             }
         }
-        assert!(matches!(minimize(&Bad, &[-1.0], &Settings::default()), Err(CalibError::NotFinite { .. })));
-        let p = Line { t: vec![1.0], y: vec![1.0] };
-        assert!(matches!(minimize(&p, &[0.0, 0.0], &Settings::default()), Err(CalibError::TooFewSamples { .. })));
+        assert!(matches!(
+            minimize(&Bad, &[-1.0], &Settings::default()),
+            Err(CalibError::NotFinite { .. })
+        ));
+        let p = Line {
+            t: vec![1.0],
+            y: vec![1.0],
+        };
+        assert!(matches!(
+            minimize(&p, &[0.0, 0.0], &Settings::default()),
+            Err(CalibError::TooFewSamples { .. })
+        ));
     }
 }

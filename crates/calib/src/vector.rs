@@ -18,6 +18,12 @@
 //! (`m_cal = W (m - b)`); [`vehicle_calibration`] folds the mounting in, for
 //! headings of the vehicle rather than of the sensor.
 
+#![allow(
+    clippy::needless_range_loop,
+    clippy::too_many_arguments,
+    clippy::neg_cmp_op_on_partial_ord
+)]
+
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use crate::batch::{self, BatchOptions, Data, Fit, Layout, Mounting, VecRef, G_MPS2};
@@ -43,14 +49,23 @@ pub struct VectorOptions {
 
 impl Default for VectorOptions {
     fn default() -> Self {
-        VectorOptions { batch: BatchOptions::default(), min_speed_mps: 5.0, max_course_rate_dps: 3.0, half_window_s: 0.5, min_observations: 100, alternations: 3 }
+        VectorOptions {
+            batch: BatchOptions::default(),
+            min_speed_mps: 5.0,
+            max_course_rate_dps: 3.0,
+            half_window_s: 0.5,
+            min_observations: 100,
+            alternations: 3,
+        }
     }
 }
 
 /// The samples usable as vector observations: moving straight with a
 /// finite course, speed and model vector. Empty without those columns.
 pub fn straight_samples(inputs: &Inputs, opts: &VectorOptions) -> Vec<usize> {
-    let (Some(course), Some(speed), Some(ned)) = (inputs.course_deg, inputs.speed_mps, inputs.field_ned) else {
+    let (Some(course), Some(speed), Some(ned)) =
+        (inputs.course_deg, inputs.speed_mps, inputs.field_ned)
+    else {
         return vec![];
     };
     let Some((rate, _)) = batch::gps_rates(inputs, opts.half_window_s) else {
@@ -78,14 +93,25 @@ pub fn vehicle_calibration(c: &Calibration, m: &Mounting) -> Calibration {
     let r = Matrix3::from_fn(|i, j| m.sensor_to_vehicle[i][j]);
     let w = Matrix3::from_fn(|i, j| c.soft_iron[i][j]);
     let rw = r * w;
-    Calibration { bias: c.bias, soft_iron: std::array::from_fn(|i| std::array::from_fn(|j| rw[(i, j)])) }
+    Calibration {
+        bias: c.bias,
+        soft_iron: std::array::from_fn(|i| std::array::from_fn(|j| rw[(i, j)])),
+    }
 }
 
 /// The vehicle-frame reference vectors for the straight samples, with the
 /// vehicle's down direction from `r * accel` minus the GPS-known
 /// acceleration (level without an accelerometer).
-fn references(inputs: &Inputs, data: &Data, straight: &[usize], r: &Matrix3<f64>, opts: &VectorOptions) -> Vec<VecRef> {
-    let (Some(course), Some(speed), Some(ned)) = (inputs.course_deg, inputs.speed_mps, inputs.field_ned) else {
+fn references(
+    inputs: &Inputs,
+    data: &Data,
+    straight: &[usize],
+    r: &Matrix3<f64>,
+    opts: &VectorOptions,
+) -> Vec<VecRef> {
+    let (Some(course), Some(speed), Some(ned)) =
+        (inputs.course_deg, inputs.speed_mps, inputs.field_ned)
+    else {
         return vec![];
     };
     let rates = batch::gps_rates(inputs, opts.half_window_s);
@@ -103,7 +129,15 @@ fn references(inputs: &Inputs, data: &Data, straight: &[usize], r: &Matrix3<f64>
         let mut roll_pitch = (0.0, 0.0);
         if let (Some(acc), Some((cr, sr))) = (inputs.accel, &rates) {
             let f_v = r * Vector3::from(acc[i]);
-            let a_v = Vector3::new(if sr[i].is_finite() { sr[i] } else { 0.0 }, if cr[i].is_finite() { speed[i] * cr[i].to_radians() } else { 0.0 }, 0.0);
+            let a_v = Vector3::new(
+                if sr[i].is_finite() { sr[i] } else { 0.0 },
+                if cr[i].is_finite() {
+                    speed[i] * cr[i].to_radians()
+                } else {
+                    0.0
+                },
+                0.0,
+            );
             let g_v = a_v - f_v;
             if g_v.iter().all(|v| v.is_finite()) && (g_v.norm() - G_MPS2).abs() < 0.2 * G_MPS2 {
                 let d = g_v.normalize();
@@ -140,35 +174,86 @@ fn procrustes(pairs: impl Iterator<Item = (Vector3<f64>, Vector3<f64>)>) -> Opti
 /// # Ok::<(), calib::CalibError>(())
 /// ```
 pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibError> {
-    let missing = |what: &str| CalibError::FitFailed { method: "vector", why: format!("the log has no {what}: use --method batch") };
-    inputs.field_ned.ok_or_else(|| missing("model field vector (a location)"))?;
-    inputs.course_deg.ok_or_else(|| missing("course_deg column"))?;
-    inputs.speed_mps.ok_or_else(|| missing("speed_mps column"))?;
+    let missing = |what: &str| CalibError::FitFailed {
+        method: "vector",
+        why: format!("the log has no {what}: use --method batch"),
+    };
+    inputs
+        .field_ned
+        .ok_or_else(|| missing("model field vector (a location)"))?;
+    inputs
+        .course_deg
+        .ok_or_else(|| missing("course_deg column"))?;
+    inputs
+        .speed_mps
+        .ok_or_else(|| missing("speed_mps column"))?;
     let bopts = &opts.batch;
     let data = Data::prepare(inputs, bopts.use_dip, &bopts.statics)?;
     let straight = straight_samples(inputs, opts);
     if straight.len() < opts.min_observations {
-        return Err(CalibError::TooFewSamples { what: "samples moving straight above the minimum speed", needed: opts.min_observations, got: straight.len() });
+        return Err(CalibError::TooFewSamples {
+            what: "samples moving straight above the minimum speed",
+            needed: opts.min_observations,
+            got: straight.len(),
+        });
     }
     let base = batch::layout_for(&data, bopts.model, bopts.iso_scale);
-    let x0 = batch::global_search(&data, base, bopts)?;
-    // Polish the magnitude (and dip) fit; if it is implausible on its own
-    // (a level log without an accelerometer), the vector residuals fix it.
+    // Start from the diagonal magnitude (and dip) fit, the best-posed one
+    // without the vector; if it is implausible on its own (a level log
+    // without an accelerometer), the vector residuals fix it.
+    let start_layout = if base.model == batch::Model::Sym {
+        Layout {
+            model: batch::Model::Diag,
+            ..base
+        }
+    } else {
+        base
+    };
+    let x0 = batch::global_search(&data, start_layout, bopts)?;
     let active: Vec<usize> = (0..data.m.len()).collect();
-    let start = batch::polish(&data, base, x0, &active, &[], Matrix3::identity(), None, &bopts.robust)?;
-    let mut x = start.x;
+    let start = batch::polish(
+        &data,
+        start_layout,
+        x0,
+        &active,
+        &[],
+        Matrix3::identity(),
+        None,
+        &bopts.robust,
+    )?;
+    let mut x = base.encode(&start_layout.calibration(&start.x));
+    if base.free_dip {
+        x[base.n() - 1] = start.x[start_layout.n() - 1];
+    }
     let mut r = Matrix3::identity();
     for _ in 0..opts.alternations.max(1) {
         let refs = references(inputs, &data, &straight, &r, opts);
         let (b, w) = (base.b(&x), base.w(&x));
-        r = procrustes(refs.iter().map(|v| (w * (data.m[v.k] - b), v.v))).ok_or_else(|| CalibError::FitFailed { method: "vector", why: "no mounting rotation fits the straight segments".into() })?;
+        r = procrustes(refs.iter().map(|v| (w * (data.m[v.k] - b), v.v))).ok_or_else(|| {
+            CalibError::FitFailed {
+                method: "vector",
+                why: "no mounting rotation fits the straight segments".into(),
+            }
+        })?;
     }
-    let layout = Layout { mounting: true, ..base };
+    let layout = Layout {
+        mounting: true,
+        ..base
+    };
     x.resize(layout.n(), 0.0);
     let mut pol = None;
     for _ in 0..2 {
         let refs = references(inputs, &data, &straight, &r, opts);
-        let p = batch::polish(&data, layout, x.clone(), &active, &refs, r, None, &bopts.robust)?;
+        let p = batch::polish(
+            &data,
+            layout,
+            x.clone(),
+            &active,
+            &refs,
+            r,
+            None,
+            &bopts.robust,
+        )?;
         if let Some(rv) = layout.rotvec(&p.x) {
             r = Rotation3::new(rv).matrix() * r;
         }
@@ -177,7 +262,10 @@ pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibErr
         x[n - 3..].fill(0.0);
         pol = Some(p);
     }
-    let mut pol = pol.ok_or_else(|| CalibError::FitFailed { method: "vector", why: "no pass ran".into() })?;
+    let mut pol = pol.ok_or_else(|| CalibError::FitFailed {
+        method: "vector",
+        why: "no pass ran".into(),
+    })?;
     // Report the mounting as a whole; the rotation-vector parameters are
     // relative to it and now zero.
     let n = pol.x.len();
@@ -186,7 +274,10 @@ pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibErr
     batch::check_plausible("vector", &calibration, data.f_mean, &bopts.bounds)?;
     let rot = Rotation3::from_matrix_unchecked(r);
     let (roll, pitch, yaw) = rot.euler_angles();
-    let mounting = Mounting { sensor_to_vehicle: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])), roll_pitch_yaw_deg: [roll.to_degrees(), pitch.to_degrees(), yaw.to_degrees()] };
+    let mounting = Mounting {
+        sensor_to_vehicle: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
+        roll_pitch_yaw_deg: [roll.to_degrees(), pitch.to_degrees(), yaw.to_degrees()],
+    };
     let mut fit = batch::package("vector", &data, layout, pol, calibration);
     fit.mounting = Some(mounting);
     Ok(fit)

@@ -16,9 +16,17 @@
 //! `FLAG_*` bits: `FLAG_MAGNITUDE` 1, `FLAG_DIP` 2, `FLAG_SKIPPED` 8,
 //! `FLAG_STATIC` 16), judged against the sample's own window.
 
+#![allow(
+    clippy::needless_range_loop,
+    clippy::too_many_arguments,
+    clippy::neg_cmp_op_on_partial_ord
+)]
+
 use nalgebra::Matrix3;
 
-use crate::batch::{self, BatchOptions, Data, Fit, Prior, WindowTrack, FLAG_DIP, FLAG_MAGNITUDE, FLAG_STATIC};
+use crate::batch::{
+    self, BatchOptions, Data, Fit, Prior, WindowTrack, FLAG_DIP, FLAG_MAGNITUDE, FLAG_STATIC,
+};
 use crate::{CalibError, Inputs};
 
 /// Options of [`fit_window`].
@@ -43,13 +51,26 @@ pub struct WindowOptions {
 
 impl Default for WindowOptions {
     fn default() -> Self {
-        WindowOptions { batch: BatchOptions::default(), window_s: 120.0, step_s: None, k_sigma: 5.0, max_change_bias_f: 0.01, max_change_w: 0.01, min_samples: 50 }
+        WindowOptions {
+            batch: BatchOptions::default(),
+            window_s: 120.0,
+            step_s: None,
+            k_sigma: 5.0,
+            max_change_bias_f: 0.01,
+            max_change_w: 0.01,
+            min_samples: 50,
+        }
     }
 }
 
 /// Residuals of one prepared sample under parameters `x`: magnitude (data
 /// unit) and dip (radians, quasi-static samples only).
-fn sample_residuals(data: &Data, layout: &batch::Layout, x: &[f64], k: usize) -> (f64, Option<f64>) {
+fn sample_residuals(
+    data: &Data,
+    layout: &batch::Layout,
+    x: &[f64],
+    k: usize,
+) -> (f64, Option<f64>) {
     let u = layout.w(x) * (data.m[k] - layout.b(x));
     let dip = match (data.down[k], batch::dip_target(data, layout, x, k)) {
         (Some(d), Some(t)) => Some(batch::dip_angle(&u, &d) - t),
@@ -84,20 +105,41 @@ fn flags_for(r: (f64, Option<f64>), sig: (f64, f64), k: f64) -> u8 {
 pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibError> {
     let step = opts.step_s.unwrap_or(opts.window_s / 4.0);
     if !(opts.window_s > 0.0 && opts.window_s.is_finite()) {
-        return Err(CalibError::BadOption { name: "--window-s", value: opts.window_s, why: "must be a positive number of seconds" });
+        return Err(CalibError::BadOption {
+            name: "--window-s",
+            value: opts.window_s,
+            why: "must be a positive number of seconds",
+        });
     }
     if !(step > 0.0 && step <= opts.window_s) {
-        return Err(CalibError::BadOption { name: "window step", value: step, why: "must be positive and at most the window" });
+        return Err(CalibError::BadOption {
+            name: "window step",
+            value: step,
+            why: "must be positive and at most the window",
+        });
     }
     if !(opts.k_sigma > 0.0) {
-        return Err(CalibError::BadOption { name: "k_sigma", value: opts.k_sigma, why: "must be positive" });
+        return Err(CalibError::BadOption {
+            name: "k_sigma",
+            value: opts.k_sigma,
+            why: "must be positive",
+        });
     }
     let bopts = &opts.batch;
     let data = Data::prepare(inputs, bopts.use_dip, &bopts.statics)?;
     let layout = batch::layout_for(&data, bopts.model, bopts.iso_scale);
     let x0 = batch::global_search(&data, layout, bopts)?;
     let all: Vec<usize> = (0..data.m.len()).collect();
-    let global = batch::polish(&data, layout, x0, &all, &[], Matrix3::identity(), None, &bopts.robust)?;
+    let global = batch::polish(
+        &data,
+        layout,
+        x0,
+        &all,
+        &[],
+        Matrix3::identity(),
+        None,
+        &bopts.robust,
+    )?;
     let global_cal = layout.calibration(&global.x);
     batch::check_plausible("window", &global_cal, data.f_mean, &bopts.bounds)?;
 
@@ -135,11 +177,36 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
             hi += 1;
         }
         // The detector, against the previous window's calibration.
-        let active: Vec<usize> = (lo..hi).filter(|&k| flags_for(sample_residuals(&data, &layout, &x, k), sig, opts.k_sigma) & (FLAG_MAGNITUDE | FLAG_DIP) == 0).collect();
+        let active: Vec<usize> = (lo..hi)
+            .filter(|&k| {
+                flags_for(sample_residuals(&data, &layout, &x, k), sig, opts.k_sigma)
+                    & (FLAG_MAGNITUDE | FLAG_DIP)
+                    == 0
+            })
+            .collect();
         if active.len() >= opts.min_samples.max(n) {
-            let prior = Prior { centre: x.clone(), sigma: sigma.clone() };
-            if let Ok(p) = batch::polish(&data, layout, x.clone(), &active, &[], Matrix3::identity(), Some(&prior), &bopts.robust) {
-                if batch::check_plausible("window", &layout.calibration(&p.x), data.f_mean, &bopts.bounds).is_ok() {
+            let prior = Prior {
+                centre: x.clone(),
+                sigma: sigma.clone(),
+            };
+            if let Ok(p) = batch::polish(
+                &data,
+                layout,
+                x.clone(),
+                &active,
+                &[],
+                Matrix3::identity(),
+                Some(&prior),
+                &bopts.robust,
+            ) {
+                if batch::check_plausible(
+                    "window",
+                    &layout.calibration(&p.x),
+                    data.f_mean,
+                    &bopts.bounds,
+                )
+                .is_ok()
+                {
                     iterations += p.iterations;
                     cost += p.cost;
                     x = p.x;
@@ -160,7 +227,15 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
         }
         index_local.push(w);
     }
-    let flags_local: Vec<u8> = (0..data.m.len()).map(|k| flags_for(sample_residuals(&data, &layout, &params[index_local[k]], k), sigmas[index_local[k]], opts.k_sigma)).collect();
+    let flags_local: Vec<u8> = (0..data.m.len())
+        .map(|k| {
+            flags_for(
+                sample_residuals(&data, &layout, &params[index_local[k]], k),
+                sigmas[index_local[k]],
+                opts.k_sigma,
+            )
+        })
+        .collect();
     let mut index = vec![0u32; data.n_in];
     for (k, &i) in data.idx.iter().enumerate() {
         index[i] = index_local[k] as u32;
@@ -179,13 +254,20 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
         }
     }
     let calibrations = params.iter().map(|p| layout.calibration(p)).collect();
-    let kept_mag: Vec<f64> = (0..data.m.len()).filter(|&k| flags_local[k] & FLAG_MAGNITUDE == 0).map(|k| sample_residuals(&data, &layout, &params[index_local[k]], k).0).collect();
+    let kept_mag: Vec<f64> = (0..data.m.len())
+        .filter(|&k| flags_local[k] & FLAG_MAGNITUDE == 0)
+        .map(|k| sample_residuals(&data, &layout, &params[index_local[k]], k).0)
+        .collect();
     let sigma_magnitude = batch::robust_sigma(&kept_mag);
     let mut fit = batch::package("window", &data, layout, global, global_cal);
     fit.flags = batch::to_input_flags(&data, &flags_local);
     fit.cost = cost / spans.len() as f64;
     fit.iterations = iterations;
     fit.sigma_magnitude = sigma_magnitude;
-    fit.window = Some(WindowTrack { calibrations, spans_s: spans, index });
+    fit.window = Some(WindowTrack {
+        calibrations,
+        spans_s: spans,
+        index,
+    });
     Ok(fit)
 }

@@ -1,7 +1,7 @@
 //! A small synthetic generator for the fit tests (the real simulator crate
 //! depends on calib, so it cannot be used here): a level car driving turns
 //! that cover all headings, and a sensor rotated through all orientations.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::too_many_arguments)]
 
 use calib::Calibration;
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -66,7 +66,11 @@ impl Sim {
     /// True heading (deg) from a calibration whose output is in the vehicle
     /// frame (sensor frame through `to_vehicle`), tilt-compensated with the
     /// true attitude, so the figure measures the calibration only.
-    pub fn heading_rmse_deg(&self, cal: &dyn Fn(usize) -> Calibration, to_vehicle: &Matrix3<f64>) -> f64 {
+    pub fn heading_rmse_deg(
+        &self,
+        cal: &dyn Fn(usize) -> Calibration,
+        to_vehicle: &Matrix3<f64>,
+    ) -> f64 {
         let decl = FIELD_NED_G[1].atan2(FIELD_NED_G[0]);
         let mut s = 0.0;
         let mut n = 0;
@@ -101,7 +105,17 @@ impl Sim {
         (s / n as f64).sqrt()
     }
 
-    fn push(&mut self, rng: &mut Rng, t: f64, c_nv: Rotation3<f64>, accel_v: Vector3<f64>, extra_ned: Vector3<f64>, att: [f64; 3], course: f64, speed: f64) {
+    fn push(
+        &mut self,
+        rng: &mut Rng,
+        t: f64,
+        c_nv: Rotation3<f64>,
+        accel_v: Vector3<f64>,
+        extra_ned: Vector3<f64>,
+        att: [f64; 3],
+        course: f64,
+        speed: f64,
+    ) {
         let r_vs = self.mounting.transpose();
         let field = Vector3::from(FIELD_NED_G);
         let me_s = r_vs * (c_nv.inverse() * (field + extra_ned));
@@ -121,7 +135,20 @@ impl Sim {
     }
 
     fn empty(truth: Calibration, mounting: Matrix3<f64>, noise_g: f64) -> Sim {
-        Sim { truth, mounting, noise_g, t: vec![], mag: vec![], f_ref: vec![], ned: vec![], accel: vec![], course: vec![], speed: vec![], attitude: vec![], distorted: vec![] }
+        Sim {
+            truth,
+            mounting,
+            noise_g,
+            t: vec![],
+            mag: vec![],
+            f_ref: vec![],
+            ned: vec![],
+            accel: vec![],
+            course: vec![],
+            speed: vec![],
+            attitude: vec![],
+            distorted: vec![],
+        }
     }
 }
 
@@ -129,11 +156,22 @@ impl Sim {
 /// 45 to 270 degrees covering all headings, a few degrees of roll and pitch,
 /// and an additive distortion of `distortion_g` (NED, constant) between
 /// `dist_span_s`.
-pub fn car(seed: u64, truth: Calibration, mounting: Matrix3<f64>, noise_g: f64, duration_s: f64, rate_hz: f64, distortion_g: f64, dist_span_s: (f64, f64)) -> Sim {
+pub fn car(
+    seed: u64,
+    truth: Calibration,
+    mounting: Matrix3<f64>,
+    noise_g: f64,
+    duration_s: f64,
+    rate_hz: f64,
+    distortion_g: f64,
+    dist_span_s: (f64, f64),
+) -> Sim {
     let mut rng = Rng::new(seed);
     let mut sim = Sim::empty(truth, mounting, noise_g);
     let dt = 1.0 / rate_hz;
-    let turns = [90.0, -90.0, 135.0, 45.0, -135.0, 270.0, -45.0, 90.0, 180.0, -90.0];
+    let turns = [
+        90.0, -90.0, 135.0, 45.0, -135.0, 270.0, -45.0, 90.0, 180.0, -90.0,
+    ];
     let mut yaw: f64 = rng.uniform() * 360.0;
     let mut seg_left = 8.0;
     let mut turning = 0.0f64; // degrees left to turn
@@ -162,15 +200,29 @@ pub fn car(seed: u64, truth: Calibration, mounting: Matrix3<f64>, noise_g: f64, 
             0.0
         };
         yaw = (yaw + rate_dps * dt).rem_euclid(360.0);
-        let speed = 13.0 + 4.0 * (std::f64::consts::TAU * t / 97.0).sin() - if rate_dps != 0.0 { 4.0 } else { 0.0 };
+        let speed = 13.0 + 4.0 * (std::f64::consts::TAU * t / 97.0).sin()
+            - if rate_dps != 0.0 { 4.0 } else { 0.0 };
         let dv = 4.0 * std::f64::consts::TAU / 97.0 * (std::f64::consts::TAU * t / 97.0).cos();
         let pitch = 2.0f64.to_radians() * (std::f64::consts::TAU * t / 61.0).sin();
         let roll = 1.5f64.to_radians() * (std::f64::consts::TAU * t / 43.0).sin();
         let c_nv = Rotation3::from_euler_angles(roll, pitch, yaw.to_radians());
         let accel_v = Vector3::new(dv, speed * rate_dps.to_radians(), 0.0);
-        let d = if t >= dist_span_s.0 && t < dist_span_s.1 { extra } else { Vector3::zeros() };
+        let d = if t >= dist_span_s.0 && t < dist_span_s.1 {
+            extra
+        } else {
+            Vector3::zeros()
+        };
         let course = (yaw + 0.2 * rng.normal()).rem_euclid(360.0);
-        sim.push(&mut rng, t, c_nv, accel_v, d, [roll, pitch, yaw.to_radians()], course, speed);
+        sim.push(
+            &mut rng,
+            t,
+            c_nv,
+            accel_v,
+            d,
+            [roll, pitch, yaw.to_radians()],
+            course,
+            speed,
+        );
         t += dt;
     }
     sim
@@ -187,10 +239,23 @@ pub fn rotation(seed: u64, truth: Calibration, noise_g: f64, n: usize) -> Sim {
             (0.0, 0.0, u * 4.0 * std::f64::consts::TAU)
         } else {
             let s = (u - 0.25) * 4.0 / 3.0;
-            (s * 17.3 + 0.3 * (s * 40.0).sin(), (s * 23.1).sin() * 1.4, s * 11.7)
+            (
+                s * 17.3 + 0.3 * (s * 40.0).sin(),
+                (s * 23.1).sin() * 1.4,
+                s * 11.7,
+            )
         };
         let c_nv = Rotation3::from_euler_angles(roll, pitch, yaw);
-        sim.push(&mut rng, i as f64 * 0.05, c_nv, Vector3::zeros(), Vector3::zeros(), [roll, pitch, yaw], f64::NAN, 0.0);
+        sim.push(
+            &mut rng,
+            i as f64 * 0.05,
+            c_nv,
+            Vector3::zeros(),
+            Vector3::zeros(),
+            [roll, pitch, yaw],
+            f64::NAN,
+            0.0,
+        );
     }
     sim
 }
@@ -199,20 +264,45 @@ pub fn rotation(seed: u64, truth: Calibration, noise_g: f64, n: usize) -> Sim {
 /// tenth of a gauss, optional symmetric cross terms.
 pub fn lsm303_truth(sym: bool) -> Calibration {
     let c = if sym { 0.03 } else { 0.0 };
-    let s = [[1.02, c, -c / 2.0], [c, 0.97, c / 3.0], [-c / 2.0, c / 3.0, 0.89]];
+    let s = [
+        [1.02, c, -c / 2.0],
+        [c, 0.97, c / 3.0],
+        [-c / 2.0, c / 3.0, 0.89],
+    ];
     // W = S^-1 is symmetric when S is.
     Calibration::from_forward(s, [0.12, -0.08, 0.15]).unwrap()
 }
 
 pub fn mounting(roll_deg: f64, pitch_deg: f64, yaw_deg: f64) -> Matrix3<f64> {
-    *Rotation3::from_euler_angles(roll_deg.to_radians(), pitch_deg.to_radians(), yaw_deg.to_radians()).matrix()
+    *Rotation3::from_euler_angles(
+        roll_deg.to_radians(),
+        pitch_deg.to_radians(),
+        yaw_deg.to_radians(),
+    )
+    .matrix()
 }
 
 /// Largest |fitted - truth| / sigma over the W and b parameters of a fit.
 pub fn worst_sigma(fit: &calib::batch::Fit, truth: &Calibration) -> (f64, &'static str) {
+    worst_sigma_of(
+        fit,
+        truth,
+        &["bx", "by", "bz", "w11", "w22", "w33", "w12", "w13", "w23"],
+    )
+}
+
+/// As `worst_sigma`, over the named parameters only.
+pub fn worst_sigma_of(
+    fit: &calib::batch::Fit,
+    truth: &Calibration,
+    names: &[&str],
+) -> (f64, &'static str) {
     let w = &truth.soft_iron;
     let mut worst = (0.0, "");
     for (j, name) in fit.param_names.iter().enumerate() {
+        if !names.contains(name) {
+            continue;
+        }
         let t = match *name {
             "bx" => truth.bias[0],
             "by" => truth.bias[1],
