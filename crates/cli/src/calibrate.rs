@@ -263,7 +263,7 @@ pub fn calibrate_log(
     output: Option<&Path>,
 ) -> Result<Calibrated> {
     let reference = Reference::build(log, &options.reference)?;
-    let choice = pipeline::choose(log, options);
+    let (fitted, choice) = pipeline::fit(log, &reference, options)?;
     if options.method == Method::Auto {
         eprintln!(
             "magswarm: method {} ({})",
@@ -271,7 +271,6 @@ pub fn calibrate_log(
             choice.reason
         );
     }
-    let fitted = pipeline::fit(log, &reference, &choice, options)?;
     let progress = Progress::new(log.len() as u64, "calibrating");
     let out = pipeline::calibrate_rows(log, &reference, fitted, choice, options, output, |n| {
         progress.set(n)

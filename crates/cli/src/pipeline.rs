@@ -216,8 +216,6 @@ pub const FIT_MAX_ROWS: usize = 400_000;
 
 /// The rows a fit sees, as owned columns for [`Inputs`].
 pub struct FitSet {
-    /// Row index of each fit sample in the log.
-    pub rows: Vec<usize>,
     mag: Vec<[f64; 3]>,
     f_ref: Vec<f64>,
     ned: Option<Vec<[f64; 3]>>,
@@ -264,7 +262,6 @@ impl FitSet {
             course: gps(&log.course_deg, true),
             speed: gps(&log.speed_mps, false),
             t_s: rows.iter().map(|&r| log.t_s[r]).collect(),
-            rows,
         }
     }
 
@@ -355,58 +352,19 @@ pub struct Choice {
     pub reason: String,
 }
 
-/// `auto` takes the vector method only with this many GPS fixes faster than
-/// [`AUTO_MIN_SPEED_MPS`] (a minute of driving at 1 Hz).
-pub const AUTO_MIN_MOVING_FIXES: usize = 60;
-/// Ground speed above which GPS course counts as a heading reference, m/s.
-pub const AUTO_MIN_SPEED_MPS: f64 = 5.0;
-
-/// Picks the method for `auto`: the best-posed one the columns allow.
-pub fn choose(log: &SensorLog, options: &RunOptions) -> Choice {
-    if options.method != Method::Auto {
-        return Choice {
-            method: options.method,
-            reason: "asked for with --method".into(),
-        };
-    }
-    let model = matches!(options.reference, ReferenceSpec::Model(..));
-    // GPS course is a heading reference only while moving.
-    let moving = |v: &Vec<f32>| {
-        v.iter()
-            .filter(|&&v| f64::from(v) > AUTO_MIN_SPEED_MPS)
-            .count()
-    };
-    let course = log.course_deg.is_some()
-        && log.speed_mps.as_ref().map_or(0, moving) >= AUTO_MIN_MOVING_FIXES;
-    if model && course {
-        return Choice {
-            method: Method::Vector,
-            reason: "the log has GPS course and speed and the model gives the field vector: \
-                     a full-vector fit fixes all axes and the mounting"
-                .into(),
-        };
-    }
-    let why = if log.accel.is_some() && model {
-        "the model magnitude plus the dip angle against the accelerometer constrain all three axes"
-    } else if model {
-        "no GPS course: the model magnitude is the reference (heading only as good as the orientation coverage)"
-    } else {
-        "no location: the reference is the data's own fitted radius"
-    };
-    Choice {
-        method: Method::Batch,
-        reason: why.into(),
-    }
-}
-
-/// Runs the fit of `choice` on `log`.
+/// Runs the method of `options` on `log`; for `auto`, the method
+/// [`calib::auto`] finds best posed for the log's columns. Returns the fit
+/// and the method actually run.
 pub fn fit(
     log: &SensorLog,
     reference: &Reference,
-    choice: &Choice,
     options: &RunOptions,
-) -> Result<Fitted> {
+) -> Result<(Fitted, Choice)> {
     let file = log.source.name();
+    let mut choice = Choice {
+        method: options.method,
+        reason: "asked for with --method".into(),
+    };
     let model = options.model.unwrap_or(match choice.method {
         Method::Vector => batch::Model::Sym,
         _ => batch::Model::Diag,
@@ -421,7 +379,7 @@ pub fn fit(
         heading_calibration,
         fit: Some(Box::new(fit)),
     };
-    let max_rows = if choice.method == Method::Window {
+    let max_rows = if options.method == Method::Window {
         usize::MAX
     } else {
         FIT_MAX_ROWS
@@ -443,7 +401,23 @@ pub fn fit(
                 heading_calibration: None,
             }
         }
-        Method::Batch | Method::Auto => {
+        Method::Auto => {
+            let (auto, fit) = calib::auto::fit_auto(&inputs, options.seed)
+                .with_context(|| format!("{file}: the automatic fit"))?;
+            choice = Choice {
+                method: match auto.method {
+                    calib::auto::Method::Batch => Method::Batch,
+                    calib::auto::Method::Vector => Method::Vector,
+                },
+                reason: auto.reason,
+            };
+            let heading = fit
+                .mounting
+                .as_ref()
+                .map(|m| calib::vector::vehicle_calibration(&fit.calibration, m));
+            set(fit, heading)
+        }
+        Method::Batch => {
             let fit = batch::fit_batch(&inputs, &batch_options())
                 .with_context(|| format!("{file}: the batch fit"))?;
             set(fit, None)
@@ -461,9 +435,19 @@ pub fn fit(
                 .map(|m| calib::vector::vehicle_calibration(&fit.calibration, m));
             set(fit, heading)
         }
-        Method::Window => bail!("WINDOW-PENDING"),
+        Method::Window => {
+            let opts = calib::window::WindowOptions {
+                batch: batch_options(),
+                window_s: options.window_s,
+                k_sigma: options.disturbance_k,
+                ..Default::default()
+            };
+            let fit = calib::window::fit_window(&inputs, &opts)
+                .with_context(|| format!("{file}: the window fit"))?;
+            set(fit, None)
+        }
     };
-    Ok(fitted)
+    Ok((fitted, choice))
 }
 
 /// One calibrated row, kept for the demo's comparison with the truth.
