@@ -143,11 +143,27 @@ impl Default for Plausibility {
     }
 }
 
+/// The robust loss `rho(z)`, `z` in robust sigmas.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Loss {
+    /// Huber: quadratic to `k`, then linear. Every outlier still pulls with
+    /// a constant force, so a long distortion section still drags a weakly
+    /// determined direction (on a level drive, `W_zz` against `b_z`).
+    Huber,
+    /// Cauchy (Lorentzian): `k^2/2 ln(1 + (z/k)^2)`, redescending: a sample
+    /// 40 sigmas out pulls 20 times less than Huber's. The default.
+    #[default]
+    Cauchy,
+}
+
 /// Robust re-weighting shared by every method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Robust {
-    /// Huber threshold in robust sigmas (1.345: 95% efficiency on clean
-    /// Gaussian noise).
+    /// The loss.
+    pub loss: Loss,
+    /// Loss scale in robust sigmas (Huber 1.345 and Cauchy 2.385 give 95%
+    /// efficiency on clean Gaussian noise; `Robust::default()` sets the
+    /// Cauchy one).
     pub huber_k: f64,
     /// Samples beyond this many robust sigmas get zero weight and a flag.
     pub reject_k: f64,
@@ -163,7 +179,8 @@ pub struct Robust {
 impl Default for Robust {
     fn default() -> Self {
         Robust {
-            huber_k: 1.345,
+            loss: Loss::Cauchy,
+            huber_k: 2.385,
             reject_k: 6.0,
             passes: 8,
             w_prior_sigma: 0.25,
@@ -615,15 +632,49 @@ struct Weighted<'a> {
     r0: Matrix3<f64>,
     prior: Option<&'a Prior>,
     typical: Vec<f64>,
+    /// The solver works on `o = W (mbar - b)` instead of `b`: the calibrated
+    /// mean field is well determined even when `b_z` and `W_zz` are not
+    /// separately (a level log), which turns their long curved valley into
+    /// a straight one.
+    mbar: Vector3<f64>,
 }
 
 impl Weighted<'_> {
+    /// Solver parameters (`o`, rest) to layout parameters (`b`, rest).
+    fn to_x(&self, q: &[f64]) -> Vec<f64> {
+        let mut x = q.to_vec();
+        let w = self.layout.w(q);
+        let o = Vector3::new(q[0], q[1], q[2]);
+        let b = self.mbar - w.try_inverse().unwrap_or_else(Matrix3::identity) * o;
+        x[..3].copy_from_slice(b.as_slice());
+        x
+    }
+    /// Layout parameters to solver parameters.
+    fn to_q(&self, x: &[f64]) -> Vec<f64> {
+        let mut q = x.to_vec();
+        let o = self.layout.w(x) * (self.mbar - self.layout.b(x));
+        q[..3].copy_from_slice(o.as_slice());
+        q
+    }
     fn rotation(&self, p: &[f64]) -> Matrix3<f64> {
         match self.layout.rotvec(p) {
             Some(rv) => Rotation3::new(rv).matrix() * self.r0,
             None => self.r0,
         }
     }
+}
+
+/// The magnitude misfit of raw sample `d = m - b` as a distance in the raw
+/// sensor space, where the noise is: `(|W d| - F) / |W^T u_hat|`, the first-
+/// order (Sampson) distance from `m` to the surface `|W (m - b)| = F`.
+/// Plain `|W d| - F` rewards shrinking W along the noisiest direction (an
+/// errors-in-variables bias that, on a level drive, halves `W_zz`); this
+/// form does not, since it is invariant to the scale of W.
+pub(crate) fn magnitude_residual(w: &Matrix3<f64>, d: &Vector3<f64>, f: f64) -> f64 {
+    let u = w * d;
+    let n = u.norm();
+    let g = (w.transpose() * u).norm() / n;
+    (n - f) / g
 }
 
 /// The angle of `u` below the plane normal to `down`, radians (the dip, or
@@ -649,11 +700,13 @@ impl Problem for Weighted<'_> {
     fn typical(&self, j: usize) -> f64 {
         self.typical[j]
     }
-    fn residuals(&self, p: &[f64], r: &mut [f64]) {
+    fn residuals(&self, q: &[f64], r: &mut [f64]) {
+        let x = self.to_x(q);
+        let p = &x[..];
         let (b, w) = (self.layout.b(p), self.layout.w(p));
         let mut o = 0;
         for &(k, s) in &self.mag {
-            r[o] = s * ((w * (self.data.m[k] - b)).norm() - self.data.f[k]);
+            r[o] = s * magnitude_residual(&w, &(self.data.m[k] - b), self.data.f[k]);
             o += 1;
         }
         for &(k, s) in &self.dip {
@@ -700,6 +753,26 @@ fn median(v: &mut [f64]) -> f64 {
         v[n / 2]
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn cauchy_rho(z: f64, k: f64) -> f64 {
+    0.5 * k * k * (1.0 + (z / k) * (z / k)).ln()
+}
+
+impl Robust {
+    /// The IRLS weight `rho'(z) / z`.
+    fn weight(&self, z: f64) -> f64 {
+        match self.loss {
+            Loss::Huber => huber_weight(z, self.huber_k),
+            Loss::Cauchy => 1.0 / (1.0 + (z / self.huber_k) * (z / self.huber_k)),
+        }
+    }
+    fn rho(&self, z: f64) -> f64 {
+        match self.loss {
+            Loss::Huber => huber_rho(z, self.huber_k),
+            Loss::Cauchy => cauchy_rho(z, self.huber_k),
+        }
     }
 }
 
@@ -757,8 +830,9 @@ fn raw_residuals(
         vec: vec![],
     };
     for &k in active {
-        let u = w * (data.m[k] - b);
-        raw.mag.push((k, u.norm() - data.f[k]));
+        let d = data.m[k] - b;
+        let u = w * d;
+        raw.mag.push((k, magnitude_residual(&w, &d, data.f[k])));
         if let (Some(down), Some(t)) = (data.down[k], dip_target(data, layout, p, k)) {
             raw.dip.push((k, dip_angle(&u, &down) - t));
         }
@@ -771,6 +845,30 @@ fn raw_residuals(
         raw.vec.push((*v, (r * w * (data.m[v.k] - b) - v.v).norm()));
     }
     raw
+}
+
+fn q_of(p: &Weighted, x: &[f64]) -> Vec<f64> {
+    p.to_q(x)
+}
+
+/// `d x / d q` at `q` by central differences (to carry the covariance from
+/// the solver's parameters back to `b`).
+fn transform_jacobian(p: &Weighted, q: &[f64]) -> nalgebra::DMatrix<f64> {
+    let n = q.len();
+    let mut jt = nalgebra::DMatrix::<f64>::zeros(n, n);
+    let mut qp = q.to_vec();
+    for j in 0..n {
+        let h = f64::EPSILON.cbrt() * q[j].abs().max(p.typical[j]);
+        qp[j] = q[j] + h;
+        let xp = p.to_x(&qp);
+        qp[j] = q[j] - h;
+        let xm = p.to_x(&qp);
+        qp[j] = q[j];
+        for i in 0..n {
+            jt[(i, j)] = (xp[i] - xm[i]) / (2.0 * h);
+        }
+    }
+    jt
 }
 
 /// The weak prior that settles directions the data leave free (on a level
@@ -829,6 +927,8 @@ pub(crate) fn polish(
     let mut x = x0;
     let mut iterations = 0;
     let floor = 1e-9 * data.f_mean;
+    let mbar = active.iter().map(|&k| data.m[k]).sum::<Vector3<f64>>() / active.len().max(1) as f64;
+    let mut last_jt = nalgebra::DMatrix::<f64>::identity(layout.n(), layout.n());
     let mut typical = vec![data.f_mean; 3];
     typical.resize(layout.n(), 1.0);
     let mut last: Option<lm::Report> = None;
@@ -842,11 +942,23 @@ pub(crate) fn polish(
         // Vector residual norms are chi(3)-like: their MAD-sigma is about 1.6
         // times the per-axis sigma; normalise per axis.
         let sv_axis = sv / 1.6;
+        // Convex first (Huber), then the chosen loss from the third pass:
+        // a redescending loss from a poor start can call most samples
+        // outliers and collapse W.
+        let stage = if pass < 2 {
+            Robust {
+                loss: Loss::Huber,
+                huber_k: 1.345,
+                ..*robust
+            }
+        } else {
+            *robust
+        };
         let weight = |z: f64| {
             if z.abs() > robust.reject_k {
                 0.0
             } else {
-                huber_weight(z, robust.huber_k).sqrt()
+                stage.weight(z).sqrt()
             }
         };
         let prob = Weighted {
@@ -873,8 +985,12 @@ pub(crate) fn polish(
             r0,
             prior,
             typical: typical.clone(),
+            mbar,
         };
-        let rep = lm::minimize(&prob, &x, &lm::Settings::default())?;
+        let q0 = prob.to_q(&x);
+        let mut rep = lm::minimize(&prob, &q0, &lm::Settings::default())?;
+        rep.x = prob.to_x(&rep.x);
+        last_jt = transform_jacobian(&prob, &q_of(&prob, &rep.x));
         iterations += rep.iterations;
         let change = rep
             .x
@@ -900,7 +1016,7 @@ pub(crate) fn polish(
     let mut count = 0usize;
     for &(k, r) in &raw.mag {
         let z = r / sm;
-        cost += huber_rho(z, robust.huber_k);
+        cost += robust.rho(z);
         count += 1;
         if z.abs() > robust.reject_k {
             flags[k] |= FLAG_MAGNITUDE;
@@ -908,7 +1024,7 @@ pub(crate) fn polish(
     }
     for &(k, r) in &raw.dip {
         let z = r / sd;
-        cost += huber_rho(z, robust.huber_k);
+        cost += robust.rho(z);
         count += 1;
         flags[k] |= FLAG_STATIC;
         if z.abs() > robust.reject_k {
@@ -917,13 +1033,14 @@ pub(crate) fn polish(
     }
     for &(v, r) in &raw.vec {
         let z = r / sv;
-        cost += huber_rho(z, robust.huber_k);
+        cost += robust.rho(z);
         count += 1;
         if z.abs() > robust.reject_k {
             flags[v.k] |= FLAG_VECTOR;
         }
     }
-    let cov = lm::covariance(&rep.jtj, 1.0);
+    let cov_q = lm::covariance(&rep.jtj, 1.0);
+    let cov = &last_jt * cov_q * last_jt.transpose();
     let param_sigma = (0..layout.n())
         .map(|j| cov[(j, j)].max(0.0).sqrt())
         .collect();
@@ -1138,6 +1255,9 @@ pub(crate) fn global_search(
         }
     };
     consider(guess.clone());
+    if let Some(c) = algebraic_start(data, &pso_layout) {
+        consider(c);
+    }
     if z_field > 0.0 {
         for j in 0..3 {
             for sign in [-1.0, 1.0] {
@@ -1152,6 +1272,47 @@ pub(crate) fn global_search(
         x[pso_layout.n()] = initial_dip(data, &layout, &x);
     }
     Ok(x)
+}
+
+/// The linear least-squares axis-aligned ellipsoid
+/// `A x^2 + B y^2 + C z^2 + D x + E y + G z = 1`, as a start in `layout`
+/// (centre, and `W_jj` scaled to the mean reference). `None` when the data
+/// do not make it an ellipsoid (a level log, an upper hemisphere).
+fn algebraic_start(data: &Data, layout: &Layout) -> Option<Vec<f64>> {
+    let n = data.m.len();
+    let mut a = nalgebra::DMatrix::<f64>::zeros(n, 6);
+    let mut scale = 0.0f64;
+    for m in &data.m {
+        scale = scale.max(m.amax());
+    }
+    if !(scale > 0.0) {
+        return None;
+    }
+    for (i, m) in data.m.iter().enumerate() {
+        let v = m / scale;
+        a.row_mut(i)
+            .copy_from_slice(&[v.x * v.x, v.y * v.y, v.z * v.z, v.x, v.y, v.z]);
+    }
+    let ones = nalgebra::DVector::<f64>::from_element(n, 1.0);
+    let p = a.svd(true, true).solve(&ones, 1e-12).ok()?;
+    let (q, l) = ([p[0], p[1], p[2]], [p[3], p[4], p[5]]);
+    if q.iter().any(|v| !(*v > 0.0)) {
+        return None;
+    }
+    let c: [f64; 3] = std::array::from_fn(|j| -l[j] / (2.0 * q[j]));
+    let k = 1.0 + (0..3).map(|j| q[j] * c[j] * c[j]).sum::<f64>();
+    if !(k > 0.0) {
+        return None;
+    }
+    let mut x: Vec<f64> = c.iter().map(|v| v * scale).collect();
+    let w: [f64; 3] = std::array::from_fn(|j| (q[j] / k).sqrt() / scale * data.f_mean);
+    match layout.model {
+        Model::Bias if layout.iso => x.push((w[0] + w[1] + w[2]) / 3.0),
+        Model::Bias => {}
+        Model::Diag => x.extend(w),
+        Model::Sym => x.extend([w[0], w[1], w[2], 0.0, 0.0, 0.0]),
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// The median calibrated dip over quasi-static samples (the starting

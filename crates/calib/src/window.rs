@@ -71,12 +71,13 @@ fn sample_residuals(
     x: &[f64],
     k: usize,
 ) -> (f64, Option<f64>) {
-    let u = layout.w(x) * (data.m[k] - layout.b(x));
+    let d = data.m[k] - layout.b(x);
+    let u = layout.w(x) * d;
     let dip = match (data.down[k], batch::dip_target(data, layout, x, k)) {
         (Some(d), Some(t)) => Some(batch::dip_angle(&u, &d) - t),
         _ => None,
     };
-    (u.norm() - data.f[k], dip)
+    (batch::magnitude_residual(&layout.w(x), &d, data.f[k]), dip)
 }
 
 fn flags_for(r: (f64, Option<f64>), sig: (f64, f64), k: f64) -> u8 {
