@@ -1,11 +1,12 @@
 //! `--method auto`, the default: the best-posed method the log's columns
 //! allow, with the reason in words.
 //!
-//! In order of preference:
-//! 1. the model's vector, GPS course and speed, with enough straight driving
-//!    over enough headings: `vector` (three equations per sample);
-//! 2. the model's vector and an accelerometer with quasi-static samples:
+//! In order of preference (measured on the simulated car: batch with dip
+//! 0.70 deg heading RMSE, vector 1.4 deg and fragile, see `vector`):
+//! 1. the model's vector and an accelerometer with quasi-static samples:
 //!    `batch` with the dip constraint (pins the vertical axis);
+//! 2. the model's vector, GPS course and speed, with enough straight driving
+//!    over enough headings: `vector` (three equations per sample);
 //! 3. the model's magnitude only: `batch`, `diag` when the orientation
 //!    coverage is good, else `bias` (a level log cannot separate the z
 //!    scale from the z bias);
@@ -165,6 +166,14 @@ pub fn choose(inputs: &Inputs) -> Choice {
             ),
         };
     }
+    if statics >= 100 {
+        return Choice {
+            method: Method::Batch,
+            model: Model::Diag,
+            use_dip: true,
+            reason: format!("the accelerometer gives {statics} quasi-static samples whose dip angle pins the vertical axis; diag model, {cov_text}"),
+        };
+    }
     let straight = vector::straight_samples(inputs, &VectorOptions::default());
     let sectors = heading_sectors(inputs, &straight);
     if straight.len() >= 300 && sectors >= 4 {
@@ -178,14 +187,6 @@ pub fn choose(inputs: &Inputs) -> Choice {
                 straight.len(),
                 model.name()
             ),
-        };
-    }
-    if statics >= 100 {
-        return Choice {
-            method: Method::Batch,
-            model: Model::Diag,
-            use_dip: true,
-            reason: format!("the accelerometer gives {statics} quasi-static samples whose dip angle pins the vertical axis; diag model, {cov_text}"),
         };
     }
     let model = if cov >= 0.45 {
