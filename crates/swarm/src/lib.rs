@@ -1009,27 +1009,33 @@ impl<const D: usize> Swarm<D> {
         }
     }
 
+    /// A particle whose new fitness is below its personal best (`<`: NaN never
+    /// improves) takes its position as the new personal best. Whole chunks of
+    /// [`PAD`] lanes with the comparison redone per dimension, so every loop is
+    /// a vector compare and blend (padding lanes keep +inf fitness: never better).
     #[inline(always)]
     fn update_personal(&mut self) {
         const L: usize = PAD;
-        let np = self.n.next_multiple_of(L); // padding lanes harmless, as in `step`
-        let mut better = [false; MAX_PARTICLES];
-        for ((b, f), pf) in better[..np]
-            .iter_mut()
-            .zip(&self.fit[..np])
-            .zip(&mut self.pbest_fit[..np])
-        {
-            *b = *f < *pf;
-            *pf = if *b { *f } else { *pf };
-        }
+        let np = self.n.next_multiple_of(L);
+        let fit = &self.fit[..np];
+        let pf = &mut self.pbest_fit[..np];
         for d in 0..D {
             let chunks = self.pbest[d][..np]
                 .chunks_exact_mut(L)
-                .zip(self.x[d][..np].chunks_exact(L));
-            for ((pb, x), b) in chunks.zip(better[..np].chunks_exact(L)) {
+                .zip(self.x[d][..np].chunks_exact(L))
+                .zip(fit.chunks_exact(L).zip(pf.chunks_exact(L)));
+            for ((pb, x), (f, old)) in chunks {
                 for l in 0..L {
-                    pb[l] = if b[l] { x[l] } else { pb[l] };
+                    // A bit-mask blend: written as `if` LLVM turns it into a
+                    // select of addresses and a scalar load per lane.
+                    let take = u64::from(f[l] < old[l]).wrapping_neg();
+                    pb[l] = f64::from_bits((x[l].to_bits() & take) | (pb[l].to_bits() & !take));
                 }
+            }
+        }
+        for (old, f) in pf.chunks_exact_mut(L).zip(fit.chunks_exact(L)) {
+            for l in 0..L {
+                old[l] = if f[l] < old[l] { f[l] } else { old[l] };
             }
         }
     }
