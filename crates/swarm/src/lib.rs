@@ -631,7 +631,7 @@ impl<const D: usize> Swarm<D> {
         // eq. 3 and 4: positions then velocities, each a uniform point of the box.
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
         let len = (2 * n * D).next_multiple_of(rng::LANES);
-        self.rng.fill_unit(&mut rand[..len]);
+        self.rng.fill_unit::<false>(&mut rand[..len]);
         for d in 0..D {
             let (lo, hi) = (self.bounds.lo[d], self.bounds.hi[d]);
             let width = hi - lo;
@@ -732,7 +732,7 @@ impl<const D: usize> Swarm<D> {
         let n = self.n;
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
         self.rng
-            .fill_unit(&mut rand[..(n * D).next_multiple_of(rng::LANES)]);
+            .fill_unit::<false>(&mut rand[..(n * D).next_multiple_of(rng::LANES)]);
         for d in 0..D {
             let half = scale * (self.bounds.hi[d] - self.bounds.lo[d]);
             for p in 0..n {
@@ -836,8 +836,10 @@ impl<const D: usize> Swarm<D> {
     ) -> Outcome<D> {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F, checked just above.
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+            {
+                // SAFETY: the CPU supports AVX-512F and DQ, checked just above.
                 return unsafe { self.run_avx512(objective, observer) };
             }
             if std::arch::is_x86_feature_detected!("avx2") {
@@ -849,13 +851,14 @@ impl<const D: usize> Swarm<D> {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,avx512dq")]
     fn run_avx512<O: Objective<D>, B: Observer<D>>(
         &mut self,
         objective: &O,
         observer: &mut B,
     ) -> Outcome<D> {
-        self.run_portable(objective, observer)
+        // AVX-512DQ converts 64-bit integers to f64 in one instruction.
+        self.run_generic::<O, B, true>(objective, observer)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -870,6 +873,17 @@ impl<const D: usize> Swarm<D> {
 
     #[inline(always)]
     fn run_portable<O: Objective<D>, B: Observer<D>>(
+        &mut self,
+        objective: &O,
+        observer: &mut B,
+    ) -> Outcome<D> {
+        self.run_generic::<O, B, false>(objective, observer)
+    }
+
+    /// The run; `CONVERT` only picks how random bits become uniforms (same
+    /// values, see `LaneRng::fill_unit`).
+    #[inline(always)]
+    fn run_generic<O: Objective<D>, B: Observer<D>, const CONVERT: bool>(
         &mut self,
         objective: &O,
         observer: &mut B,
@@ -904,7 +918,7 @@ impl<const D: usize> Swarm<D> {
         let mut reference = self.gbest_fit;
         let mut since = 0;
         for k in 1..=self.settings.max_iterations {
-            self.step(self.settings.inertia(k));
+            self.step::<CONVERT>(self.settings.inertia(k));
             objective.eval_batch(
                 Batch {
                     coords: &self.x,
@@ -941,7 +955,7 @@ impl<const D: usize> Swarm<D> {
 
     /// Velocity and position update (eq. 5-6 or 7-8) and the boundary rule.
     #[inline(always)]
-    fn step(&mut self, w: f64) {
+    fn step<const CONVERT: bool>(&mut self, w: f64) {
         let n = self.n;
         let s = &self.settings;
         // Folding 1/dt into the coefficients is exact for the paper's dt = 1.
@@ -953,7 +967,7 @@ impl<const D: usize> Swarm<D> {
         let draws = if improved { 3 } else { 2 };
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
         let len = (draws * n * D).next_multiple_of(rng::LANES);
-        self.rng.fill_unit(&mut rand[..len]);
+        self.rng.fill_unit::<CONVERT>(&mut rand[..len]);
         let rand = &*rand;
         // Vector loops run over whole chunks of PAD particles; the padding
         // particles (n..np) compute on leftovers and never feed back: they are
@@ -1142,12 +1156,30 @@ fn reflect(x: f64, v: f64, lo: f64, hi: f64) -> (f64, f64) {
 mod tests {
     use super::*;
 
-    /// The SIMD path chosen at run time gives the same bits as the portable one.
+    /// Every SIMD path this CPU has gives the same bits as the portable one.
     #[test]
-    fn dispatched_path_matches_portable_path() {
+    #[allow(unsafe_code)]
+    fn simd_paths_match_portable_path() {
         let f = |x: &[f64; 5]| {
             x.iter().map(|v| (v - 0.2).abs().sqrt()).sum::<f64>() / (1.0 + x[0] * x[0])
         };
+        type Path = fn(&mut Swarm<5>, &dyn Fn(&[f64; 5]) -> f64) -> Outcome<5>;
+        let mut paths: Vec<(&str, Path)> = vec![("dispatched", |s, f| s.minimize(&f))];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 checked just above.
+                paths.push(("avx2", |s, f| unsafe { s.run_avx2(&f, &mut NoObserver) }));
+            }
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+            {
+                // SAFETY: AVX-512F and DQ checked just above.
+                paths.push(("avx512", |s, f| unsafe {
+                    s.run_avx512(&f, &mut NoObserver)
+                }));
+            }
+        }
         for settings in [
             Settings::paper_improved(),
             Settings::paper_standard(),
@@ -1164,24 +1196,35 @@ mod tests {
                     max_iterations: 80,
                     ..settings.clone()
                 };
-                let mut a =
+                let start =
                     Swarm::new(settings, Bounds::new([-1.0; 5], [1.5; 5]).unwrap(), 11).unwrap();
-                let mut b = a.clone();
-                let (oa, ob) = (a.minimize(&f), b.run_portable(&f, &mut NoObserver));
-                assert_eq!(oa.best_fitness.to_bits(), ob.best_fitness.to_bits());
-                assert_eq!(
-                    oa.best_position.map(f64::to_bits),
-                    ob.best_position.map(f64::to_bits)
-                );
-                for i in 0..a.particles() {
+                let mut b = start.clone();
+                let ob = b.run_portable(&f, &mut NoObserver);
+                for (name, path) in &paths {
+                    let mut a = start.clone();
+                    let oa = path(&mut a, &f);
                     assert_eq!(
-                        a.position(i).map(f64::to_bits),
-                        b.position(i).map(f64::to_bits)
+                        oa.best_fitness.to_bits(),
+                        ob.best_fitness.to_bits(),
+                        "{name}"
                     );
                     assert_eq!(
-                        a.velocity(i).map(f64::to_bits),
-                        b.velocity(i).map(f64::to_bits)
+                        oa.best_position.map(f64::to_bits),
+                        ob.best_position.map(f64::to_bits),
+                        "{name}"
                     );
+                    for i in 0..a.particles() {
+                        assert_eq!(
+                            a.position(i).map(f64::to_bits),
+                            b.position(i).map(f64::to_bits),
+                            "{name}"
+                        );
+                        assert_eq!(
+                            a.velocity(i).map(f64::to_bits),
+                            b.velocity(i).map(f64::to_bits),
+                            "{name}"
+                        );
+                    }
                 }
             }
         }

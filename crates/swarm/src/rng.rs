@@ -74,6 +74,14 @@ pub(crate) fn to_unit_f64(x: u64) -> f64 {
     hi + lo
 }
 
+/// The same value as [`to_unit_f64`] by a conversion, both steps exact
+/// (`x >> 11 < 2^53`): one instruction per lane where AVX-512DQ has a 64-bit
+/// integer conversion, a slow scalar loop elsewhere.
+#[inline(always)]
+fn to_unit_f64_convert(x: u64) -> f64 {
+    (x >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
 /// [`LANES`] Xoshiro256++ streams in structure-of-arrays form.
 #[derive(Debug, Clone)]
 pub(crate) struct LaneRng {
@@ -102,49 +110,43 @@ impl LaneRng {
     }
 
     /// Fills `out` with uniforms in [0, 1): element `i` comes from stream
-    /// `i % LANES`. `out.len()` is rounded up to a multiple of `LANES` by the
-    /// caller's buffer; a partial last chunk still advances every stream once.
+    /// `i % LANES`. A partial last chunk still advances every stream once.
+    /// `CONVERT` picks [`to_unit_f64_convert`] over [`to_unit_f64`] (same
+    /// bits; only for code compiled with AVX-512DQ).
     #[inline(always)]
-    pub(crate) fn fill_unit(&mut self, out: &mut [f64]) {
+    pub(crate) fn fill_unit<const CONVERT: bool>(&mut self, out: &mut [f64]) {
         let (mut s0, mut s1, mut s2, mut s3) = (self.s0, self.s1, self.s2, self.s3);
-        let mut chunks = out.chunks_exact_mut(LANES);
-        for chunk in &mut chunks {
-            let mut r = [0.0; LANES];
-            for l in 0..LANES {
-                let result = s0[l]
+        // One operation over all lanes at a time: written per lane, LLVM
+        // reorders the lanes and shuffles them back every step.
+        let mut next = || {
+            let r: [f64; LANES] = std::array::from_fn(|l| {
+                let x = s0[l]
                     .wrapping_add(s3[l])
                     .rotate_left(23)
                     .wrapping_add(s0[l]);
-                let t = s1[l] << 17;
-                s2[l] ^= s0[l];
-                s3[l] ^= s1[l];
-                s1[l] ^= s2[l];
-                s0[l] ^= s3[l];
-                s2[l] ^= t;
-                s3[l] = s3[l].rotate_left(45);
-                r[l] = to_unit_f64(result);
-            }
-            chunk.copy_from_slice(&r);
+                if CONVERT {
+                    to_unit_f64_convert(x)
+                } else {
+                    to_unit_f64(x)
+                }
+            });
+            let t: [u64; LANES] = std::array::from_fn(|l| s1[l] << 17);
+            s2 = std::array::from_fn(|l| s2[l] ^ s0[l]);
+            s3 = std::array::from_fn(|l| s3[l] ^ s1[l]);
+            s1 = std::array::from_fn(|l| s1[l] ^ s2[l]);
+            s0 = std::array::from_fn(|l| s0[l] ^ s3[l]);
+            s2 = std::array::from_fn(|l| s2[l] ^ t[l]);
+            s3 = std::array::from_fn(|l| s3[l].rotate_left(45));
+            r
+        };
+        let mut chunks = out.chunks_exact_mut(LANES);
+        for chunk in &mut chunks {
+            chunk.copy_from_slice(&next());
         }
         let rest = chunks.into_remainder();
         if !rest.is_empty() {
-            let mut r = [0.0; LANES];
-            for l in 0..LANES {
-                let result = s0[l]
-                    .wrapping_add(s3[l])
-                    .rotate_left(23)
-                    .wrapping_add(s0[l]);
-                let t = s1[l] << 17;
-                s2[l] ^= s0[l];
-                s3[l] ^= s1[l];
-                s1[l] ^= s2[l];
-                s0[l] ^= s3[l];
-                s2[l] ^= t;
-                s3[l] = s3[l].rotate_left(45);
-                r[l] = to_unit_f64(result);
-            }
             let k = rest.len();
-            rest.copy_from_slice(&r[..k]);
+            rest.copy_from_slice(&next()[..k]);
         }
         (self.s0, self.s1, self.s2, self.s3) = (s0, s1, s2, s3);
     }
@@ -170,6 +172,11 @@ mod tests {
         {
             let want = (x >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
             assert_eq!(to_unit_f64(x).to_bits(), want.to_bits(), "x = {x:#x}");
+            assert_eq!(
+                to_unit_f64_convert(x).to_bits(),
+                want.to_bits(),
+                "x = {x:#x}"
+            );
             assert!((0.0..1.0).contains(&to_unit_f64(x)));
         }
     }
@@ -183,7 +190,8 @@ mod tests {
             .map(|_| Xoshiro256pp::from_splitmix(&mut sm))
             .collect();
         let mut buf = vec![0.0; 5 * LANES + 3];
-        lanes.fill_unit(&mut buf);
+        lanes.fill_unit::<false>(&mut buf[..2 * LANES]);
+        lanes.fill_unit::<true>(&mut buf[2 * LANES..]);
         for (i, u) in buf.iter().enumerate() {
             assert_eq!(
                 u.to_bits(),
