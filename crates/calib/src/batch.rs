@@ -1,8 +1,11 @@
 //! `--method batch`: one calibration for the whole log.
 //!
-//! Minimises `sum rho(||W (m_i - b)|| - F_i)` with `rho` Huber's loss (scale
-//! from a robust sigma, 1.4826 x MAD) so that distorted stretches do not drag
-//! the fit; samples beyond `reject_k` robust sigmas get no weight at all and
+//! Minimises `sum rho(d_i)`, `d_i` the distance from raw sample `m_i` to the
+//! surface `||W (m - b)|| = F_i` (see `magnitude_residual`: plain
+//! `||W (m_i - b)|| - F_i` rewards shrinking `W` along the noisiest axis),
+//! with `rho` robust and scaled by a robust sigma (1.4826 x MAD): Huber for
+//! the first two re-weighting passes, then Cauchy (redescending) by default.
+//! Samples beyond `reject_k` robust sigmas get no weight at all and
 //! are flagged. With an accelerometer, quasi-static samples add the dip
 //! constraint: the angle between the calibrated field and gravity must equal
 //! the model's inclination. On a level vehicle this is what pins the vertical
