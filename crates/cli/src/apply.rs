@@ -1,13 +1,15 @@
-//! `magswarm apply`: saved parameters applied to another log.
+//! `magswarm apply`: saved parameters applied to another log, streamed (see
+//! [`crate::stream`]: memory independent of the number of rows).
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use logio::{Params, Reference as ParamsReference};
+use logio::{ErrorMetrics, Params, Reference as ParamsReference};
+use serde_json::json;
 
-use crate::calibrate::{summary_for, InputArgs};
-use crate::pipeline::{self, Choice, Fitted, Method, Reference, ReferenceSpec, RunOptions};
+use crate::calibrate::InputArgs;
 use crate::progress::Progress;
+use crate::stream::{apply_streaming, StreamOptions, StreamReference, Streamed};
 
 /// Arguments of `magswarm apply`.
 #[derive(Debug, clap::Args)]
@@ -26,24 +28,22 @@ pub struct ApplyArgs {
 /// Runs `magswarm apply`.
 pub fn run(args: &ApplyArgs) -> Result<u8> {
     let params = Params::load(&args.params)?;
-    let mut io = args.io.clone();
-    match io.mag_unit {
-        Some(u) if u != params.unit => bail!(
+    let io = &args.io;
+    if let Some(u) = io.mag_unit.filter(|u| *u != params.unit) {
+        bail!(
             "--mag-unit {} differs from the unit {} of the parameters in {}",
             u.name(),
             params.unit.name(),
             args.params.display()
-        ),
-        _ => io.mag_unit = Some(params.unit),
+        );
     }
-    let log = io.read()?;
     let reference = match &params.reference {
-        ParamsReference::Sphere { radius } => ReferenceSpec::Sphere(Some(*radius)),
+        ParamsReference::Sphere { radius } => StreamReference::Sphere(*radius),
         other => {
             let name = other.name();
             let model = crate::field::load_model(&name)
                 .with_context(|| format!("the reference of {}", args.params.display()))?;
-            ReferenceSpec::Model(model, name)
+            StreamReference::Model(model, name)
         }
     };
     let mounting: Option<calib::batch::Mounting> = match params.extra.get("mounting") {
@@ -53,59 +53,140 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         ),
         None => None,
     };
-    let calibration = params.calibration;
-    let fitted = Fitted::Set {
-        fit: None,
-        calibration,
-        heading_calibration: mounting
-            .as_ref()
-            .map(|m| calib::vector::vehicle_calibration(&calibration, m)),
+    let start_unix_s = match &io.start {
+        Some(s) => {
+            Some(geomag::parse_rfc3339_unix_seconds(s).with_context(|| format!("--start {s:?}"))?)
+        }
+        None => None,
     };
-    let options = RunOptions {
-        method: Method::Batch,
-        model: None,
-        per_sample: calib::per_sample::PerSampleOptions::paper(1.0, swarm::Settings::default()),
-        seed: 0,
-        window_s: 60.0,
-        disturbance_k: 4.0,
+    let fixed_location = match io.lat {
+        Some(lat_deg) => Some(checked_location(logio::Position {
+            lat_deg,
+            lon_deg: io.lon.unwrap_or_default(),
+            height_m: io.height_m.unwrap_or_default(),
+        })?),
+        None => None,
+    };
+    let options = StreamOptions {
+        unit: params.unit,
+        calibration: params.calibration,
+        mounting,
         reference,
-        keep_rows: false,
+        start_unix_s,
+        fixed_location,
+        skip_bad_rows: io.skip_bad_rows.clone(),
     };
-    let built = Reference::build(&log, &options.reference)?;
-    let choice = Choice {
-        method: Method::Batch,
-        reason: format!(
-            "parameters from {} ({})",
-            args.params.display(),
-            params.method
-        ),
-    };
-    let progress = Progress::new(log.len() as u64, "applying");
-    let out = pipeline::calibrate_rows(
-        &log,
-        &built,
-        fitted,
-        choice,
-        &options,
-        Some(&io.output),
-        |n| progress.set(n),
-    )?;
-    progress.finish();
-    let verdict = calib::quality::verdict(&out.quality, &crate::calibrate::thresholds(&log, &out));
+    let mut bar: Option<Progress> = None;
+    let out = apply_streaming(&io.input, &io.output, &options, |done, total| {
+        bar.get_or_insert_with(|| Progress::new(total, "applying"))
+            .set(done)
+    })?;
+    if let Some(bar) = bar {
+        bar.finish();
+    }
+    let unit = params.unit.name();
+    eprintln!(
+        "magswarm: {}: {} rows; unit {unit} (from the parameters); {} GPS fixes kept",
+        io.input.display(),
+        out.counts.rows,
+        out.fixes_kept
+    );
+    for note in &out.notes {
+        eprintln!("magswarm: note: {note}");
+    }
+    if let Some(path) = io
+        .skip_bad_rows
+        .as_ref()
+        .filter(|_| out.counts.rejected_rows > 0)
+    {
+        eprintln!(
+            "magswarm: {} bad rows set aside in {}",
+            out.counts.rejected_rows,
+            path.display()
+        );
+    }
     if let Some(s) = &out.overall {
         eprintln!(
-            "magswarm: {} rows; RMSE {:.6} {} STD {:.6} MEAN {:+.3e}",
-            out.rows_written,
-            s.rmse,
-            log.unit.name(),
-            s.std,
-            s.mean
+            "magswarm: {} rows; RMSE {:.6} {unit} STD {:.6} MEAN {:+.3e}",
+            out.rows_written, s.rmse, s.std, s.mean
         );
     }
     if let Some(path) = &args.summary {
-        let mut summary = summary_for(&log, &out, &verdict, &options.reference.name());
-        summary.method = Some(format!("apply ({})", params.method));
-        summary.save(path)?;
+        summary(&out, &params).save(path)?;
     }
     Ok(0)
+}
+
+/// The fixed location's ranges, as the in-memory reader checks them.
+fn checked_location(p: logio::Position) -> Result<logio::Position> {
+    if !(p.lat_deg.is_finite() && p.lon_deg.is_finite() && p.height_m.is_finite()) {
+        bail!("fixed location: --lat, --lon and --height-m must be finite numbers");
+    }
+    if !(-90.0..=90.0).contains(&p.lat_deg) {
+        bail!("fixed location: --lat {} is outside -90 to 90", p.lat_deg);
+    }
+    if !(-180.0..=180.0).contains(&p.lon_deg) {
+        bail!("fixed location: --lon {} is outside -180 to 180", p.lon_deg);
+    }
+    Ok(p)
+}
+
+fn metrics(s: &calib::metrics::ErrorStats) -> ErrorMetrics {
+    ErrorMetrics {
+        rmse: s.rmse,
+        std: s.std,
+        mean: s.mean,
+        samples: s.n as u64,
+    }
+}
+
+/// The summary file: the fields of `calibrate::summary_for` for a batch run
+/// with the saved parameters.
+fn summary(out: &Streamed, params: &Params) -> logio::Summary {
+    // Orientation coverage is required only of fits on the magnitude alone
+    // (as `calibrate::thresholds` decides for the batch method).
+    let constrained = out.has_accel && out.quality.dip.is_some();
+    let thresholds = calib::quality::Thresholds {
+        min_coverage: if constrained {
+            None
+        } else {
+            calib::quality::Thresholds::default().min_coverage
+        },
+        ..Default::default()
+    };
+    let verdict = calib::quality::verdict(&out.quality, &thresholds);
+    let overall = out.overall.as_ref().map(metrics).unwrap_or(ErrorMetrics {
+        rmse: 0.0,
+        std: 0.0,
+        mean: 0.0,
+        samples: 0,
+    });
+    let mut s = logio::Summary::new(out.rows_written, params.unit, overall);
+    s.sections = out
+        .sections
+        .iter()
+        .map(|(k, v)| (k.clone(), metrics(v)))
+        .collect();
+    s.method = Some(format!("apply ({})", params.method));
+    s.reference = Some(params.reference.name());
+    s.verdict = Some(if verdict.pass { "pass" } else { "fail" }.into());
+    s.reasons = verdict.reasons;
+    s.heading = out.quality.heading.map(|h| logio::HeadingMetrics {
+        rms_vs_course_deg: h.rms_deg,
+        mean_offset_deg: h.offset_deg,
+        samples: h.n as u64,
+        min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
+    });
+    let c = &params.calibration;
+    s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
+    s.input = Some(out.counts);
+    s.extra.insert(
+        "method_reason".into(),
+        json!(format!(
+            "parameters from the params file ({})",
+            params.method
+        )),
+    );
+    s.extra.insert("quality".into(), json!(out.quality));
+    s
 }

@@ -13,6 +13,7 @@ mod pipeline;
 mod progress;
 mod report_data;
 mod simulate;
+mod stream;
 
 /// Calibrate low-cost three-axis magnetometers against the IGRF field with an
 /// improved particle swarm optimizer.
