@@ -631,7 +631,8 @@ impl<const D: usize> Swarm<D> {
         // eq. 3 and 4: positions then velocities, each a uniform point of the box.
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
         let len = (2 * n * D).next_multiple_of(rng::LANES);
-        self.rng.fill_unit::<false>(&mut rand[..len]);
+        self.rng
+            .fill_unit::<{ rng::path::PORTABLE }>(&mut rand[..len]);
         for d in 0..D {
             let (lo, hi) = (self.bounds.lo[d], self.bounds.hi[d]);
             let width = hi - lo;
@@ -731,8 +732,9 @@ impl<const D: usize> Swarm<D> {
         }
         let n = self.n;
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
-        self.rng
-            .fill_unit::<false>(&mut rand[..(n * D).next_multiple_of(rng::LANES)]);
+        self.rng.fill_unit::<{ rng::path::PORTABLE }>(
+            &mut rand[..(n * D).next_multiple_of(rng::LANES)],
+        );
         for d in 0..D {
             let half = scale * (self.bounds.hi[d] - self.bounds.lo[d]);
             for p in 0..n {
@@ -857,8 +859,7 @@ impl<const D: usize> Swarm<D> {
         objective: &O,
         observer: &mut B,
     ) -> Outcome<D> {
-        // AVX-512DQ converts 64-bit integers to f64 in one instruction.
-        self.run_generic::<O, B, true>(objective, observer)
+        self.run_generic::<O, B, { rng::path::AVX512DQ }>(objective, observer)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -868,7 +869,7 @@ impl<const D: usize> Swarm<D> {
         objective: &O,
         observer: &mut B,
     ) -> Outcome<D> {
-        self.run_portable(objective, observer)
+        self.run_generic::<O, B, { rng::path::AVX2 }>(objective, observer)
     }
 
     #[inline(always)]
@@ -877,13 +878,13 @@ impl<const D: usize> Swarm<D> {
         objective: &O,
         observer: &mut B,
     ) -> Outcome<D> {
-        self.run_generic::<O, B, false>(objective, observer)
+        self.run_generic::<O, B, { rng::path::PORTABLE }>(objective, observer)
     }
 
-    /// The run; `CONVERT` only picks how random bits become uniforms (same
-    /// values, see `LaneRng::fill_unit`).
+    /// The run; `PATH` names the caller for `LaneRng::fill_unit` (same values
+    /// on every path).
     #[inline(always)]
-    fn run_generic<O: Objective<D>, B: Observer<D>, const CONVERT: bool>(
+    fn run_generic<O: Objective<D>, B: Observer<D>, const PATH: u8>(
         &mut self,
         objective: &O,
         observer: &mut B,
@@ -918,7 +919,7 @@ impl<const D: usize> Swarm<D> {
         let mut reference = self.gbest_fit;
         let mut since = 0;
         for k in 1..=self.settings.max_iterations {
-            self.step::<CONVERT>(self.settings.inertia(k));
+            self.step::<PATH>(self.settings.inertia(k));
             objective.eval_batch(
                 Batch {
                     coords: &self.x,
@@ -955,7 +956,7 @@ impl<const D: usize> Swarm<D> {
 
     /// Velocity and position update (eq. 5-6 or 7-8) and the boundary rule.
     #[inline(always)]
-    fn step<const CONVERT: bool>(&mut self, w: f64) {
+    fn step<const PATH: u8>(&mut self, w: f64) {
         let n = self.n;
         let s = &self.settings;
         // Folding 1/dt into the coefficients is exact for the paper's dt = 1.
@@ -967,7 +968,7 @@ impl<const D: usize> Swarm<D> {
         let draws = if improved { 3 } else { 2 };
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
         let len = (draws * n * D).next_multiple_of(rng::LANES);
-        self.rng.fill_unit::<CONVERT>(&mut rand[..len]);
+        self.rng.fill_unit::<PATH>(&mut rand[..len]);
         let rand = &*rand;
         // Vector loops run over whole chunks of PAD particles; the padding
         // particles (n..np) compute on leftovers and never feed back: they are

@@ -82,6 +82,16 @@ fn to_unit_f64_convert(x: u64) -> f64 {
     (x >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
+/// The code paths that fill random numbers, for [`LaneRng::fill_unit`].
+pub(crate) mod path {
+    /// Scalar callers and the portable run.
+    pub(crate) const PORTABLE: u8 = 0;
+    /// The run compiled for AVX2.
+    pub(crate) const AVX2: u8 = 1;
+    /// The run compiled for AVX-512F and DQ.
+    pub(crate) const AVX512DQ: u8 = 2;
+}
+
 /// [`LANES`] Xoshiro256++ streams in structure-of-arrays form.
 #[derive(Debug, Clone)]
 pub(crate) struct LaneRng {
@@ -111,10 +121,13 @@ impl LaneRng {
 
     /// Fills `out` with uniforms in [0, 1): element `i` comes from stream
     /// `i % LANES`. A partial last chunk still advances every stream once.
-    /// `CONVERT` picks [`to_unit_f64_convert`] over [`to_unit_f64`] (same
-    /// bits; only for code compiled with AVX-512DQ).
+    /// `PATH` (one of [`path`]) names the code path calling: each gets its
+    /// own copy, so that the step closure inlines into its caller's
+    /// target-feature function (shared with the scalar callers, LLVM kept it
+    /// out of line as SSE2 code, 1.4x slower on the AVX2 path). The AVX-512DQ
+    /// path uses [`to_unit_f64_convert`] (same bits as [`to_unit_f64`]).
     #[inline(always)]
-    pub(crate) fn fill_unit<const CONVERT: bool>(&mut self, out: &mut [f64]) {
+    pub(crate) fn fill_unit<const PATH: u8>(&mut self, out: &mut [f64]) {
         let (mut s0, mut s1, mut s2, mut s3) = (self.s0, self.s1, self.s2, self.s3);
         // One operation over all lanes at a time: written per lane, LLVM
         // reorders the lanes and shuffles them back every step.
@@ -124,7 +137,7 @@ impl LaneRng {
                     .wrapping_add(s3[l])
                     .rotate_left(23)
                     .wrapping_add(s0[l]);
-                if CONVERT {
+                if PATH == path::AVX512DQ {
                     to_unit_f64_convert(x)
                 } else {
                     to_unit_f64(x)
@@ -190,8 +203,8 @@ mod tests {
             .map(|_| Xoshiro256pp::from_splitmix(&mut sm))
             .collect();
         let mut buf = vec![0.0; 5 * LANES + 3];
-        lanes.fill_unit::<false>(&mut buf[..2 * LANES]);
-        lanes.fill_unit::<true>(&mut buf[2 * LANES..]);
+        lanes.fill_unit::<{ path::PORTABLE }>(&mut buf[..2 * LANES]);
+        lanes.fill_unit::<{ path::AVX512DQ }>(&mut buf[2 * LANES..]);
         for (i, u) in buf.iter().enumerate() {
             assert_eq!(
                 u.to_bits(),
