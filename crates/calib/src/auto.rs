@@ -2,11 +2,14 @@
 //! allow, with the reason in words.
 //!
 //! In order of preference (measured on the simulated car: batch with dip
-//! 0.70 deg heading RMSE, vector 1.4 deg and fragile, see `vector`):
+//! 0.70 deg heading RMSE, vector 1.4 deg and fragile, see `vector`; on the
+//! simulated route through the CLI, with gravity from the accelerometer:
+//! batch sym with dip 1.29 deg, vector sym 1.33 deg, and both 4.2 to 4.5 deg
+//! with the diag model, which cannot absorb the sensor's misalignment):
 //! 1. the model's vector and an accelerometer with quasi-static samples:
-//!    `batch` with the dip constraint (pins the vertical axis);
+//!    `batch` with the dip constraint (pins the vertical axis), `sym` model;
 //! 2. the model's vector, GPS course and speed, with enough straight driving
-//!    over enough headings: `vector` (three equations per sample);
+//!    over enough headings: `vector` (three equations per sample), `sym`;
 //! 3. the model's magnitude only: `batch`, `diag` when the orientation
 //!    coverage is good, else `bias` (a level log cannot separate the z
 //!    scale from the z bias);
@@ -169,15 +172,15 @@ pub fn choose(inputs: &Inputs) -> Choice {
     if statics >= 100 {
         return Choice {
             method: Method::Batch,
-            model: Model::Diag,
+            model: Model::Sym,
             use_dip: true,
-            reason: format!("the accelerometer gives {statics} quasi-static samples whose dip angle pins the vertical axis; diag model, {cov_text}"),
+            reason: format!("the accelerometer gives {statics} quasi-static samples whose dip angle pins the vertical axis; sym model, {cov_text}"),
         };
     }
     let straight = vector::straight_samples(inputs, &VectorOptions::default());
     let sectors = heading_sectors(inputs, &straight);
     if straight.len() >= 300 && sectors >= 4 {
-        let model = if cov >= 0.6 { Model::Sym } else { Model::Diag };
+        let model = Model::Sym;
         return Choice {
             method: Method::Vector,
             model,
@@ -233,12 +236,14 @@ pub fn fit_auto(inputs: &Inputs, seed: u64) -> Result<(Choice, Fit), CalibError>
             Ok(fit) => return Ok((choice, fit)),
             Err(e) => {
                 let statics = inputs.accel.is_some();
+                let model = if statics { Model::Sym } else { Model::Diag };
                 choice = Choice {
                     method: Method::Batch,
-                    model: Model::Diag,
+                    model,
                     use_dip: statics,
                     reason: format!(
-                        "the vector fit failed ({e}); fell back to batch, diag model{}",
+                        "the vector fit failed ({e}); fell back to batch, {} model{}",
+                        model.name(),
                         if statics {
                             " with the dip constraint"
                         } else {

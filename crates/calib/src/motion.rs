@@ -125,55 +125,9 @@ pub fn gravity_only(specific_force: [f64; 3], vehicle_accel: [f64; 3]) -> [f64; 
     ]
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    const TOL: f64 = 1e-6;
-
-    #[test]
-    fn a_steady_right_turn_gives_centripetal_acceleration_to_the_right() {
-        // 10 m/s, turning right at 10 deg/s: a = v * omega = 10 * 0.1745 m/s^2.
-        let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.2).collect();
-        let v = vec![10.0f32; 100];
-        let c: Vec<f32> = t.iter().map(|t| ((10.0 * t) % 360.0) as f32).collect();
-        let track = MotionTrack::from_gps(&t, &v, &c);
-        let a = track.cursor().at(10.0);
-        assert!(a[0].abs() < TOL);
-        assert!((a[1] - 10.0 * 10f64.to_radians()).abs() < 1e-4, "{a:?}");
-    }
-
-    #[test]
-    fn rows_without_gps_are_interpolated_and_gaps_give_zero() {
-        let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
-        let v: Vec<f32> = t
-            .iter()
-            .enumerate()
-            .map(|(k, t)| {
-                if k % 10 == 0 {
-                    (3.0 * t) as f32
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect();
-        let c = vec![0.0f32; 200];
-        let track = MotionTrack::from_gps(&t, &v, &c);
-        let mut cur = track.cursor();
-        assert!((cur.at(1.13)[0] - 3.0).abs() < 1e-3);
-        assert_eq!(cur.at(100.0), [0.0; 3]);
-    }
-
-    #[test]
-    fn gravity_only_removes_the_vehicle_acceleration() {
-        let g = gravity_only([2.0, -1.0, -9.8], [2.0, -1.0, 0.0]);
-        assert_eq!(g, [0.0, 0.0, -9.8]);
-    }
-}
-
 /// Gravity on a car changes slowly; accelerometer noise and vibration do
 /// not. Each row gets the mean over this window, centred, seconds.
-pub const GRAVITY_WINDOW_S: f64 = 1.0;
+pub const GRAVITY_WINDOW_S: f64 = 2.0;
 
 /// Gravity per row, in the sensor frame: the accelerometer minus the
 /// vehicle's own acceleration (taken into the sensor frame through the
@@ -262,5 +216,51 @@ impl<A: Fn(usize) -> Option<[f64; 3]>> Iterator for GravitySmoother<'_, A> {
         }
         let k = self.window.len() as f64;
         Some(Some(self.sum.map(|s| s / k)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TOL: f64 = 1e-6;
+
+    #[test]
+    fn a_steady_right_turn_gives_centripetal_acceleration_to_the_right() {
+        // 10 m/s, turning right at 10 deg/s: a = v * omega = 10 * 0.1745 m/s^2.
+        let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.2).collect();
+        let v = vec![10.0f32; 100];
+        let c: Vec<f32> = t.iter().map(|t| ((10.0 * t) % 360.0) as f32).collect();
+        let track = MotionTrack::from_gps(&t, &v, &c);
+        let a = track.cursor().at(10.0);
+        assert!(a[0].abs() < TOL);
+        assert!((a[1] - 10.0 * 10f64.to_radians()).abs() < 1e-4, "{a:?}");
+    }
+
+    #[test]
+    fn rows_without_gps_are_interpolated_and_gaps_give_zero() {
+        let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
+        let v: Vec<f32> = t
+            .iter()
+            .enumerate()
+            .map(|(k, t)| {
+                if k % 10 == 0 {
+                    (3.0 * t) as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        let c = vec![0.0f32; 200];
+        let track = MotionTrack::from_gps(&t, &v, &c);
+        let mut cur = track.cursor();
+        assert!((cur.at(1.13)[0] - 3.0).abs() < 1e-3);
+        assert_eq!(cur.at(100.0), [0.0; 3]);
+    }
+
+    #[test]
+    fn gravity_only_removes_the_vehicle_acceleration() {
+        let g = gravity_only([2.0, -1.0, -9.8], [2.0, -1.0, 0.0]);
+        assert_eq!(g, [0.0, 0.0, -9.8]);
     }
 }

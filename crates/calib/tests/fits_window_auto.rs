@@ -61,7 +61,7 @@ fn auto_prefers_dip_then_vector_and_a_sphere_without_location() {
     eprintln!("car: {} {} - {}", c.method.name(), c.model.name(), c.reason);
     assert_eq!(
         (c.method, c.model, c.use_dip),
-        (Method::Batch, Model::Diag, true)
+        (Method::Batch, Model::Sym, true)
     );
     let mut no_accel = sim.inputs();
     no_accel.accel = None;
