@@ -24,6 +24,7 @@ pub const MIN_TURN_SPEED_MPS: f64 = 2.0;
 pub struct MotionTrack {
     t_s: Vec<f64>,
     accel: Vec<[f64; 2]>,
+    moving: bool,
 }
 
 impl MotionTrack {
@@ -54,6 +55,7 @@ impl MotionTrack {
                 continue;
             }
             let v = f64::from(speed_mps[r]);
+            track.moving |= v > MIN_TURN_SPEED_MPS;
             let forward = (f64::from(speed_mps[b]) - f64::from(speed_mps[a])) / dt;
             let (ca, cb) = (f64::from(course_deg[a]), f64::from(course_deg[b]));
             let right = if v > MIN_TURN_SPEED_MPS && ca.is_finite() && cb.is_finite() {
@@ -75,6 +77,12 @@ impl MotionTrack {
     /// True if the log gave no usable GPS speed.
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
+    }
+
+    /// True if the GPS shows a vehicle moving (some speed above
+    /// [`MIN_TURN_SPEED_MPS`]), not a sensor at a fixed place.
+    pub fn is_vehicle(&self) -> bool {
+        self.moving
     }
 }
 
@@ -131,15 +139,19 @@ pub const GRAVITY_WINDOW_S: f64 = 2.0;
 
 /// Gravity per row, in the sensor frame: the accelerometer minus the
 /// vehicle's own acceleration (taken into the sensor frame through the
-/// mounting), averaged over a centred window of [`GRAVITY_WINDOW_S`].
-/// Streams in row order with a window's worth of memory.
+/// mounting), averaged over a centred window of [`GRAVITY_WINDOW_S`] when the
+/// motion is known from GPS (a vehicle, whose attitude changes slowly); a
+/// sensor turned by hand changes attitude within a second, so without GPS
+/// motion each row keeps its own reading. Streams in row order with a
+/// window's worth of memory.
 ///
 /// ```
 /// use calib::motion::{GravitySmoother, MotionTrack};
 /// let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
 /// // Alternating vibration of +-1 m/s^2 on x around gravity.
 /// let accel = |k: usize| Some([if k % 2 == 0 { 1.0 } else { -1.0 }, 0.0, -9.8]);
-/// let track = MotionTrack::default();
+/// // A vehicle cruising north at 10 m/s.
+/// let track = MotionTrack::from_gps(&t, &vec![10.0; 200], &vec![0.0; 200]);
 /// let g: Vec<_> = GravitySmoother::new(&t, accel, &track, None).collect();
 /// let mid = g[100].unwrap();
 /// assert!(mid[0].abs() < 0.05 && (mid[2] + 9.8).abs() < 1e-9);
@@ -150,6 +162,7 @@ pub struct GravitySmoother<'a, A> {
     motion: MotionCursor<'a>,
     sensor_to_vehicle: Option<[[f64; 3]; 3]>,
     window: std::collections::VecDeque<(usize, [f64; 3])>,
+    half_window_s: f64,
     sum: [f64; 3],
     next_in: usize,
     row: usize,
@@ -167,6 +180,11 @@ impl<'a, A: Fn(usize) -> Option<[f64; 3]>> GravitySmoother<'a, A> {
         GravitySmoother {
             t_s,
             accel,
+            half_window_s: if motion.is_vehicle() {
+                0.5 * GRAVITY_WINDOW_S
+            } else {
+                0.0
+            },
             motion: motion.cursor(),
             sensor_to_vehicle,
             window: std::collections::VecDeque::new(),
@@ -195,7 +213,7 @@ impl<A: Fn(usize) -> Option<[f64; 3]>> Iterator for GravitySmoother<'_, A> {
         if self.row >= n {
             return None;
         }
-        let (r, h) = (self.row, 0.5 * GRAVITY_WINDOW_S);
+        let (r, h) = (self.row, self.half_window_s);
         while self.next_in < n && self.t_s[self.next_in] <= self.t_s[r] + h {
             if let Some(g) = self.compensated(self.next_in) {
                 self.window.push_back((self.next_in, g));
