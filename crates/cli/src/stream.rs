@@ -428,6 +428,8 @@ struct Lookahead<'m> {
     window: VecDeque<(f64, [f64; 3])>,
     sum: [f64; 3],
     spare: Vec<ByteRecord>,
+    /// The most rows ever waiting: the buffer's bound, for the tests.
+    max_pending: usize,
 }
 
 impl<'m> Lookahead<'m> {
@@ -445,6 +447,7 @@ impl<'m> Lookahead<'m> {
             window: VecDeque::new(),
             sum: [0.0; 3],
             spare: Vec::new(),
+            max_pending: 0,
         }
     }
 
@@ -473,6 +476,7 @@ impl<'m> Lookahead<'m> {
             record: copy,
             accel,
         });
+        self.max_pending = self.max_pending.max(self.pending.len());
         if !self.has_accel {
             self.emit_front(&mut emit)?;
         }
@@ -633,5 +637,113 @@ impl RejectWriter {
         self.out
             .flush()
             .with_context(|| format!("{}: write failed", self.path))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use calib::motion::GravitySmoother;
+
+    /// A 50 Hz log with vibration, gaps in the accelerometer, and GPS speed
+    /// and course at 10 Hz with a 5 s outage: time, accelerometer (f32, as
+    /// the log stores it), speed, course.
+    type Synthetic = (Vec<f64>, Vec<Option<[f64; 3]>>, Vec<f32>, Vec<f32>);
+
+    fn synthetic(rows: usize) -> Synthetic {
+        let t: Vec<f64> = (0..rows).map(|k| k as f64 * 0.02).collect();
+        let accel = (0..rows)
+            .map(|k| {
+                let x = (k as f64 * 0.37).sin();
+                (k % 97 != 5).then(|| [x as f32, (0.5 * x) as f32, (-9.8 + 0.1 * x) as f32])
+            })
+            .map(|a| a.map(|a| a.map(f64::from)))
+            .collect();
+        let gps = |k: usize| k % 5 == 0 && !(1000..1250).contains(&k);
+        let speed = (0..rows)
+            .map(|k| {
+                if gps(k) {
+                    10.0 + (k as f32 * 0.01).sin()
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        let course = (0..rows)
+            .map(|k| {
+                if gps(k) {
+                    (k as f32 * 0.05) % 360.0
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        (t, accel, speed, course)
+    }
+
+    fn row(t_s: f64, accel: Option<[f64; 3]>) -> Row {
+        Row {
+            line: 0,
+            record_index: 0,
+            t_s,
+            mag: [0.0; 3],
+            accel,
+            speed_mps: f64::NAN,
+            course_deg: f64::NAN,
+            gps: GpsCell::Absent,
+            section: 0,
+        }
+    }
+
+    /// Streams `rows` rows; returns each row's gravity and the buffer's bound.
+    fn streamed(
+        (t, accel, speed, course): &Synthetic,
+        rotation: Option<[[f64; 3]; 3]>,
+    ) -> (Vec<Option<[f64; 3]>>, usize) {
+        let motion = MotionTrack::from_gps(t, speed, course);
+        let mut look = Lookahead::new(true, motion.cursor(), rotation);
+        let mut out = Vec::new();
+        let record = ByteRecord::new();
+        for (k, &t_s) in t.iter().enumerate() {
+            look.push(row(t_s, accel[k]), &record, |r| {
+                out.push(r.gravity);
+                Ok(())
+            })
+            .unwrap();
+        }
+        look.finish(|r| {
+            out.push(r.gravity);
+            Ok(())
+        })
+        .unwrap();
+        (out, look.max_pending)
+    }
+
+    #[test]
+    fn the_stream_gives_the_smoothers_gravity_to_the_bit() {
+        let data = synthetic(5000);
+        let (t, accel, speed, course) = &data;
+        let motion = MotionTrack::from_gps(t, speed, course);
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        for rotation in [None, Some([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])] {
+            let want: Vec<_> = GravitySmoother::new(t, |r| accel[r], &motion, rotation).collect();
+            let (got, _) = streamed(&data, rotation);
+            assert_eq!(got.len(), want.len());
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g, w, "row {k}, rotation {rotation:?}");
+            }
+            assert!(got.iter().any(Option::is_none) && got.iter().any(Option::is_some));
+        }
+    }
+
+    #[test]
+    fn the_buffer_holds_half_a_window_of_rows_whatever_the_length() {
+        // Rows within half a window after the oldest waiting row, plus the
+        // row that closes it.
+        let bound = (0.5 * GRAVITY_WINDOW_S / 0.02).round() as usize + 2;
+        let (_, short) = streamed(&synthetic(2_000), None);
+        let (_, long) = streamed(&synthetic(20_000), None);
+        assert_eq!(short, long);
+        assert!(long <= bound, "{long} rows buffered, bound {bound}");
     }
 }
