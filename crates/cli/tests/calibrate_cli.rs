@@ -309,3 +309,61 @@ fn demo_reproduces_the_papers_improvement_and_reports_the_heading_honestly() {
         "{stdout}"
     );
 }
+
+/// The real hand rotation (x-io IMU, no location), fitted on its first half
+/// with `--reference sphere`, scored held out on the second half by `apply`.
+#[test]
+fn real_rotation_held_out_magnitude_error_beats_the_best_baseline() {
+    const BEST_BASELINE_RMSE_UT: f64 = 2.25;
+    let data = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/realdata/rot_xio_fusion/data.csv");
+    let Ok(text) = std::fs::read_to_string(&data) else {
+        eprintln!("skipped: {} is absent", data.display());
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let half = (lines.len() - 1) / 2;
+    let (first, second) = (dir.path().join("first.csv"), dir.path().join("second.csv"));
+    std::fs::write(&first, [&lines[..1], &lines[1..=half]].concat().join("\n")).unwrap();
+    std::fs::write(
+        &second,
+        [&lines[..1], &lines[half + 1..]].concat().join("\n"),
+    )
+    .unwrap();
+    let params = dir.path().join("params.json");
+    let out = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&first),
+        "--output",
+        s(&dir.path().join("c1.csv")),
+        "--reference",
+        "sphere",
+        "--save-params",
+        s(&params),
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = dir.path().join("held_out.json");
+    ok(&magswarm(&[
+        "apply",
+        "--params",
+        s(&params),
+        "--input",
+        s(&second),
+        "--output",
+        s(&dir.path().join("c2.csv")),
+        "--summary",
+        s(&summary),
+    ]));
+    let sm: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(sm["unit"], "uT");
+    let rmse = sm["metrics"]["rmse"].as_f64().unwrap();
+    eprintln!("held-out magnitude RMSE {rmse:.3} uT");
+    assert!(rmse <= BEST_BASELINE_RMSE_UT, "held-out RMSE {rmse} uT");
+}
