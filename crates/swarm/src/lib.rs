@@ -631,8 +631,7 @@ impl<const D: usize> Swarm<D> {
         // eq. 3 and 4: positions then velocities, each a uniform point of the box.
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
         let len = (2 * n * D).next_multiple_of(rng::LANES);
-        self.rng
-            .fill_unit::<{ rng::path::PORTABLE }>(&mut rand[..len]);
+        self.rng.fill_portable(&mut rand[..len]);
         for d in 0..D {
             let (lo, hi) = (self.bounds.lo[d], self.bounds.hi[d]);
             let width = hi - lo;
@@ -732,9 +731,8 @@ impl<const D: usize> Swarm<D> {
         }
         let n = self.n;
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
-        self.rng.fill_unit::<{ rng::path::PORTABLE }>(
-            &mut rand[..(n * D).next_multiple_of(rng::LANES)],
-        );
+        self.rng
+            .fill_portable(&mut rand[..(n * D).next_multiple_of(rng::LANES)]);
         for d in 0..D {
             let half = scale * (self.bounds.hi[d] - self.bounds.lo[d]);
             for p in 0..n {
@@ -968,7 +966,12 @@ impl<const D: usize> Swarm<D> {
         let draws = if improved { 3 } else { 2 };
         let rand = self.rand.as_flattened_mut().as_flattened_mut();
         let len = (draws * n * D).next_multiple_of(rng::LANES);
-        self.rng.fill_unit::<PATH>(&mut rand[..len]);
+        // SAFETY: `PATH` names a SIMD path only inside `run_avx2` and
+        // `run_avx512`, which `run` enters after detecting their features.
+        #[allow(unsafe_code)]
+        unsafe {
+            self.rng.fill_unit::<PATH>(&mut rand[..len])
+        };
         let rand = &*rand;
         // Vector loops run over whole chunks of PAD particles; the padding
         // particles (n..np) compute on leftovers and never feed back: they are
