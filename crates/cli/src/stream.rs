@@ -8,11 +8,15 @@
 //! its centred 1 s gravity window is complete, so it holds only about half a
 //! second of rows.
 //!
-//! Memory therefore does not depend on the number of rows; it grows with the
-//! number of distinct GPS fixes and GPS-speed rows (about 150 B per fix for
-//! the fix, the model field evaluated at it and the motion sample). A
-//! 10,000,000-row log at 50 Hz with GPS at 10 Hz has 2,000,000 fixes: about
-//! 300 MB, against 590 MB for the columns of [`logio::SensorLog`].
+//! Memory therefore does not grow with the rows as such, but it does grow
+//! with the GPS data: about 130 B per kept fix (the fix, then the model field
+//! at it) and, when the log has an accelerometer, about 50 B per row with a
+//! GPS speed (the motion track and its construction). Measured peak RSS on
+//! a 50 Hz log with a fix on every fifth row and a speed on every row
+//! (`logio` example `memory gen`): 20 MB at 200,000 rows, 160 MB at
+//! 2,000,000, 629 MB at 10,000,000 (`calibrate`: 296 MB and 1.1 GB). Without
+//! the accelerometer, 2,000,000 rows take 73 MB. Streaming the motion track
+//! too (a few seconds of lookahead) would leave only the fixes.
 //!
 //! Every value matches the in-memory pipeline bit for bit: the
 //! accelerometer, speed and course are rounded to f32 as
@@ -129,17 +133,16 @@ pub fn apply_streaming(
     let first = first_pass(&source, options)?;
     let notes = notes(&first, options);
     let reference = build_reference(&first, options, &file)?;
-    let motion =
-        MotionTrack::from_gps(&first.motion_t_s, &first.motion_speed, &first.motion_course);
     let fixes_kept = first.fixes.len();
     let total = first.counts.rows;
-    // Only the reference and motion tracks built from them are needed now.
-    drop((
-        first.fixes,
-        first.motion_t_s,
-        first.motion_speed,
-        first.motion_course,
-    ));
+    drop(first.fixes);
+    let motion = {
+        let (mut t, mut v, mut c) = (first.motion_t_s, first.motion_speed, first.motion_course);
+        t.shrink_to_fit();
+        v.shrink_to_fit();
+        c.shrink_to_fit();
+        MotionTrack::from_gps(&t, &v, &c)
+    };
     let sensor_to_vehicle = options.mounting.map(|m| m.sensor_to_vehicle);
     progress(0, total);
 
@@ -168,7 +171,7 @@ pub fn apply_streaming(
     };
     out.has_speed = reader.has_speed();
     out.has_course = reader.has_course();
-    let mut gravity = Lookahead::new(first.has_accel, motion.cursor(), sensor_to_vehicle);
+    let mut gravity = Lookahead::new(first.has_accel, &motion, sensor_to_vehicle);
     let mut rejected = 0u64;
     loop {
         let row = match reader.next_row() {
@@ -181,7 +184,7 @@ pub fn apply_streaming(
             Err(e) => return Err(e.into()),
         };
         gravity.push(row, reader.record(), |r| out.emit(r))?;
-        if out.written % 65_536 == 0 {
+        if out.written.is_multiple_of(65_536) {
             progress(out.written, total);
         }
     }
@@ -229,7 +232,8 @@ fn first_pass(source: &logio::SensorLogSource, options: &StreamOptions) -> Resul
         Some(path) => Some(RejectWriter::create(path, reader.header_record())?),
         None => None,
     };
-    let motion = reader.has_speed() && reader.has_course();
+    // The motion track only corrects gravity: not needed without an accelerometer.
+    let motion = reader.has_speed() && reader.has_course() && reader.has_accel();
     let mut p = FirstPass {
         fixes: Vec::new(),
         motion_t_s: Vec::new(),
@@ -420,6 +424,9 @@ struct Ready<'r> {
 /// smoother's, so the means are the same to the bit.
 struct Lookahead<'m> {
     has_accel: bool,
+    /// Half the gravity window, seconds: 0 unless GPS shows a moving vehicle
+    /// (as the smoother decides).
+    h: f64,
     motion: MotionCursor<'m>,
     sensor_to_vehicle: Option<[[f64; 3]; 3]>,
     pending: VecDeque<Pending>,
@@ -435,12 +442,17 @@ struct Lookahead<'m> {
 impl<'m> Lookahead<'m> {
     fn new(
         has_accel: bool,
-        motion: MotionCursor<'m>,
+        motion: &'m MotionTrack,
         sensor_to_vehicle: Option<[[f64; 3]; 3]>,
     ) -> Lookahead<'m> {
         Lookahead {
             has_accel,
-            motion,
+            h: if motion.is_vehicle() {
+                0.5 * GRAVITY_WINDOW_S
+            } else {
+                0.0
+            },
+            motion: motion.cursor(),
             sensor_to_vehicle,
             pending: VecDeque::new(),
             pushed: 0,
@@ -458,7 +470,7 @@ impl<'m> Lookahead<'m> {
         record: &ByteRecord,
         mut emit: impl FnMut(Ready<'_>) -> Result<()>,
     ) -> Result<()> {
-        let h = 0.5 * GRAVITY_WINDOW_S;
+        let h = self.h;
         while let Some(front) = self.pending.front() {
             if self.has_accel && row.t_s <= front.row.t_s + h {
                 break;
@@ -492,7 +504,7 @@ impl<'m> Lookahead<'m> {
     }
 
     fn emit_front(&mut self, emit: &mut impl FnMut(Ready<'_>) -> Result<()>) -> Result<()> {
-        let h = 0.5 * GRAVITY_WINDOW_S;
+        let h = self.h;
         let t_r = self.pending[0].row.t_s;
         let mut gravity = None;
         if self.has_accel {
@@ -651,6 +663,11 @@ mod tests {
     type Synthetic = (Vec<f64>, Vec<Option<[f64; 3]>>, Vec<f32>, Vec<f32>);
 
     fn synthetic(rows: usize) -> Synthetic {
+        synthetic_at(rows, 10.0)
+    }
+
+    /// As [`synthetic`], at `speed_mps` (0: a sensor at a fixed place).
+    fn synthetic_at(rows: usize, speed_mps: f32) -> Synthetic {
         let t: Vec<f64> = (0..rows).map(|k| k as f64 * 0.02).collect();
         let accel = (0..rows)
             .map(|k| {
@@ -659,11 +676,11 @@ mod tests {
             })
             .map(|a| a.map(|a| a.map(f64::from)))
             .collect();
-        let gps = |k: usize| k % 5 == 0 && !(1000..1250).contains(&k);
+        let gps = |k: usize| k.is_multiple_of(5) && !(1000..1250).contains(&k);
         let speed = (0..rows)
             .map(|k| {
                 if gps(k) {
-                    10.0 + (k as f32 * 0.01).sin()
+                    speed_mps * (1.0 + 0.1 * (k as f32 * 0.01).sin())
                 } else {
                     f32::NAN
                 }
@@ -701,7 +718,7 @@ mod tests {
         rotation: Option<[[f64; 3]; 3]>,
     ) -> (Vec<Option<[f64; 3]>>, usize) {
         let motion = MotionTrack::from_gps(t, speed, course);
-        let mut look = Lookahead::new(true, motion.cursor(), rotation);
+        let mut look = Lookahead::new(true, &motion, rotation);
         let mut out = Vec::new();
         let record = ByteRecord::new();
         for (k, &t_s) in t.iter().enumerate() {
@@ -721,11 +738,12 @@ mod tests {
 
     #[test]
     fn the_stream_gives_the_smoothers_gravity_to_the_bit() {
-        let data = synthetic(5000);
-        let (t, accel, speed, course) = &data;
-        let motion = MotionTrack::from_gps(t, speed, course);
         let (c, s) = (0.3f64.cos(), 0.3f64.sin());
-        for rotation in [None, Some([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])] {
+        let turned = Some([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]);
+        for (speed_mps, rotation) in [(10.0, None), (10.0, turned), (0.0, None)] {
+            let data = synthetic_at(5000, speed_mps);
+            let (t, accel, speed, course) = &data;
+            let motion = MotionTrack::from_gps(t, speed, course);
             let want: Vec<_> = GravitySmoother::new(t, |r| accel[r], &motion, rotation).collect();
             let (got, _) = streamed(&data, rotation);
             assert_eq!(got.len(), want.len());
