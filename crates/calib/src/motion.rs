@@ -16,6 +16,9 @@ use crate::heading::wrap_180;
 pub const DIFF_SPAN_S: f64 = 1.0;
 /// No acceleration is assumed across GPS gaps longer than this, seconds.
 pub const MAX_GAP_S: f64 = 2.0;
+/// GPS samples closer in time than this are thinned out, seconds (receivers
+/// give at most 10 fixes a second).
+pub const MIN_SAMPLE_DT_S: f64 = 0.1;
 /// Below this speed the course is noise: no centripetal term.
 pub const MIN_TURN_SPEED_MPS: f64 = 2.0;
 
@@ -41,11 +44,25 @@ impl MotionTrack {
     /// assert!((a[0] - 2.0).abs() < 1e-3 && a[1].abs() < 1e-9);
     /// ```
     pub fn from_gps(t_s: &[f64], speed_mps: &[f32], course_deg: &[f32]) -> MotionTrack {
-        let rows: Vec<usize> = (0..t_s.len().min(speed_mps.len()).min(course_deg.len()))
-            .filter(|&r| speed_mps[r].is_finite())
-            .collect();
+        // At most one sample per MIN_SAMPLE_DT_S: a log that repeats the GPS
+        // speed on every 50 Hz row holds no more motion than its fixes, and
+        // the track stays a fraction of the log's size.
+        let mut rows: Vec<usize> = Vec::new();
+        let mut moving = false;
+        for r in 0..t_s.len().min(speed_mps.len()).min(course_deg.len()) {
+            if !speed_mps[r].is_finite() {
+                continue;
+            }
+            moving |= f64::from(speed_mps[r]) > MIN_TURN_SPEED_MPS;
+            if rows.last().is_none_or(|&last| t_s[r] - t_s[last] >= MIN_SAMPLE_DT_S) {
+                rows.push(r);
+            }
+        }
         let t: Vec<f64> = rows.iter().map(|&r| t_s[r]).collect();
-        let mut track = MotionTrack::default();
+        let mut track = MotionTrack {
+            moving,
+            ..MotionTrack::default()
+        };
         for (k, &r) in rows.iter().enumerate() {
             let lo = t.partition_point(|&x| x <= t[k] - 0.5 * DIFF_SPAN_S).min(k);
             let hi = (t.partition_point(|&x| x < t[k] + 0.5 * DIFF_SPAN_S)).clamp(k, t.len() - 1);
@@ -55,7 +72,6 @@ impl MotionTrack {
                 continue;
             }
             let v = f64::from(speed_mps[r]);
-            track.moving |= v > MIN_TURN_SPEED_MPS;
             let forward = (f64::from(speed_mps[b]) - f64::from(speed_mps[a])) / dt;
             let (ca, cb) = (f64::from(course_deg[a]), f64::from(course_deg[b]));
             let right = if v > MIN_TURN_SPEED_MPS && ca.is_finite() && cb.is_finite() {
