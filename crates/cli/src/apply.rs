@@ -4,10 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use logio::{ErrorMetrics, Params, Reference as ParamsReference};
-use serde_json::json;
+use logio::{Params, Reference as ParamsReference};
 
-use crate::calibrate::InputArgs;
+use crate::calibrate::{thresholds, InputArgs, Scored};
 use crate::progress::Progress;
 use crate::stream::{apply_streaming, StreamOptions, StreamReference, Streamed};
 
@@ -131,62 +130,22 @@ fn checked_location(p: logio::Position) -> Result<logio::Position> {
     Ok(p)
 }
 
-fn metrics(s: &calib::metrics::ErrorStats) -> ErrorMetrics {
-    ErrorMetrics {
-        rmse: s.rmse,
-        std: s.std,
-        mean: s.mean,
-        samples: s.n as u64,
-    }
-}
-
-/// The summary file: the fields of `calibrate::summary_for` for a batch run
-/// with the saved parameters.
+/// The summary file: that of a batch run with the saved parameters.
 fn summary(out: &Streamed, params: &Params) -> logio::Summary {
-    // Orientation coverage is required only of fits on the magnitude alone
-    // (as `calibrate::thresholds` decides for the batch method).
+    // Orientation coverage is required only of fits on the magnitude alone.
     let constrained = out.has_accel && out.quality.dip.is_some();
-    let thresholds = calib::quality::Thresholds {
-        min_coverage: if constrained {
-            None
-        } else {
-            calib::quality::Thresholds::default().min_coverage
-        },
-        ..Default::default()
-    };
-    let verdict = calib::quality::verdict(&out.quality, &thresholds);
-    let overall = out.overall.as_ref().map(metrics).unwrap_or(ErrorMetrics {
-        rmse: 0.0,
-        std: 0.0,
-        mean: 0.0,
-        samples: 0,
-    });
-    let mut s = logio::Summary::new(out.rows_written, params.unit, overall);
-    s.sections = out
-        .sections
-        .iter()
-        .map(|(k, v)| (k.clone(), metrics(v)))
-        .collect();
-    s.method = Some(format!("apply ({})", params.method));
-    s.reference = Some(params.reference.name());
-    s.verdict = Some(if verdict.pass { "pass" } else { "fail" }.into());
-    s.reasons = verdict.reasons;
-    s.heading = out.quality.heading.map(|h| logio::HeadingMetrics {
-        rms_vs_course_deg: h.rms_deg,
-        mean_offset_deg: h.offset_deg,
-        samples: h.n as u64,
-        min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
-    });
-    let c = &params.calibration;
-    s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
-    s.input = Some(out.counts);
-    s.extra.insert(
-        "method_reason".into(),
-        json!(format!(
-            "parameters from the params file ({})",
-            params.method
-        )),
-    );
-    s.extra.insert("quality".into(), json!(out.quality));
-    s
+    let verdict = calib::quality::verdict(&out.quality, &thresholds(constrained));
+    Scored {
+        rows: out.rows_written,
+        unit: params.unit,
+        counts: out.counts,
+        overall: out.overall.as_ref(),
+        sections: &out.sections,
+        quality: &out.quality,
+        calibration: Some(&params.calibration),
+        method: format!("apply ({})", params.method),
+        reason: format!("parameters from the params file ({})", params.method),
+        reference: params.reference.name(),
+    }
+    .summary(&verdict)
 }

@@ -287,7 +287,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
         bail!("--save-params: the per-sample method has no single parameter set (its parameters are output columns)");
     }
     let out = calibrate_log(&log, &options, Some(&args.io.output))?;
-    let verdict = calib::quality::verdict(&out.quality, &thresholds(&log, &out));
+    let verdict = calib::quality::verdict(&out.quality, &thresholds(constrained(&log, &out)));
     let reference_name = options.reference.name();
     print_summary(&log, &out, &verdict);
     if let Some(path) = &args.save_params {
@@ -299,8 +299,9 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
             .with_context(|| format!("--save-params {}", path.display()))?;
     }
     if let Some(path) = &args.summary {
-        let summary = summary_for(&log, &out, &verdict, &reference_name);
-        summary.save(path)?;
+        Scored::of(&log, &out, &reference_name)
+            .summary(&verdict)
+            .save(path)?;
     }
     if let Some(path) = &args.report {
         let data = report_data::for_log(&log, &out, &verdict, &reference_name);
@@ -310,16 +311,9 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
 }
 
 /// The verdict's thresholds: orientation coverage is required only of fits
-/// that rest on the magnitude alone; the vector, dip and course constraints do
-/// not need the sensor tumbled.
-pub fn thresholds(log: &SensorLog, out: &Calibrated) -> calib::quality::Thresholds {
-    let constrained = match out.choice.method {
-        Method::Vector => true,
-        Method::Batch | Method::Window | Method::Auto => {
-            log.accel.is_some() && out.quality.dip.is_some()
-        }
-        Method::PerSample | Method::Ellipsoid => false,
-    };
+/// that rest on the magnitude alone (`constrained` false); the vector, dip and
+/// course constraints do not need the sensor tumbled.
+pub fn thresholds(constrained: bool) -> calib::quality::Thresholds {
     calib::quality::Thresholds {
         min_coverage: if constrained {
             None
@@ -327,6 +321,17 @@ pub fn thresholds(log: &SensorLog, out: &Calibrated) -> calib::quality::Threshol
             calib::quality::Thresholds::default().min_coverage
         },
         ..Default::default()
+    }
+}
+
+/// True if the method ran rests on more than the magnitude.
+fn constrained(log: &SensorLog, out: &Calibrated) -> bool {
+    match out.choice.method {
+        Method::Vector => true,
+        Method::Batch | Method::Window | Method::Auto => {
+            log.accel.is_some() && out.quality.dip.is_some()
+        }
+        Method::PerSample | Method::Ellipsoid => false,
     }
 }
 
@@ -377,43 +382,79 @@ fn metrics(s: &calib::metrics::ErrorStats) -> ErrorMetrics {
     }
 }
 
-/// The summary file of a calibrated log.
-pub fn summary_for(
-    log: &SensorLog,
-    out: &Calibrated,
-    verdict: &calib::quality::Verdict,
-    reference: &str,
-) -> logio::Summary {
-    let overall = out.overall.as_ref().map(metrics).unwrap_or(ErrorMetrics {
-        rmse: 0.0,
-        std: 0.0,
-        mean: 0.0,
-        samples: 0,
-    });
-    let mut s = logio::Summary::new(out.rows_written, log.unit, overall);
-    s.sections = out
-        .sections
-        .iter()
-        .map(|(k, v)| (k.clone(), metrics(v)))
-        .collect();
-    s.method = Some(out.choice.method.name().into());
-    s.reference = Some(reference.into());
-    s.verdict = Some(if verdict.pass { "pass" } else { "fail" }.into());
-    s.reasons = verdict.reasons.clone();
-    s.heading = out.quality.heading.map(|h| logio::HeadingMetrics {
-        rms_vs_course_deg: h.rms_deg,
-        mean_offset_deg: h.offset_deg,
-        samples: h.n as u64,
-        min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
-    });
-    if let Some(c) = &out.calibration {
-        s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
+/// What a summary file reports of a calibrated log, whichever command made it.
+pub struct Scored<'a> {
+    /// Rows written.
+    pub rows: u64,
+    /// The log's unit.
+    pub unit: MagUnit,
+    /// What the read counted.
+    pub counts: logio::LogCounts,
+    /// `err` over all rows.
+    pub overall: Option<&'a calib::metrics::ErrorStats>,
+    /// `err` per section label.
+    pub sections: &'a std::collections::BTreeMap<String, calib::metrics::ErrorStats>,
+    /// Quality figures.
+    pub quality: &'a calib::quality::Quality,
+    /// The one parameter set, if any.
+    pub calibration: Option<&'a calib::Calibration>,
+    /// The method, as the summary names it.
+    pub method: String,
+    /// Why that method.
+    pub reason: String,
+    /// The reference's name.
+    pub reference: String,
+}
+
+impl Scored<'_> {
+    /// The view of a `calibrate` run.
+    pub fn of<'a>(log: &SensorLog, out: &'a Calibrated, reference: &str) -> Scored<'a> {
+        Scored {
+            rows: out.rows_written,
+            unit: log.unit,
+            counts: log.counts,
+            overall: out.overall.as_ref(),
+            sections: &out.sections,
+            quality: &out.quality,
+            calibration: out.calibration.as_ref(),
+            method: out.choice.method.name().into(),
+            reason: out.choice.reason.clone(),
+            reference: reference.into(),
+        }
     }
-    s.input = Some(log.counts);
-    s.extra
-        .insert("method_reason".into(), json!(out.choice.reason));
-    s.extra.insert("quality".into(), json!(out.quality));
-    s
+
+    /// The summary file.
+    pub fn summary(&self, verdict: &calib::quality::Verdict) -> logio::Summary {
+        let overall = self.overall.map(metrics).unwrap_or(ErrorMetrics {
+            rmse: 0.0,
+            std: 0.0,
+            mean: 0.0,
+            samples: 0,
+        });
+        let mut s = logio::Summary::new(self.rows, self.unit, overall);
+        s.sections = self
+            .sections
+            .iter()
+            .map(|(k, v)| (k.clone(), metrics(v)))
+            .collect();
+        s.method = Some(self.method.clone());
+        s.reference = Some(self.reference.clone());
+        s.verdict = Some(if verdict.pass { "pass" } else { "fail" }.into());
+        s.reasons = verdict.reasons.clone();
+        s.heading = self.quality.heading.map(|h| logio::HeadingMetrics {
+            rms_vs_course_deg: h.rms_deg,
+            mean_offset_deg: h.offset_deg,
+            samples: h.n as u64,
+            min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
+        });
+        if let Some(c) = self.calibration {
+            s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
+        }
+        s.input = Some(self.counts);
+        s.extra.insert("method_reason".into(), json!(self.reason));
+        s.extra.insert("quality".into(), json!(self.quality));
+        s
+    }
 }
 
 fn print_summary(log: &SensorLog, out: &Calibrated, verdict: &calib::quality::Verdict) {
