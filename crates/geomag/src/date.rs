@@ -36,8 +36,14 @@ fn day_of_year(year: i64, month: u32, day: u32) -> u32 {
     (1..month).map(|m| days_in_month(year, m)).sum::<u32>() + day
 }
 
-/// Days since 1970-01-01 of a civil date (H. Hinnant's algorithm).
-fn days_from_civil(year: i64, month: u32, day: u32) -> i64 {
+/// Days since 1970-01-01 of a proleptic Gregorian civil date (H. Hinnant's
+/// algorithm), exact for any year.
+///
+/// ```
+/// assert_eq!(geomag::days_from_civil(2000, 3, 1), 11_017);
+/// assert_eq!(geomag::civil_from_days(11_017), (2000, 3, 1));
+/// ```
+pub fn days_from_civil(year: i64, month: u32, day: u32) -> i64 {
     let y = if month <= 2 { year - 1 } else { year };
     let era = y.div_euclid(400);
     let yoe = y - era * 400;
@@ -47,8 +53,9 @@ fn days_from_civil(year: i64, month: u32, day: u32) -> i64 {
     era * 146_097 + doe - 719_468
 }
 
-/// Civil date of a day count since 1970-01-01 (inverse of [`days_from_civil`]).
-fn civil_from_days(days: i64) -> (i64, u32, u32) {
+/// Civil date `(year, month, day)` of a day count since 1970-01-01 (the
+/// inverse of [`days_from_civil`]).
+pub fn civil_from_days(days: i64) -> (i64, u32, u32) {
     let z = days + 719_468;
     let era = z.div_euclid(146_097);
     let doe = z - era * 146_097;

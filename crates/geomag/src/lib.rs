@@ -21,6 +21,7 @@
 extern crate alloc;
 
 mod date;
+pub use date::{civil_from_days, days_from_civil};
 mod math;
 #[cfg(feature = "alloc")]
 mod parse;
