@@ -160,45 +160,22 @@ impl Reference {
                 })?;
                 Ok(Reference::Sphere(fit.radius))
             }
-            ReferenceSpec::Model(model, name) => {
-                if !log.has_location() {
-                    bail!(
-                        "{file}: no GPS columns and no fixed location: give --lat --lon --height-m, \
-                         or calibrate to a fitted radius with --reference sphere"
-                    );
-                }
-                let unix0 = log.require_date()?;
-                let mut fixes = Vec::with_capacity(log.fixes.len().max(2));
-                for f in &log.fixes {
-                    let t_s = log.t_s[f.row as usize];
-                    let position =
-                        Geodetic::new(f.lat_deg, f.lon_deg, f64::from(f.height_m) / 1000.0)
-                            .with_context(|| {
-                                format!("{file}: line {}: GPS fix", f.row as u64 + 2)
-                            })?;
-                    fixes.push(FixTime {
-                        t_s,
-                        unix_s: unix0 + t_s,
-                        position,
-                    });
-                }
-                if fixes.is_empty() {
-                    let p = log.fixed_location.expect("has_location without fixes");
-                    let position = Geodetic::new(p.lat_deg, p.lon_deg, p.height_m / 1000.0)
-                        .context("the fixed location (--lat --lon --height-m)")?;
-                    let (t0, t1) = (log.t_s[0], log.t_s[log.len() - 1]);
-                    for t_s in [t0, t1] {
-                        fixes.push(FixTime {
-                            t_s,
-                            unix_s: unix0 + t_s,
-                            position,
-                        });
-                    }
-                }
-                let track = ReferenceTrack::from_fixes(model, &fixes)
-                    .with_context(|| format!("{file}: the reference field ({name})"))?;
-                Ok(Reference::Track(track, log.unit.nt_per_unit()))
-            }
+            ReferenceSpec::Model(model, name) => model_reference(
+                model,
+                name,
+                &file,
+                log.unit,
+                log.time.unix_s0,
+                log.fixes.iter().map(|f| GpsFix {
+                    t_s: log.t_s[f.row as usize],
+                    lat_deg: f.lat_deg,
+                    lon_deg: f.lon_deg,
+                    height_m: f.height_m,
+                    line: f.row as u64 + 2,
+                }),
+                log.fixed_location,
+                (log.t_s[0], log.t_s[log.len() - 1]),
+            ),
         }
     }
 
@@ -209,6 +186,69 @@ impl Reference {
             Reference::Sphere(r) => RefCursor::Sphere(*r),
         }
     }
+}
+
+/// A GPS fix as the reference needs it.
+pub struct GpsFix {
+    /// Time, seconds.
+    pub t_s: f64,
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Height above the ellipsoid, metres.
+    pub height_m: f32,
+    /// The line of the file it came from.
+    pub line: u64,
+}
+
+/// The model evaluated at each fix (or at the fixed location at the first and
+/// last time), for `calibrate` and the streaming `apply` alike.
+#[allow(clippy::too_many_arguments)]
+pub fn model_reference(
+    model: &geomag::Model,
+    name: &str,
+    file: &str,
+    unit: MagUnit,
+    unix_s0: Option<f64>,
+    gps: impl Iterator<Item = GpsFix>,
+    fixed_location: Option<logio::Position>,
+    (first_t_s, last_t_s): (f64, f64),
+) -> Result<Reference> {
+    let mut gps = gps.peekable();
+    if gps.peek().is_none() && fixed_location.is_none() {
+        bail!(
+            "{file}: no GPS columns and no fixed location: give --lat --lon --height-m, \
+             or calibrate to a fitted radius with --reference sphere"
+        );
+    }
+    let unix0 = unix_s0.ok_or_else(|| logio::LogError::NoDate {
+        file: file.to_string(),
+    })?;
+    let mut fixes = Vec::new();
+    for f in gps {
+        let position = Geodetic::new(f.lat_deg, f.lon_deg, f64::from(f.height_m) / 1000.0)
+            .with_context(|| format!("{file}: line {}: GPS fix", f.line))?;
+        fixes.push(FixTime {
+            t_s: f.t_s,
+            unix_s: unix0 + f.t_s,
+            position,
+        });
+    }
+    if let (true, Some(p)) = (fixes.is_empty(), fixed_location) {
+        let position = Geodetic::new(p.lat_deg, p.lon_deg, p.height_m / 1000.0)
+            .context("the fixed location (--lat --lon --height-m)")?;
+        for t_s in [first_t_s, last_t_s] {
+            fixes.push(FixTime {
+                t_s,
+                unix_s: unix0 + t_s,
+                position,
+            });
+        }
+    }
+    let track = ReferenceTrack::from_fixes(model, &fixes)
+        .with_context(|| format!("{file}: the reference field ({name})"))?;
+    Ok(Reference::Track(track, unit.nt_per_unit()))
 }
 
 /// At most this many rows go into a one-set fit (an even stride through the log).

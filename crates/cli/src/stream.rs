@@ -31,13 +31,11 @@ use calib::heading::{magnetic_heading_deg, true_heading_deg};
 use calib::metrics::{ErrorStats, SectionStats};
 use calib::motion::{gravity_only, MotionCursor, MotionTrack, GRAVITY_WINDOW_S};
 use calib::quality::{Quality, QualityAccumulator, QualitySample};
-use calib::reference::{FixTime, ReferenceTrack};
 use calib::Calibration;
 use csv::ByteRecord;
-use geomag::Geodetic;
 use logio::{GpsCell, LogCounts, LogError, LogReader, MagUnit, Position, RecordWriter, Row};
 
-use crate::pipeline::{output_columns, Reference};
+use crate::pipeline::{self, output_columns, Reference};
 
 /// Where `F_ref` comes from in a streaming run.
 pub enum StreamReference {
@@ -368,39 +366,22 @@ fn build_reference(p: &FirstPass, options: &StreamOptions, file: &str) -> Result
         StreamReference::Sphere(r) => return Ok(Reference::Sphere(*r)),
         StreamReference::Model(model, name) => (model, name),
     };
-    if p.fixes.is_empty() && options.fixed_location.is_none() {
-        bail!(
-            "{file}: no GPS columns and no fixed location: give --lat --lon --height-m, \
-             or calibrate to a fitted radius with --reference sphere"
-        );
-    }
-    let unix0 = p.unix_s0.ok_or_else(|| LogError::NoDate {
-        file: file.to_string(),
-    })?;
-    let mut fixes = Vec::with_capacity(p.fixes.len().max(2));
-    for f in &p.fixes {
-        let position = Geodetic::new(f.lat_deg, f.lon_deg, f64::from(f.height_m) / 1000.0)
-            .with_context(|| format!("{file}: line {}: GPS fix", f.line))?;
-        fixes.push(FixTime {
+    pipeline::model_reference(
+        model,
+        name,
+        file,
+        options.unit,
+        p.unix_s0,
+        p.fixes.iter().map(|f| pipeline::GpsFix {
             t_s: f.t_s,
-            unix_s: unix0 + f.t_s,
-            position,
-        });
-    }
-    if let (true, Some(loc)) = (fixes.is_empty(), options.fixed_location) {
-        let position = Geodetic::new(loc.lat_deg, loc.lon_deg, loc.height_m / 1000.0)
-            .context("the fixed location (--lat --lon --height-m)")?;
-        for t_s in [p.first_t_s, p.last_t_s] {
-            fixes.push(FixTime {
-                t_s,
-                unix_s: unix0 + t_s,
-                position,
-            });
-        }
-    }
-    let track = ReferenceTrack::from_fixes(model, &fixes)
-        .with_context(|| format!("{file}: the reference field ({name})"))?;
-    Ok(Reference::Track(track, options.unit.nt_per_unit()))
+            lat_deg: f.lat_deg,
+            lon_deg: f.lon_deg,
+            height_m: f.height_m,
+            line: f.line,
+        }),
+        options.fixed_location,
+        (p.first_t_s, p.last_t_s),
+    )
 }
 
 /// A row waiting for its gravity window to close.
