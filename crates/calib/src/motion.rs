@@ -54,7 +54,10 @@ impl MotionTrack {
                 continue;
             }
             moving |= f64::from(speed_mps[r]) > MIN_TURN_SPEED_MPS;
-            if rows.last().is_none_or(|&last| t_s[r] - t_s[last] >= MIN_SAMPLE_DT_S) {
+            if rows
+                .last()
+                .is_none_or(|&last| t_s[r] - t_s[last] >= MIN_SAMPLE_DT_S)
+            {
                 rows.push(r);
             }
         }
