@@ -44,48 +44,11 @@ impl MotionTrack {
     /// assert!((a[0] - 2.0).abs() < 1e-3 && a[1].abs() < 1e-9);
     /// ```
     pub fn from_gps(t_s: &[f64], speed_mps: &[f32], course_deg: &[f32]) -> MotionTrack {
-        // At most one sample per MIN_SAMPLE_DT_S: a log that repeats the GPS
-        // speed on every 50 Hz row holds no more motion than its fixes, and
-        // the track stays a fraction of the log's size.
-        let mut rows: Vec<usize> = Vec::new();
-        let mut moving = false;
+        let mut builder = MotionBuilder::default();
         for r in 0..t_s.len().min(speed_mps.len()).min(course_deg.len()) {
-            if !speed_mps[r].is_finite() {
-                continue;
-            }
-            moving |= f64::from(speed_mps[r]) > MIN_TURN_SPEED_MPS;
-            if rows
-                .last()
-                .is_none_or(|&last| t_s[r] - t_s[last] >= MIN_SAMPLE_DT_S)
-            {
-                rows.push(r);
-            }
+            builder.push(t_s[r], speed_mps[r], course_deg[r]);
         }
-        let t: Vec<f64> = rows.iter().map(|&r| t_s[r]).collect();
-        let mut track = MotionTrack {
-            moving,
-            ..MotionTrack::default()
-        };
-        for (k, &r) in rows.iter().enumerate() {
-            let lo = t.partition_point(|&x| x <= t[k] - 0.5 * DIFF_SPAN_S).min(k);
-            let hi = (t.partition_point(|&x| x < t[k] + 0.5 * DIFF_SPAN_S)).clamp(k, t.len() - 1);
-            let (a, b) = (rows[lo], rows[hi]);
-            let dt = t_s[b] - t_s[a];
-            if !(dt > 0.0 && dt <= DIFF_SPAN_S + MAX_GAP_S) {
-                continue;
-            }
-            let v = f64::from(speed_mps[r]);
-            let forward = (f64::from(speed_mps[b]) - f64::from(speed_mps[a])) / dt;
-            let (ca, cb) = (f64::from(course_deg[a]), f64::from(course_deg[b]));
-            let right = if v > MIN_TURN_SPEED_MPS && ca.is_finite() && cb.is_finite() {
-                v * wrap_180(cb - ca).to_radians() / dt
-            } else {
-                0.0
-            };
-            track.t_s.push(t_s[r]);
-            track.accel.push([forward, right]);
-        }
-        track
+        builder.finish()
     }
 
     /// A forward cursor (O(1) per row in time order).
@@ -102,6 +65,65 @@ impl MotionTrack {
     /// [`MIN_TURN_SPEED_MPS`]), not a sensor at a fixed place.
     pub fn is_vehicle(&self) -> bool {
         self.moving
+    }
+}
+
+/// Builds a [`MotionTrack`] from GPS samples pushed in time order, keeping at
+/// most one per [`MIN_SAMPLE_DT_S`]: a log that repeats the GPS speed on every
+/// 50 Hz row holds no more motion than its fixes, so the track stays a
+/// fraction of the log's size (and a streaming reader need not keep the rows).
+#[derive(Debug, Clone, Default)]
+pub struct MotionBuilder {
+    t_s: Vec<f64>,
+    speed: Vec<f32>,
+    course: Vec<f32>,
+    moving: bool,
+}
+
+impl MotionBuilder {
+    /// One row's time (s), speed (m/s; NaN where the row has none) and course (degrees).
+    pub fn push(&mut self, t_s: f64, speed_mps: f32, course_deg: f32) {
+        if !speed_mps.is_finite() {
+            return;
+        }
+        self.moving |= f64::from(speed_mps) > MIN_TURN_SPEED_MPS;
+        if self
+            .t_s
+            .last()
+            .is_none_or(|&last| t_s - last >= MIN_SAMPLE_DT_S)
+        {
+            self.t_s.push(t_s);
+            self.speed.push(speed_mps);
+            self.course.push(course_deg);
+        }
+    }
+
+    /// The track: the vehicle-frame acceleration at each kept sample.
+    pub fn finish(self) -> MotionTrack {
+        let t = &self.t_s;
+        let mut track = MotionTrack {
+            moving: self.moving,
+            ..MotionTrack::default()
+        };
+        for k in 0..t.len() {
+            let lo = t.partition_point(|&x| x <= t[k] - 0.5 * DIFF_SPAN_S).min(k);
+            let hi = (t.partition_point(|&x| x < t[k] + 0.5 * DIFF_SPAN_S)).clamp(k, t.len() - 1);
+            let dt = t[hi] - t[lo];
+            if !(dt > 0.0 && dt <= DIFF_SPAN_S + MAX_GAP_S) {
+                continue;
+            }
+            let v = f64::from(self.speed[k]);
+            let forward = (f64::from(self.speed[hi]) - f64::from(self.speed[lo])) / dt;
+            let (ca, cb) = (f64::from(self.course[lo]), f64::from(self.course[hi]));
+            let right = if v > MIN_TURN_SPEED_MPS && ca.is_finite() && cb.is_finite() {
+                v * wrap_180(cb - ca).to_radians() / dt
+            } else {
+                0.0
+            };
+            track.t_s.push(t[k]);
+            track.accel.push([forward, right]);
+        }
+        track
     }
 }
 

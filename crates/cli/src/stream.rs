@@ -3,20 +3,17 @@
 //! Pass 1 reads every row with [`LogReader`] and keeps only what the
 //! reference field and the vehicle-motion track need: the GPS fixes (runs of
 //! an identical consecutive fix keep their first and last, as
-//! [`logio::SensorLog`] does) and the rows that carry a GPS speed (time,
-//! speed, course). Pass 2 reads the rows again and writes each one as soon as
-//! its centred 1 s gravity window is complete, so it holds only about half a
-//! second of rows.
+//! [`logio::SensorLog`] does) and the GPS speed and course thinned to 10 Hz
+//! ([`calib::motion::MotionBuilder`]). Pass 2 reads the rows again and writes
+//! each one as soon as its centred gravity window is complete, so it holds
+//! only about a second of rows.
 //!
 //! Memory therefore does not grow with the rows as such, but it does grow
-//! with the GPS data: about 130 B per kept fix (the fix, then the model field
-//! at it) and, when the log has an accelerometer, about 50 B per row with a
-//! GPS speed (the motion track and its construction). Measured peak RSS on
-//! a 50 Hz log with a fix on every fifth row and a speed on every row
-//! (`logio` example `memory gen`): 20 MB at 200,000 rows, 160 MB at
-//! 2,000,000, 629 MB at 10,000,000 (`calibrate`: 296 MB and 1.1 GB). Without
-//! the accelerometer, 2,000,000 rows take 73 MB. Streaming the motion track
-//! too (a few seconds of lookahead) would leave only the fixes.
+//! with the GPS data: about 130 B per distinct fix (the fix, then the model
+//! field at it) and 16 B per 0.1 s of GPS speed. Measured peak RSS on a 50 Hz
+//! log with a fix on every fifth row and a speed on every row (`logio`
+//! example `memory gen`, 10,000,000 rows, 2,000,000 fixes): 376 MB
+//! (`calibrate`, which holds the log's columns: 849 MB).
 //!
 //! Every value matches the in-memory pipeline bit for bit: the
 //! accelerometer, speed and course are rounded to f32 as
@@ -29,7 +26,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use calib::heading::{magnetic_heading_deg, true_heading_deg};
 use calib::metrics::{ErrorStats, SectionStats};
-use calib::motion::{gravity_only, MotionCursor, MotionTrack, GRAVITY_WINDOW_S};
+use calib::motion::{gravity_only, MotionBuilder, MotionCursor, MotionTrack, GRAVITY_WINDOW_S};
 use calib::quality::{Quality, QualityAccumulator, QualitySample};
 use calib::Calibration;
 use csv::ByteRecord;
@@ -98,9 +95,7 @@ struct FixRow {
 /// What pass 1 keeps.
 struct FirstPass {
     fixes: Vec<FixRow>,
-    motion_t_s: Vec<f64>,
-    motion_speed: Vec<f32>,
-    motion_course: Vec<f32>,
+    motion: MotionBuilder,
     counts: LogCounts,
     first_t_s: f64,
     last_t_s: f64,
@@ -134,13 +129,7 @@ pub fn apply_streaming(
     let fixes_kept = first.fixes.len();
     let total = first.counts.rows;
     drop(first.fixes);
-    let motion = {
-        let (mut t, mut v, mut c) = (first.motion_t_s, first.motion_speed, first.motion_course);
-        t.shrink_to_fit();
-        v.shrink_to_fit();
-        c.shrink_to_fit();
-        MotionTrack::from_gps(&t, &v, &c)
-    };
+    let motion = first.motion.finish();
     let sensor_to_vehicle = options.mounting.map(|m| m.sensor_to_vehicle);
     progress(0, total);
 
@@ -234,9 +223,7 @@ fn first_pass(source: &logio::SensorLogSource, options: &StreamOptions) -> Resul
     let motion = reader.has_speed() && reader.has_course() && reader.has_accel();
     let mut p = FirstPass {
         fixes: Vec::new(),
-        motion_t_s: Vec::new(),
-        motion_speed: Vec::new(),
-        motion_course: Vec::new(),
+        motion: MotionBuilder::default(),
         counts: LogCounts::default(),
         first_t_s: f64::NAN,
         last_t_s: f64::NAN,
@@ -269,9 +256,7 @@ fn first_pass(source: &logio::SensorLogSource, options: &StreamOptions) -> Resul
         }
         let speed = row.speed_mps as f32;
         if motion && speed.is_finite() {
-            p.motion_t_s.push(row.t_s);
-            p.motion_speed.push(speed);
-            p.motion_course.push(row.course_deg as f32);
+            p.motion.push(row.t_s, speed, row.course_deg as f32);
         }
         match row.gps {
             GpsCell::Absent => {}
