@@ -574,7 +574,7 @@ pub fn output_columns(per_sample: bool, flags: bool) -> Vec<&'static str> {
 pub fn calibrate_rows(
     log: &SensorLog,
     reference: &Reference,
-    mut fitted: Fitted,
+    fitted: Fitted,
     choice: Choice,
     options: &RunOptions,
     output: Option<&Path>,
@@ -585,14 +585,60 @@ pub fn calibrate_rows(
         Fitted::Set { fit: Some(f), .. } => f.window.is_some(),
         _ => false,
     };
-    let mut writer = match output {
-        Some(path) => Some(CalibratedWriter::create(
-            &log.source,
-            path,
-            &output_columns(per_sample, window),
-        )?),
-        None => None,
-    };
+    let columns = output_columns(per_sample, window);
+    let ncols = columns.len();
+    // The output is written on its own thread, a chunk behind the
+    // calibration: reading the input's second pass and formatting the rows
+    // stay off the critical path.
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<f64>)>(2);
+        let writer = output.map(|path| {
+            let columns = &columns;
+            scope.spawn(move || -> Result<u64> {
+                let mut w = CalibratedWriter::create(&log.source, path, columns)?;
+                for (first, values) in rx {
+                    for (k, row) in values.chunks(ncols).enumerate() {
+                        w.write_row(first + k, row)?;
+                    }
+                }
+                Ok(w.finish()?)
+            })
+        });
+        let tx = writer.is_some().then_some(tx);
+        let result = output_pass(
+            log,
+            reference,
+            fitted,
+            choice,
+            options,
+            window,
+            tx,
+            &mut progress,
+        );
+        let written = match writer {
+            Some(handle) => Some(handle.join().expect("the writer thread does not panic")?),
+            None => None,
+        };
+        let mut out = result?;
+        if let Some(n) = written {
+            out.rows_written = n;
+        }
+        Ok(out)
+    })
+}
+
+/// The calibration of every row, in order; each chunk's output columns go to `tx`.
+#[allow(clippy::too_many_arguments)]
+fn output_pass(
+    log: &SensorLog,
+    reference: &Reference,
+    mut fitted: Fitted,
+    choice: Choice,
+    options: &RunOptions,
+    window: bool,
+    tx: Option<std::sync::mpsc::SyncSender<(usize, Vec<f64>)>>,
+    progress: &mut impl FnMut(u64),
+) -> Result<Calibrated> {
     let n = log.len();
     let stride = n.div_ceil(SERIES_MAX_POINTS).max(1);
     let mut cursor = reference.cursor();
@@ -607,7 +653,7 @@ pub fn calibrate_rows(
     let mut series = Series::default();
     let mut per_sample_params = Vec::new();
     let mut kept = options.keep_rows.then(|| Vec::with_capacity(n));
-    let mut extra = Vec::with_capacity(16);
+    let mut extra = Vec::with_capacity(CHUNK * 16);
     let mut refs = Vec::with_capacity(CHUNK);
     let mut f_chunk = Vec::with_capacity(CHUNK);
     for start in (0..n).step_by(CHUNK) {
@@ -670,8 +716,7 @@ pub fn calibrate_rows(
                 accel,
                 inclination_deg: p.i_deg,
             });
-            if let Some(w) = writer.as_mut() {
-                extra.clear();
+            if tx.is_some() {
                 extra.extend_from_slice(&m_cal);
                 extra.extend([p.f, err, heading, heading_true]);
                 if let Some(fits) = &fits {
@@ -683,7 +728,6 @@ pub fn calibrate_rows(
                 if let Some(fl) = flags.filter(|_| window) {
                     extra.push(f64::from(fl));
                 }
-                w.write_row(row, &extra)?;
             }
             if let Some(kept) = kept.as_mut() {
                 kept.push(RowOut {
@@ -711,12 +755,16 @@ pub fn calibrate_rows(
                 }
             }
         }
+        if let Some(tx) = &tx {
+            // A closed channel means the writer failed: its error is reported.
+            let values = std::mem::replace(&mut extra, Vec::with_capacity(CHUNK * 16));
+            if tx.send((start, values)).is_err() {
+                break;
+            }
+        }
         progress(end as u64);
     }
-    let rows_written = match writer {
-        Some(w) => w.finish()?,
-        None => n as u64,
-    };
+    let rows_written = n as u64;
     let (calibration, fit) = match fitted {
         Fitted::Set {
             fit, calibration, ..
