@@ -208,63 +208,51 @@ fn save_params_then_apply_reproduces_the_calibration() {
     }
 }
 
-#[test]
-fn a_log_without_a_date_asks_for_start() {
+/// Calibrating `csv` (as file `name`) with `args` exits 2 with a message
+/// holding every one of `needles`.
+fn calibrate_fails(name: &str, csv: &str, args: &[&str], needles: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("nodate.csv");
-    std::fs::write(&log, "t_s,mx,my,mz,lat_deg,lon_deg,height_m\n0,0.2,0.1,0.45,45.5,-73.5,30\n0.02,0.21,0.1,0.45,,,\n").unwrap();
-    let out = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&log),
-        "--output",
-        s(&dir.path().join("o.csv")),
-        "--mag-unit",
-        "gauss",
-    ]);
+    let log = dir.path().join(name);
+    std::fs::write(&log, csv).unwrap();
+    let output = dir.path().join("o.csv");
+    let mut all = vec!["calibrate", "--input", s(&log), "--output", s(&output)];
+    all.extend_from_slice(args);
+    let out = magswarm(&all);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--start"), "{err}");
+    for needle in needles {
+        assert!(err.contains(needle), "no {needle:?} in: {err}");
+    }
+}
+
+#[test]
+fn a_log_without_a_date_asks_for_start() {
+    calibrate_fails(
+        "nodate.csv",
+        "t_s,mx,my,mz,lat_deg,lon_deg,height_m\n0,0.2,0.1,0.45,45.5,-73.5,30\n0.02,0.21,0.1,0.45,,,\n",
+        &["--mag-unit", "gauss"],
+        &["--start"],
+    );
 }
 
 #[test]
 fn a_missing_magnetometer_column_is_named() {
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("nomz.csv");
-    std::fs::write(&log, "t_s,mx,my\n0,0.2,0.1\n").unwrap();
-    let out = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&log),
-        "--output",
-        s(&dir.path().join("o.csv")),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("mz") && err.contains("nomz.csv"), "{err}");
+    calibrate_fails(
+        "nomz.csv",
+        "t_s,mx,my\n0,0.2,0.1\n",
+        &[],
+        &["mz", "nomz.csv"],
+    );
 }
 
 #[test]
 fn a_location_free_log_needs_a_location_or_the_sphere() {
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("noloc.csv");
-    std::fs::write(
-        &log,
+    calibrate_fails(
+        "noloc.csv",
         "utc,mx,my,mz\n2020-01-01T00:00:00Z,0.2,0.1,0.45\n2020-01-01T00:00:01Z,0.21,0.1,0.45\n",
-    )
-    .unwrap();
-    let out = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&log),
-        "--output",
-        s(&dir.path().join("o.csv")),
-        "--mag-unit",
-        "gauss",
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--reference sphere"), "{err}");
+        &["--mag-unit", "gauss"],
+        &["--reference sphere"],
+    );
 }
 
 #[test]
