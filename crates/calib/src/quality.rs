@@ -87,6 +87,11 @@ pub struct Quality {
     pub bias_norm: Option<f64>,
     /// Orientation coverage.
     pub coverage: Coverage,
+    /// Magnitude error over the samples not flagged as disturbed (None when
+    /// none was flagged: then it is `magnitude`).
+    pub magnitude_undisturbed: Option<ErrorStats>,
+    /// Samples flagged as an external disturbance (a tunnel, power lines).
+    pub disturbed_samples: usize,
 }
 
 /// What one sample contributes; absent columns are `None` (or NaN).
@@ -106,12 +111,17 @@ pub struct QualitySample {
     pub accel: Option<[f64; 3]>,
     /// The model's inclination here, degrees.
     pub inclination_deg: Option<f64>,
+    /// Flagged as an external disturbance (its magnitude departs from the
+    /// reference by more than the fit's outlier limit): scored apart.
+    pub disturbed: bool,
 }
 
 /// One-pass accumulation of [`Quality`].
 #[derive(Debug, Clone, Default)]
 pub struct QualityAccumulator {
     magnitude: StatsAccumulator,
+    undisturbed: StatsAccumulator,
+    disturbed: usize,
     f_sum: f64,
     f_n: usize,
     heading_diff_deg: Vec<f64>,
@@ -123,7 +133,13 @@ pub struct QualityAccumulator {
 impl QualityAccumulator {
     /// Adds one sample.
     pub fn push(&mut self, s: &QualitySample) {
-        self.magnitude.push(norm3(s.m_cal) - s.f_ref);
+        let e = norm3(s.m_cal) - s.f_ref;
+        self.magnitude.push(e);
+        if s.disturbed {
+            self.disturbed += 1;
+        } else {
+            self.undisturbed.push(e);
+        }
         if s.f_ref.is_finite() {
             self.f_sum += s.f_ref;
             self.f_n += 1;
@@ -165,6 +181,12 @@ impl QualityAccumulator {
                 bins_visited: visited,
                 bins: COVERAGE_BINS,
             },
+            magnitude_undisturbed: if self.disturbed > 0 {
+                self.undisturbed.stats()
+            } else {
+                None
+            },
+            disturbed_samples: self.disturbed,
         }
     }
 }
@@ -260,6 +282,9 @@ pub struct Thresholds {
     /// turn plus some tilt). Set `None` for methods that use the field vector,
     /// the dip or the GPS course: they do not need the sensor tumbled.
     pub min_coverage: Option<f64>,
+    /// At most this share of the samples may be flagged as disturbed (default
+    /// 25%); the magnitude check is over the others.
+    pub max_disturbed_fraction: f64,
 }
 
 impl Default for Thresholds {
@@ -270,6 +295,7 @@ impl Default for Thresholds {
             max_heading_rms_deg: 5.0,
             max_dip_std_deg: 3.0,
             min_coverage: Some(0.3),
+            max_disturbed_fraction: 0.25,
         }
     }
 }
@@ -296,9 +322,25 @@ pub struct Verdict {
 /// ```
 pub fn verdict(q: &Quality, t: &Thresholds) -> Verdict {
     let mut reasons = Vec::new();
-    match (q.magnitude, q.mean_f_ref) {
+    let scored = q.magnitude_undisturbed.or(q.magnitude);
+    let outside = if q.magnitude_undisturbed.is_some() {
+        format!(" (outside the {} disturbed samples)", q.disturbed_samples)
+    } else {
+        String::new()
+    };
+    if let Some(m) = q.magnitude {
+        let share = q.disturbed_samples as f64 / (m.n + m.skipped).max(1) as f64;
+        if share > t.max_disturbed_fraction {
+            reasons.push(format!(
+                "{:.0}% of the samples are disturbed (limit {:.0}%): the environment or the fit is bad",
+                share * 100.0,
+                t.max_disturbed_fraction * 100.0
+            ));
+        }
+    }
+    match (scored, q.mean_f_ref) {
         (Some(m), Some(f)) if m.rmse > t.max_rmse_fraction * f => reasons.push(format!(
-            "magnitude rmse {:.4} is above {}% of the reference field {:.4}",
+            "magnitude rmse {:.4}{outside} is above {}% of the reference field {:.4}",
             m.rmse,
             t.max_rmse_fraction * 100.0,
             f
@@ -475,6 +517,8 @@ mod tests {
                 bins_visited: 26,
                 bins: 26,
             },
+            magnitude_undisturbed: None,
+            disturbed_samples: 0,
         };
         let v = verdict(&q, &Thresholds::default());
         assert!(!v.pass);
@@ -489,5 +533,45 @@ mod tests {
             ..q
         };
         assert!(verdict(&ok, &Thresholds::default()).pass);
+    }
+
+    #[test]
+    fn disturbed_samples_are_scored_apart_and_bounded() {
+        let mut acc = QualityAccumulator::default();
+        let clean = |k: usize| QualitySample {
+            m_cal: [0.5 + 1e-4 * ((k % 7) as f64 - 3.0), 0.0, 0.0],
+            f_ref: 0.5,
+            ..Default::default()
+        };
+        for k in 0..900 {
+            acc.push(&clean(k));
+        }
+        for _ in 0..100 {
+            acc.push(&QualitySample {
+                m_cal: [0.7, 0.0, 0.0],
+                f_ref: 0.5,
+                disturbed: true,
+                ..Default::default()
+            });
+        }
+        let q = acc.finish(None);
+        assert_eq!(q.disturbed_samples, 100);
+        assert!(q.magnitude.unwrap().rmse > 0.05);
+        assert!(q.magnitude_undisturbed.unwrap().rmse < 1e-3);
+        let t = Thresholds {
+            min_coverage: None,
+            ..Thresholds::default()
+        };
+        assert!(verdict(&q, &t).pass, "{:?}", verdict(&q, &t).reasons);
+        let strict = Thresholds {
+            max_disturbed_fraction: 0.05,
+            ..t
+        };
+        let v = verdict(&q, &strict);
+        assert!(
+            !v.pass && v.reasons[0].contains("disturbed"),
+            "{:?}",
+            v.reasons
+        );
     }
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use logio::{Params, Reference as ParamsReference};
 
-use crate::calibrate::{thresholds, InputArgs, Scored};
+use crate::calibrate::{thresholds, InputArgs, Scored, DISTURBANCE_LIMIT_KEY};
 use crate::progress::Progress;
 use crate::stream::{apply_streaming, StreamOptions, StreamReference, Streamed};
 
@@ -74,6 +74,10 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         start_unix_s,
         fixed_location,
         skip_bad_rows: io.skip_bad_rows.clone(),
+        disturbance_limit: params
+            .extra
+            .get(DISTURBANCE_LIMIT_KEY)
+            .and_then(serde_json::Value::as_f64),
     };
     let mut bar: Option<Progress> = None;
     let out = apply_streaming(&io.input, &io.output, &options, |done, total| {

@@ -335,6 +335,10 @@ fn constrained(log: &SensorLog, out: &Calibrated) -> bool {
     }
 }
 
+/// The params key of the fit's outlier limit on |err| (data unit), with which
+/// `apply` scores disturbed rows apart as `calibrate` did.
+pub const DISTURBANCE_LIMIT_KEY: &str = "disturbance_limit";
+
 /// The params file content of a one-set calibration.
 pub fn params_for(
     log: &SensorLog,
@@ -353,6 +357,11 @@ pub fn params_for(
         },
     };
     let mut params = Params::new(calibration, log.unit, out.choice.method.name(), reference);
+    if let Some(limit) = out.disturbance_limit {
+        params
+            .extra
+            .insert(DISTURBANCE_LIMIT_KEY.into(), json!(limit));
+    }
     if let Some(fit) = &out.fit {
         params.extra.insert("model".into(), json!(fit.model.name()));
         if let Some(m) = &fit.mounting {
@@ -474,6 +483,12 @@ fn print_summary(log: &SensorLog, out: &Calibrated, verdict: &calib::quality::Ve
         eprintln!(
             "  section {label:<5} RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}",
             s.rmse, s.std, s.mean
+        );
+    }
+    if let Some(u) = &out.quality.magnitude_undisturbed {
+        eprintln!(
+            "  undisturbed   RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}  ({} rows flagged as disturbed, scored apart)",
+            u.rmse, u.std, u.mean, out.quality.disturbed_samples
         );
     }
     if let Some(h) = &out.quality.heading {

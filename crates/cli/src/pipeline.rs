@@ -547,6 +547,9 @@ pub struct Calibrated {
     pub series: Series,
     /// Per-sample parameters of the drawn rows (per-sample method): bias, scale.
     pub per_sample_params: Vec<[f64; 6]>,
+    /// Rows with |err| above this were scored as disturbed (the fit's outlier
+    /// limit, data unit); None without a fit.
+    pub disturbance_limit: Option<f64>,
 }
 
 /// The extra output columns after the input's own.
@@ -648,6 +651,16 @@ fn output_pass(
         _ => None,
     };
     let mut gravity = GravitySmoother::new(&log.t_s, |r| log.accel_f64(r), &motion, mounting);
+    // The fit's own outlier rule: beyond `reject_k` robust sigmas of the
+    // magnitude error a row is an external disturbance, scored apart.
+    let disturbance_limit = match &fitted {
+        Fitted::Set { fit: Some(f), .. }
+            if f.sigma_magnitude.is_finite() && f.sigma_magnitude > 0.0 =>
+        {
+            Some(batch::Robust::default().reject_k * f.sigma_magnitude)
+        }
+        _ => None,
+    };
     let mut sections = SectionStats::default();
     let mut quality = QualityAccumulator::default();
     let mut series = Series::default();
@@ -715,6 +728,7 @@ fn output_pass(
                 speed_mps: log.speed_mps.as_ref().map(|s| f64::from(s[row])),
                 accel,
                 inclination_deg: p.i_deg,
+                disturbed: disturbance_limit.is_some_and(|l| err.abs() > l),
             });
             if tx.is_some() {
                 extra.extend_from_slice(&m_cal);
@@ -791,6 +805,7 @@ fn output_pass(
         rows: kept,
         series,
         per_sample_params,
+        disturbance_limit,
     })
 }
 

@@ -59,6 +59,9 @@ pub struct StreamOptions {
     pub fixed_location: Option<Position>,
     /// `--skip-bad-rows`: set bad rows aside in this CSV instead of stopping.
     pub skip_bad_rows: Option<std::path::PathBuf>,
+    /// Rows whose |err| exceeds this are scored as disturbed (the fit's
+    /// outlier limit, from the params file).
+    pub disturbance_limit: Option<f64>,
 }
 
 /// The result of a streaming run.
@@ -153,6 +156,7 @@ pub fn apply_streaming(
         has_course: false,
         sections: SectionStats::default(),
         quality: QualityAccumulator::default(),
+        disturbance_limit: options.disturbance_limit,
         extra: Vec::with_capacity(8),
         written: 0,
     };
@@ -525,6 +529,7 @@ struct Output<'w, 'r> {
     has_course: bool,
     sections: SectionStats,
     quality: QualityAccumulator,
+    disturbance_limit: Option<f64>,
     extra: Vec<f64>,
     written: u64,
 }
@@ -553,6 +558,7 @@ impl Output<'_, '_> {
             speed_mps: self.has_speed.then(|| f64::from(row.speed_mps as f32)),
             accel: r.gravity,
             inclination_deg: p.i_deg,
+            disturbed: self.disturbance_limit.is_some_and(|l| err.abs() > l),
         });
         self.extra.clear();
         self.extra.extend_from_slice(&m_cal);
