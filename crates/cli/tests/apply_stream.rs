@@ -2,27 +2,10 @@
 //! for the same parameters, every kept row once, in input order.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
-fn magswarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_magswarm"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstderr: {}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{magswarm, ok, s};
 
 /// `calibrate --save-params` (with `method` and `extra`) then `apply` (with
 /// `apply_extra`) on the same log: the two outputs and the two summaries.

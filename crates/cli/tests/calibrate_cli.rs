@@ -1,27 +1,10 @@
 //! End-to-end tests of `simulate`, `calibrate`, `apply` and `demo` through the binary.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn magswarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_magswarm"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstderr: {}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{magswarm, ok, s};
 
 fn rotation_log(dir: &Path) -> PathBuf {
     let log = dir.join("rotation.csv");
