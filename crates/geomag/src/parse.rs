@@ -140,6 +140,29 @@ fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#') && !l.starts_with('%'))
 }
 
+/// The first data line (taken from `lines`) split into tokens; at least
+/// `min_tokens` of them, else `NoHeader` at that line (or at `last_line`).
+fn header<'t>(
+    lines: &mut impl Iterator<Item = (usize, &'t str)>,
+    last_line: usize,
+    min_tokens: usize,
+) -> Result<(usize, Vec<&'t str>), ParseModelError> {
+    let Some((line, header)) = lines.next() else {
+        return Err(ParseModelError {
+            line: last_line,
+            kind: ParseErrorKind::NoHeader,
+        });
+    };
+    let tokens: Vec<&str> = header.split_whitespace().collect();
+    if tokens.len() < min_tokens {
+        return Err(ParseModelError {
+            line,
+            kind: ParseErrorKind::NoHeader,
+        });
+    }
+    Ok((line, tokens))
+}
+
 fn number(line: usize, column: usize, token: &str) -> Result<f64, ParseModelError> {
     match token.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -198,17 +221,7 @@ fn segment_degree(pairs: &[f64], degree: usize) -> u16 {
 pub fn parse_shc(text: &str) -> Result<ParsedModel, ParseModelError> {
     let mut lines = data_lines(text);
     let last_line = text.lines().count().max(1);
-    let (hline, header) = lines.next().ok_or(ParseModelError {
-        line: last_line,
-        kind: ParseErrorKind::NoHeader,
-    })?;
-    let tokens: Vec<&str> = header.split_whitespace().collect();
-    if tokens.len() < 5 {
-        return Err(ParseModelError {
-            line: hline,
-            kind: ParseErrorKind::NoHeader,
-        });
-    }
+    let (hline, tokens) = header(&mut lines, last_line, 5)?;
     let mut h = [0i64; 5];
     for (i, t) in tokens[..5].iter().enumerate() {
         h[i] = integer(hline, i + 1, t)?;
@@ -340,17 +353,7 @@ pub fn parse_shc(text: &str) -> Result<ParsedModel, ParseModelError> {
 pub fn parse_cof(text: &str) -> Result<ParsedModel, ParseModelError> {
     let mut lines = data_lines(text);
     let last_line = text.lines().count().max(1);
-    let (hline, header) = lines.next().ok_or(ParseModelError {
-        line: last_line,
-        kind: ParseErrorKind::NoHeader,
-    })?;
-    let tokens: Vec<&str> = header.split_whitespace().collect();
-    if tokens.len() < 2 {
-        return Err(ParseModelError {
-            line: hline,
-            kind: ParseErrorKind::NoHeader,
-        });
-    }
+    let (hline, tokens) = header(&mut lines, last_line, 2)?;
     let epoch = number(hline, 1, tokens[0])?;
     let name = tokens[1].to_string();
 
