@@ -19,6 +19,7 @@
 
 mod columns;
 mod error;
+pub mod formats;
 mod lines;
 mod log;
 mod params;

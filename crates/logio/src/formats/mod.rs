@@ -1,0 +1,461 @@
+//! The logs that vehicles and phones write, read into one [`SourceLog`] and
+//! turned into the rows of the sensor-log CSV (`shared/spec/INTERFACE.md`,
+//! "Logs in the formats that vehicles and phones write").
+//!
+//! Every reader produces the same thing: the magnetometer samples of one
+//! instance, with the time in the log's own time base and unit
+//! ([`SourceClock`]), the frame the field is in and whether the log's own
+//! calibration is in it ([`MagFrame`], [`MagField`]); the accelerometer and
+//! gyro samples; the GPS fixes; the log's parameters; notes and counts for
+//! stderr. [`SourceLog::to_rows`] then makes one CSV row per magnetometer
+//! sample, which [`write_rows_csv`] writes, so that everything downstream
+//! (`calibrate`, `apply`) reads one format.
+//!
+//! Formats are recognised by content ([`SourceFormat::detect`]): the ULog
+//! magic, the DataFlash `0xA3 0x95` head, the Sensor Logger file names in a
+//! folder or zip, and otherwise text (the CSV). Not by extension alone.
+//!
+//! Crates chosen per format, and why:
+//!
+//! | format | crate | why |
+//! |---|---|---|
+//! | PX4 ULog | see [the ULog reader](#px4-ulog) | |
+//! | ArduPilot DataFlash | not read yet | |
+//! | Sensor Logger | `csv` (already ours), `zip` for the zipped export | columns by name, the same reader for the folder and the zip |
+//!
+//! # PX4 ULog
+//!
+//! Decided with the ULog reader; see `formats::ulog`.
+
+mod assemble;
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::io::Read;
+use std::path::Path;
+
+pub use assemble::{write_rows_csv, RowCounts, SensorRow, SensorRows, NEAREST_LIMIT_S};
+
+/// Which format a file holds, decided by its content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SourceFormat {
+    /// The sensor-log CSV of the contract (any text).
+    Csv,
+    /// PX4 ULog (`ULog` magic, then `0x01 0x12 0x35`).
+    Ulog,
+    /// ArduPilot DataFlash binary log (records start with `0xA3 0x95`).
+    DataFlash,
+    /// A Sensor Logger export: a folder, or a zip archive, of per-sensor CSVs.
+    SensorLogger,
+}
+
+/// The first bytes of every ULog file.
+pub const ULOG_MAGIC: [u8; 7] = [0x55, 0x4c, 0x6f, 0x67, 0x01, 0x12, 0x35];
+/// The two bytes that start every DataFlash record.
+pub const DATAFLASH_HEAD: [u8; 2] = [0xA3, 0x95];
+/// The first bytes of a zip archive's first local file header.
+pub const ZIP_MAGIC: [u8; 4] = [0x50, 0x4b, 0x03, 0x04];
+/// The Sensor Logger file names that hold a magnetometer, preferred first.
+pub const SENSOR_LOGGER_MAG_FILES: [&str; 2] = ["MagnetometerUncalibrated.csv", "Magnetometer.csv"];
+
+impl SourceFormat {
+    /// The format of the file or folder at `path`, from its first bytes (a
+    /// folder is a Sensor Logger export if it holds one of
+    /// [`SENSOR_LOGGER_MAG_FILES`]; a zip archive is taken to be one, and its
+    /// reader checks the names). `-` (stdin) is the CSV.
+    ///
+    /// ```
+    /// use logio::formats::SourceFormat;
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let ulg = dir.path().join("flight.bin");
+    /// std::fs::write(&ulg, b"ULog\x01\x12\x35\x01rest").unwrap();
+    /// assert_eq!(SourceFormat::detect(&ulg).unwrap(), SourceFormat::Ulog);
+    /// std::fs::write(dir.path().join("Magnetometer.csv"), "time,x,y,z\n").unwrap();
+    /// assert_eq!(SourceFormat::detect(dir.path()).unwrap(), SourceFormat::SensorLogger);
+    /// ```
+    pub fn detect(path: &Path) -> Result<SourceFormat, SourceError> {
+        if path == Path::new("-") {
+            return Ok(SourceFormat::Csv);
+        }
+        let name = path.display().to_string();
+        let meta = std::fs::metadata(path).map_err(|e| SourceError::io(&name, e))?;
+        if meta.is_dir() {
+            if SENSOR_LOGGER_MAG_FILES
+                .iter()
+                .any(|f| path.join(f).is_file())
+            {
+                return Ok(SourceFormat::SensorLogger);
+            }
+            return Err(SourceError::UnknownFolder { file: name });
+        }
+        let mut head = [0u8; 8];
+        let mut file = std::fs::File::open(path).map_err(|e| SourceError::io(&name, e))?;
+        let mut n = 0;
+        while n < head.len() {
+            match file.read(&mut head[n..]) {
+                Ok(0) => break,
+                Ok(k) => n += k,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(SourceError::io(&name, e)),
+            }
+        }
+        Ok(SourceFormat::from_head(&head[..n]))
+    }
+
+    /// The format from a file's first bytes (at least 7 for ULog).
+    ///
+    /// ```
+    /// use logio::formats::SourceFormat;
+    /// assert_eq!(SourceFormat::from_head(&[0xA3, 0x95, 0x80]), SourceFormat::DataFlash);
+    /// assert_eq!(SourceFormat::from_head(b"t_s,mx,my,mz\n"), SourceFormat::Csv);
+    /// ```
+    pub fn from_head(head: &[u8]) -> SourceFormat {
+        if head.starts_with(&ULOG_MAGIC) {
+            SourceFormat::Ulog
+        } else if head.starts_with(&DATAFLASH_HEAD) {
+            SourceFormat::DataFlash
+        } else if head.starts_with(&ZIP_MAGIC) {
+            SourceFormat::SensorLogger
+        } else {
+            SourceFormat::Csv
+        }
+    }
+
+    /// The name used in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            SourceFormat::Csv => "sensor-log CSV",
+            SourceFormat::Ulog => "PX4 ULog",
+            SourceFormat::DataFlash => "ArduPilot DataFlash",
+            SourceFormat::SensorLogger => "Sensor Logger export",
+        }
+    }
+}
+
+impl fmt::Display for SourceFormat {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A log's own time base: integer ticks of a fixed length, counted from boot
+/// or from the Unix epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SourceClock {
+    /// Ticks per second (1,000,000 for ULog and DataFlash `TimeUS`, 1,000 for
+    /// `TimeMS`, 1,000,000,000 for Sensor Logger's nanoseconds).
+    pub ticks_per_s: i64,
+    /// What tick 0 is.
+    pub epoch: ClockEpoch,
+}
+
+/// What tick 0 of a [`SourceClock`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClockEpoch {
+    /// The vehicle's boot: UTC comes from the GPS, if at all.
+    Boot,
+    /// 1970-01-01T00:00:00Z (ticks are UTC).
+    Unix,
+}
+
+impl SourceClock {
+    /// Microseconds since boot (ULog, DataFlash `TimeUS`).
+    pub const BOOT_US: SourceClock = SourceClock {
+        ticks_per_s: 1_000_000,
+        epoch: ClockEpoch::Boot,
+    };
+    /// Milliseconds since boot (old DataFlash `TimeMS`).
+    pub const BOOT_MS: SourceClock = SourceClock {
+        ticks_per_s: 1_000,
+        epoch: ClockEpoch::Boot,
+    };
+    /// Nanoseconds since the Unix epoch (Sensor Logger `time`).
+    pub const UNIX_NS: SourceClock = SourceClock {
+        ticks_per_s: 1_000_000_000,
+        epoch: ClockEpoch::Unix,
+    };
+
+    /// Seconds from tick `from` to tick `to`, rounded once.
+    ///
+    /// ```
+    /// use logio::formats::SourceClock;
+    /// assert_eq!(SourceClock::BOOT_US.seconds_between(1_000_000, 3_500_000), 2.5);
+    /// ```
+    pub fn seconds_between(self, from: i64, to: i64) -> f64 {
+        let d = i128::from(to) - i128::from(from);
+        let tps = i128::from(self.ticks_per_s);
+        // Whole seconds and the remainder apart, so that 64-bit nanosecond
+        // differences keep their last digit.
+        (d.div_euclid(tps) as f64) + (d.rem_euclid(tps) as f64) / self.ticks_per_s as f64
+    }
+
+    /// Ticks to whole microseconds (rounded toward minus infinity).
+    pub fn to_us(self, ticks: i64) -> i64 {
+        let t = i128::from(ticks) * 1_000_000;
+        t.div_euclid(i128::from(self.ticks_per_s)) as i64
+    }
+
+    /// Words for stderr, e.g. `microseconds since boot`.
+    pub fn describe(self) -> String {
+        let unit = match self.ticks_per_s {
+            1_000 => "milliseconds".to_string(),
+            1_000_000 => "microseconds".to_string(),
+            1_000_000_000 => "nanoseconds".to_string(),
+            n => format!("1/{n} s"),
+        };
+        match self.epoch {
+            ClockEpoch::Boot => format!("{unit} since boot"),
+            ClockEpoch::Unix => format!("{unit} since the Unix epoch (UTC)"),
+        }
+    }
+}
+
+/// The axes a vector sample is expressed in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MagFrame {
+    /// The sensor's own axes as its driver reports them, before the mounting
+    /// rotation (ULog `sensor_mag`, `sensor_accel`).
+    Sensor,
+    /// The vehicle's body frame, forward-right-down (ULog after
+    /// `CAL_MAGn_ROT`/`SENS_BOARD_ROT`, DataFlash `MAG`).
+    Body,
+    /// A phone's device axes (x right, y up the screen, z out of the screen).
+    Device,
+}
+
+impl MagFrame {
+    /// Words for stderr.
+    pub fn describe(self) -> &'static str {
+        match self {
+            MagFrame::Sensor => "the sensor's own (driver) frame",
+            MagFrame::Body => "the vehicle body frame (forward-right-down)",
+            MagFrame::Device => "the phone's device frame",
+        }
+    }
+}
+
+/// Whether the log's own calibration is in the magnetometer values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MagField {
+    /// As the sensor measured it: no offsets or scale applied.
+    Raw,
+    /// With the autopilot's or phone's calibration applied.
+    Corrected,
+}
+
+impl MagField {
+    /// Words for stderr.
+    pub fn describe(self) -> &'static str {
+        match self {
+            MagField::Raw => "raw (no calibration applied)",
+            MagField::Corrected => "corrected (the log's own calibration applied)",
+        }
+    }
+}
+
+/// One vector sample at a tick of the log's clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimedVec3 {
+    /// Ticks of the log's [`SourceClock`].
+    pub t: i64,
+    /// The three axes.
+    pub v: [f64; 3],
+}
+
+/// The magnetometer of one instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MagSeries {
+    /// Where it came from, e.g. `sensor_mag` or `MAG`.
+    pub topic: String,
+    /// The instance picked (`--mag-instance`).
+    pub instance: u8,
+    /// The axes of [`MagSeries::samples`].
+    pub frame: MagFrame,
+    /// Raw or corrected.
+    pub field: MagField,
+    /// The unit of [`MagSeries::samples`] (gauss for ULog, mG for
+    /// DataFlash, uT for Sensor Logger).
+    pub unit: crate::MagUnit,
+    /// In the order read; [`SourceLog::to_rows`] sorts them by time.
+    pub samples: Vec<TimedVec3>,
+}
+
+/// Accelerometer (m/s^2, gravity included) or gyro (rad/s) samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuSeries {
+    /// Where it came from, e.g. `sensor_accel` or `IMU`.
+    pub topic: String,
+    /// The axes of the samples: the same as the magnetometer's after the
+    /// reader's rotation, so that tilt uses one frame.
+    pub frame: MagFrame,
+    /// In the order read.
+    pub samples: Vec<TimedVec3>,
+}
+
+/// One GPS fix, in the log's time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpsFix {
+    /// Ticks of the log's [`SourceClock`].
+    pub t: i64,
+    /// WGS84 latitude, degrees.
+    pub lat_deg: f64,
+    /// WGS84 longitude, degrees.
+    pub lon_deg: f64,
+    /// Height above the WGS84 ellipsoid, m (None where the log has only MSL
+    /// and no undulation).
+    pub height_m: Option<f64>,
+    /// Ground speed, m/s.
+    pub speed_mps: Option<f64>,
+    /// Course over ground, degrees clockwise from true north, 0..360.
+    pub course_deg: Option<f64>,
+    /// UTC of the fix, microseconds since the Unix epoch.
+    pub utc_us: Option<i64>,
+}
+
+/// Counts of what a reader skipped or could not use, for stderr.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SourceCounts {
+    /// Bytes read.
+    pub bytes: u64,
+    /// Damaged records in the middle of the file, skipped.
+    pub damaged_records: u64,
+    /// The file ends inside a record (a log cut short, e.g. by a crash).
+    pub truncated: bool,
+    /// GPS records without a usable fix (no fix, or 0,0), not used.
+    pub fixes_without_position: u64,
+    /// Magnetometer samples of other instances, not used.
+    pub other_instance_samples: u64,
+}
+
+/// What every reader produces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceLog {
+    /// The file or folder, as named to the user.
+    pub file: String,
+    /// Its format.
+    pub format: SourceFormat,
+    /// The time base of every `t`.
+    pub clock: SourceClock,
+    /// The magnetometer.
+    pub mag: MagSeries,
+    /// The accelerometer, if the log has one.
+    pub accel: Option<ImuSeries>,
+    /// The gyro, if the log has one.
+    pub gyro: Option<ImuSeries>,
+    /// The GPS fixes (may be empty).
+    pub fixes: Vec<GpsFix>,
+    /// The log's parameters (the last value where one changes), by name.
+    pub params: BTreeMap<String, f64>,
+    /// What the reader decided or noticed, one sentence each, for stderr.
+    pub notes: Vec<String>,
+    /// What it skipped.
+    pub counts: SourceCounts,
+}
+
+/// Which magnetometer a reader returns.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SourceOptions {
+    /// The instance where a log holds several (`--mag-instance`).
+    pub mag_instance: u8,
+    /// The topic or message to read instead of the default (`--mag-topic`).
+    pub mag_topic: Option<String>,
+    /// The raw field (`--raw-field`, `calibrate`'s default): the log's own
+    /// calibration undone, or the driver frame rotated into the body frame.
+    pub raw_field: bool,
+}
+
+/// Reading a vehicle or phone log failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SourceError {
+    /// Reading the file failed.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A folder that holds no Sensor Logger magnetometer file.
+    #[error("{file}: a folder, but not a Sensor Logger export (no MagnetometerUncalibrated.csv or Magnetometer.csv in it); give a log file, or the export's folder or zip")]
+    UnknownFolder {
+        /// The folder.
+        file: String,
+    },
+    /// The file's header or format definitions are cut short.
+    #[error("{file}: the {format} header or format definitions end at byte {offset}, before any data: {what}; the file is cut short or not a complete {format} log")]
+    CutHeader {
+        /// The file.
+        file: String,
+        /// The format.
+        format: SourceFormat,
+        /// Where the file ends.
+        offset: u64,
+        /// What was being read.
+        what: String,
+    },
+    /// The magic bytes are not those of the format.
+    #[error("{file}: not a {format} file ({what})")]
+    WrongMagic {
+        /// The file.
+        file: String,
+        /// The format expected.
+        format: SourceFormat,
+        /// What was found.
+        what: String,
+    },
+    /// No magnetometer samples of the asked topic and instance.
+    #[error("{file}: no magnetometer: {what}")]
+    NoMagnetometer {
+        /// The file.
+        file: String,
+        /// What is missing and what is there (topics, instances), and what to do.
+        what: String,
+    },
+    /// The file's content does not follow the format (a bad definition, a
+    /// bad CSV cell in a Sensor Logger file).
+    #[error("{file}: {what}")]
+    Malformed {
+        /// The file (and record or line where known).
+        file: String,
+        /// What is wrong.
+        what: String,
+    },
+    /// A format that this build does not read yet.
+    #[error("{file}: {format} logs are recognised but not read yet; convert it to the sensor-log CSV with another tool")]
+    NotSupported {
+        /// The file.
+        file: String,
+        /// The format.
+        format: SourceFormat,
+    },
+}
+
+impl SourceError {
+    pub(crate) fn io(file: &str, source: std::io::Error) -> SourceError {
+        SourceError::Io {
+            file: file.to_string(),
+            source,
+        }
+    }
+}
+
+/// Read a vehicle or phone log of any format but the CSV.
+///
+/// ```
+/// use logio::formats::{read_source, SourceError, SourceOptions};
+/// let dir = tempfile::tempdir().unwrap();
+/// let csv = dir.path().join("log.csv");
+/// std::fs::write(&csv, "t_s,mx,my,mz\n").unwrap();
+/// // The CSV has its own reader (`SensorLog::read`).
+/// assert!(matches!(read_source(&csv, &SourceOptions::default()), Err(SourceError::NotSupported { .. })));
+/// ```
+pub fn read_source(path: &Path, options: &SourceOptions) -> Result<SourceLog, SourceError> {
+    let _ = options;
+    let format = SourceFormat::detect(path)?;
+    Err(SourceError::NotSupported {
+        file: path.display().to_string(),
+        format,
+    })
+}
