@@ -271,14 +271,19 @@ pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibErr
     let n = pol.x.len();
     pol.x[n - 3..].fill(0.0);
     let calibration = layout.calibration(&pol.x);
-    batch::check_plausible("vector", &calibration, data.f_mean, &bopts.bounds)?;
+    batch::check_plausible(
+        batch::FitMethod::Vector,
+        &calibration,
+        data.f_mean,
+        &bopts.bounds,
+    )?;
     let rot = Rotation3::from_matrix_unchecked(r);
     let (roll, pitch, yaw) = rot.euler_angles();
     let mounting = Mounting {
         sensor_to_vehicle: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
         roll_pitch_yaw_deg: [roll.to_degrees(), pitch.to_degrees(), yaw.to_degrees()],
     };
-    let mut fit = batch::package("vector", &data, layout, pol, calibration);
+    let mut fit = batch::package(batch::FitMethod::Vector, &data, layout, pol, calibration);
     fit.mounting = Some(mounting);
     Ok(fit)
 }

@@ -142,7 +142,12 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
         &bopts.robust,
     )?;
     let global_cal = layout.calibration(&global.x);
-    batch::check_plausible("window", &global_cal, data.f_mean, &bopts.bounds)?;
+    batch::check_plausible(
+        batch::FitMethod::Window,
+        &global_cal,
+        data.f_mean,
+        &bopts.bounds,
+    )?;
 
     let n = layout.n();
     let mut sigma = vec![opts.max_change_w; n];
@@ -201,7 +206,7 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
                 &bopts.robust,
             ) {
                 if batch::check_plausible(
-                    "window",
+                    batch::FitMethod::Window,
                     &layout.calibration(&p.x),
                     data.f_mean,
                     &bopts.bounds,
@@ -260,7 +265,7 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
         .map(|k| sample_residuals(&data, &layout, &params[index_local[k]], k).0)
         .collect();
     let sigma_magnitude = batch::robust_sigma(&kept_mag);
-    let mut fit = batch::package("window", &data, layout, global, global_cal);
+    let mut fit = batch::package(batch::FitMethod::Window, &data, layout, global, global_cal);
     fit.flags = batch::to_input_flags(&data, &flags_local);
     fit.cost = cost / spans.len() as f64;
     fit.iterations = iterations;
