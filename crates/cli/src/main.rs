@@ -32,7 +32,7 @@ enum Command {
     Calibrate(Box<calibrate::CalibrateArgs>),
     /// Apply saved parameters to a sensor log.
     Apply(apply::ApplyArgs),
-    /// Simulate the paper's route or rotation test with known truth.
+    /// Simulate the paper's route or rotation test, or the route as a phone in a holder records it, with known truth.
     Simulate(simulate::SimulateArgs),
     /// Run the paper's experiments on built-in simulated data: Table III, the method comparison, the report.
     Demo(demo::DemoArgs),

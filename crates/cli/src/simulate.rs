@@ -1,4 +1,5 @@
-//! `magswarm simulate route|rotation`: the paper's tests with known truth.
+//! `magswarm simulate route|rotation|phone`: the paper's tests with known
+//! truth, and the route as a phone in a dashboard holder records it.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -13,6 +14,8 @@ pub enum TestArg {
     Route,
     /// The 360-degree flat turn, then rotation about all three axes.
     Rotation,
+    /// The route's drive as a phone in a dashboard holder records it (uT, 1 Hz position-only GPS).
+    Phone,
 }
 
 impl From<TestArg> for sim::Test {
@@ -20,6 +23,7 @@ impl From<TestArg> for sim::Test {
         match t {
             TestArg::Route => sim::Test::Route,
             TestArg::Rotation => sim::Test::Rotation,
+            TestArg::Phone => sim::Test::Phone,
         }
     }
 }
@@ -33,7 +37,7 @@ pub struct SimulateArgs {
     /// Seed of the sensor errors, noise and path.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The simulated log (CSV, gauss; `-` for stdout).
+    /// The simulated log (CSV; gauss, or microtesla for `phone`; `-` for stdout).
     #[arg(long, short)]
     pub output: PathBuf,
     /// Write the true calibration parameters and the test's shape (JSON).

@@ -1,12 +1,15 @@
 //! The paper's two experiments simulated with known truth: a 22 km drive
 //! through Montreal on 2015-05-25 with two strongly disturbed tunnel sections
-//! ([`route`]), and a hand rotation at a fixed place ([`rotation`]).
+//! ([`route`]), and a hand rotation at a fixed place ([`rotation`]); and the
+//! same drive as a phone in a dashboard holder records it ([`phone`]).
 //!
 //! # Conventions
 //! - Sensor frame = vehicle body frame: **x forward, y right, z down**. The
 //!   attitude is the aerospace yaw-pitch-roll sequence; yaw is the heading,
 //!   clockwise from north; positive pitch raises the nose; positive roll
-//!   lowers the right side.
+//!   lowers the right side. For [`phone`] the sensor frame is the phone's,
+//!   turned by the mount ([`Mount`]) from the vehicle's; the attitude and
+//!   heading columns are the vehicle's.
 //! - The accelerometer reads the **specific force** `f = a - g` (m/s^2) in
 //!   the sensor frame: at rest and level it reads `(0, 0, -9.81)`.
 //! - The magnetometer (gauss) is `m = S (me + d) + b + n`, quantised to the
@@ -39,6 +42,11 @@
 //! The model field is IGRF-14 at the true position, evaluated once a second
 //! and interpolated linearly between.
 //!
+//! The phone's log ([`PHONE_COLUMNS`]) is in microtesla: no `speed_mps` or
+//! `course_deg` (its GPS gives position only, at 1 Hz), the vehicle's
+//! attitude and heading in the `true_` columns, and `true_speed_mps`, the
+//! vehicle's ground speed. The truth adds the mount and the accelerometer bias.
+//!
 //! ```
 //! let sim = sim::rotation(7)?;
 //! let mut csv = Vec::new();
@@ -53,6 +61,7 @@
 
 mod field;
 mod linalg;
+mod phone;
 mod rng;
 mod rotation;
 mod route;
@@ -64,7 +73,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-pub use sensor::{SensorSpec, LSM303DLHC, STANDARD_GRAVITY_MPS2};
+pub use sensor::{SensorSpec, LSM303DLHC, PHONE, STANDARD_GRAVITY_MPS2};
 
 use linalg::Vec3;
 use rng::{Rng, Stream};
@@ -82,8 +91,8 @@ pub enum SimError {
     /// The JSON writer failed.
     #[error("cannot write the truth json: {0}")]
     Json(#[from] serde_json::Error),
-    /// A test name other than `route` or `rotation`.
-    #[error("unknown test {0:?}: use `route` or `rotation`")]
+    /// A test name other than `route`, `rotation` or `phone`.
+    #[error("unknown test {0:?}: use `route`, `rotation` or `phone`")]
     UnknownTest(String),
 }
 
@@ -95,14 +104,17 @@ pub enum Test {
     Route,
     /// The 360-degree flat turn and free rotation ([`rotation`]).
     Rotation,
+    /// The route's drive recorded by a phone in a dashboard holder ([`phone`]).
+    Phone,
 }
 
 impl Test {
-    /// `route` or `rotation`.
+    /// `route`, `rotation` or `phone`.
     pub fn name(self) -> &'static str {
         match self {
             Test::Route => "route",
             Test::Rotation => "rotation",
+            Test::Phone => "phone",
         }
     }
 }
@@ -113,6 +125,7 @@ impl FromStr for Test {
         match s {
             "route" => Ok(Test::Route),
             "rotation" => Ok(Test::Rotation),
+            "phone" => Ok(Test::Phone),
             other => Err(SimError::UnknownTest(other.to_string())),
         }
     }
@@ -170,6 +183,8 @@ pub struct Row {
     pub true_roll_deg: f64,
     /// True pitch, degrees.
     pub true_pitch_deg: f64,
+    /// True ground speed, m/s.
+    pub true_speed_mps: f64,
     /// True position (what the fix measures, without its error).
     pub position: Position,
     /// Some axis of the magnetometer clipped at the range.
@@ -216,9 +231,10 @@ pub struct Truth {
     pub test: Test,
     /// The seed.
     pub seed: u64,
-    /// `"gauss"`: the unit of the log and of every gauss value here.
+    /// `"gauss"` (route, rotation) or `"uT"` (phone): the unit of the log
+    /// and of `bias`; values named `_gauss` are in gauss whatever this says.
     pub unit: String,
-    /// Hard-iron bias `b`, sensor frame, gauss.
+    /// Hard-iron bias `b`, sensor frame, in `unit`.
     pub bias: [f64; 3],
     /// Row-major `W = S^-1`, so that `m_cal = W (m - bias)` (INTERFACE.md).
     pub soft_iron: [[f64; 3]; 3],
@@ -248,6 +264,40 @@ pub struct Truth {
     pub sections: Vec<SectionTruth>,
     /// Rows where some magnetometer axis clipped.
     pub clipped_samples: usize,
+    /// How the sensor sits in the vehicle ([`phone`] only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount: Option<Mount>,
+    /// The accelerometer's bias, sensor frame, m/s^2 ([`phone`] only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_bias_mps2: Option<[f64; 3]>,
+}
+
+/// How a sensor sits in the vehicle: the rotation from the sensor frame to
+/// the vehicle frame (x forward, y right, z down).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Mount {
+    /// Row-major `C_vs`: `v_vehicle = C_vs v_sensor`.
+    pub sensor_to_vehicle: [[f64; 3]; 3],
+    /// The sensor's attitude in the vehicle frame as Z-Y-X Euler angles
+    /// (roll, pitch, yaw), degrees: `C_vs = Rz(yaw) Ry(pitch) Rx(roll)`.
+    pub roll_pitch_yaw_deg: [f64; 3],
+}
+
+impl Mount {
+    /// The mount of Z-Y-X Euler angles (roll, pitch, yaw), degrees.
+    ///
+    /// ```
+    /// // Turned 90 degrees right: the sensor's x axis is the vehicle's y.
+    /// let m = sim::Mount::from_roll_pitch_yaw_deg([0.0, 0.0, 90.0]);
+    /// assert!((m.sensor_to_vehicle[1][0] - 1.0).abs() < 1e-12);
+    /// ```
+    pub fn from_roll_pitch_yaw_deg(roll_pitch_yaw_deg: [f64; 3]) -> Mount {
+        let [r, p, y] = roll_pitch_yaw_deg.map(f64::to_radians);
+        Mount {
+            sensor_to_vehicle: linalg::body_to_ned(r, p, y),
+            roll_pitch_yaw_deg,
+        }
+    }
 }
 
 impl Truth {
@@ -297,7 +347,24 @@ pub fn rotation(seed: u64) -> Result<Simulation, SimError> {
     rotation::simulate(seed)
 }
 
-/// Either test by name.
+/// The route's drive as a phone in a dashboard holder records it (see the
+/// `phone` module notes): the same drive as [`route`] for a seed, the phone
+/// at a drawn mount, its raw magnetometer in microtesla with a phone's hard
+/// iron, position-only GPS at 1 Hz. The log has no `speed_mps` or
+/// `course_deg` and adds `true_speed_mps` ([`PHONE_COLUMNS`]).
+///
+/// ```
+/// let sim = sim::phone(1)?;
+/// assert_eq!(sim.truth.unit, "uT");
+/// let mount = sim.truth.mount.unwrap();
+/// assert!((-75.0..=-50.0).contains(&mount.roll_pitch_yaw_deg[1]));
+/// # Ok::<(), sim::SimError>(())
+/// ```
+pub fn phone(seed: u64) -> Result<Simulation, SimError> {
+    phone::simulate(seed)
+}
+
+/// Any test by name.
 ///
 /// ```
 /// let sim = sim::simulate("rotation".parse()?, 3)?;
@@ -308,24 +375,16 @@ pub fn simulate(test: Test, seed: u64) -> Result<Simulation, SimError> {
     match test {
         Test::Route => route(seed),
         Test::Rotation => rotation(seed),
+        Test::Phone => phone(seed),
     }
 }
 
-/// The columns of the log, in order.
-pub const COLUMNS: [&str; 25] = [
-    "utc",
-    "t_s",
-    "mx",
-    "my",
-    "mz",
-    "lat_deg",
-    "lon_deg",
-    "height_m",
-    "ax",
-    "ay",
-    "az",
-    "speed_mps",
-    "course_deg",
+/// The columns every log starts with: time, magnetometer, fix, accelerometer.
+const HEAD_COLUMNS: [&str; 11] = [
+    "utc", "t_s", "mx", "my", "mz", "lat_deg", "lon_deg", "height_m", "ax", "ay", "az",
+];
+/// The section label and the truth.
+const TRUTH_COLUMNS: [&str; 12] = [
     "section",
     "true_mx",
     "true_my",
@@ -340,6 +399,31 @@ pub const COLUMNS: [&str; 25] = [
     "dist_mz",
 ];
 
+/// The parts in order, as one array (checked at compile time).
+const fn join<const N: usize>(parts: &[&[&'static str]]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let (mut k, mut p) = (0, 0);
+    while p < parts.len() {
+        let mut i = 0;
+        while i < parts[p].len() {
+            out[k] = parts[p][i];
+            k += 1;
+            i += 1;
+        }
+        p += 1;
+    }
+    assert!(k == N, "the column count");
+    out
+}
+
+/// The columns of the route and rotation logs, in order.
+pub const COLUMNS: [&str; 25] =
+    join(&[&HEAD_COLUMNS, &["speed_mps", "course_deg"], &TRUTH_COLUMNS]);
+
+/// The columns of the [`phone`] log, in order: no GPS speed or course, and
+/// the vehicle's true ground speed at the end.
+pub const PHONE_COLUMNS: [&str; 24] = join(&[&HEAD_COLUMNS, &TRUTH_COLUMNS, &["true_speed_mps"]]);
+
 /// Fixed-point text without a `-0.000` (the sign of a printed zero is noise).
 fn fixed(x: f64, decimals: usize) -> String {
     let s = format!("{x:.decimals$}");
@@ -350,9 +434,19 @@ fn fixed(x: f64, decimals: usize) -> String {
 }
 
 impl Simulation {
-    /// Writes the log as CSV (header first; [`COLUMNS`]). Magnetometer and
-    /// field values in gauss with 7 decimals for the raw readings (their step
-    /// is 1/1100 G) and 9 for the truth (1e-4 nT); positions to 1e-8 degree.
+    /// The log's columns: [`PHONE_COLUMNS`] for the phone, else [`COLUMNS`].
+    pub fn columns(&self) -> &'static [&'static str] {
+        match self.truth.test {
+            Test::Phone => &PHONE_COLUMNS,
+            Test::Route | Test::Rotation => &COLUMNS,
+        }
+    }
+
+    /// Writes the log as CSV (header first; [`Simulation::columns`]).
+    /// Magnetometer and field values in the truth's unit: gauss with 7
+    /// decimals for the raw readings (their step is 1/1100 G) and 9 for the
+    /// truth (1e-4 nT); microtesla (the phone) with 3 and 7; positions to
+    /// 1e-8 degree.
     ///
     /// ```
     /// let sim = sim::rotation(1)?;
@@ -365,13 +459,16 @@ impl Simulation {
     /// ```
     pub fn write_csv(&self, w: impl Write) -> Result<(), SimError> {
         let mut out = csv::Writer::from_writer(w);
-        out.write_record(COLUMNS)?;
-        let mut rec: Vec<String> = Vec::with_capacity(COLUMNS.len());
+        let columns = self.columns();
+        out.write_record(columns)?;
+        let phone = self.truth.test == Test::Phone;
+        let (k, raw, exact) = if phone { (100.0, 3, 7) } else { (1.0, 7, 9) };
+        let mut rec: Vec<String> = Vec::with_capacity(columns.len());
         for r in &self.rows {
             rec.clear();
             rec.push(time::rfc3339_ms(r.unix_ms));
             rec.push(fixed(r.t_s, 2));
-            rec.extend(r.mag_gauss.iter().map(|&v| fixed(v, 7)));
+            rec.extend(r.mag_gauss.iter().map(|&v| fixed(k * v, raw)));
             match &r.fix {
                 Some(f) => {
                     rec.push(fixed(f.position.lat_deg, 8));
@@ -382,6 +479,7 @@ impl Simulation {
             }
             rec.extend(r.accel_mps2.iter().map(|&v| fixed(v, 5)));
             match &r.fix {
+                _ if phone => {}
                 Some(f) => {
                     rec.push(fixed(f.speed_mps, 3));
                     rec.push(f.course_deg.map(|c| fixed(c, 3)).unwrap_or_default());
@@ -389,13 +487,16 @@ impl Simulation {
                 None => rec.extend(std::iter::repeat_n(String::new(), 2)),
             }
             rec.push(r.section.unwrap_or("").to_string());
-            rec.extend(r.true_mag_gauss.iter().map(|&v| fixed(v, 9)));
+            rec.extend(r.true_mag_gauss.iter().map(|&v| fixed(k * v, exact)));
             rec.push(fixed(r.true_heading_deg, 4));
             rec.push(fixed(r.true_mag_heading_deg, 4));
             rec.push(fixed(r.true_roll_deg, 4));
             rec.push(fixed(r.true_pitch_deg, 4));
-            rec.push(fixed(r.true_f_gauss, 9));
-            rec.extend(r.disturbance_gauss.iter().map(|&v| fixed(v, 9)));
+            rec.push(fixed(k * r.true_f_gauss, exact));
+            rec.extend(r.disturbance_gauss.iter().map(|&v| fixed(k * v, exact)));
+            if phone {
+                rec.push(fixed(r.true_speed_mps, 3));
+            }
             out.write_record(&rec)?;
         }
         out.flush().map_err(csv::Error::from)?;
@@ -422,8 +523,10 @@ impl Simulation {
 #[derive(Debug, Clone)]
 pub(crate) struct State {
     pub position: Position,
-    /// Roll, pitch, yaw, radians.
+    /// The vehicle's roll, pitch, yaw, radians.
     pub attitude: [f64; 3],
+    /// Ground speed, m/s.
+    pub speed_mps: f64,
     /// Specific force, NED, m/s^2.
     pub specific_force_ned: Vec3,
     /// Accelerometer noise (sensor plus vibration), m/s^2.
@@ -445,6 +548,38 @@ pub(crate) struct Scenario {
     pub location: Position,
     /// Section labels in order of appearance.
     pub labels: Vec<&'static str>,
+    /// The sensor and how it sits in the vehicle.
+    pub device: Device,
+}
+
+/// The unit a test's log and truth are written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Unit {
+    Gauss,
+    Microtesla,
+}
+
+/// A sensor with the errors of a seed, at its mount.
+pub(crate) struct Device {
+    pub spec: SensorSpec,
+    pub errors: SensorErrors,
+    pub accel_bias_mps2: Vec3,
+    /// None: the sensor frame is the vehicle's.
+    pub mount: Option<Mount>,
+    pub unit: Unit,
+}
+
+impl Device {
+    /// The paper's LSM303DLHC, fixed to the vehicle, logging in gauss.
+    pub(crate) fn lsm303dlhc(seed: u64) -> Device {
+        Device {
+            spec: LSM303DLHC,
+            errors: SensorErrors::draw(&mut Rng::new(seed, Stream::Sensor)),
+            accel_bias_mps2: [0.0; 3],
+            mount: None,
+            unit: Unit::Gauss,
+        }
+    }
 }
 
 /// Model field at one-second knots.
@@ -461,9 +596,14 @@ fn wrap_360(deg: f64) -> f64 {
 
 /// Puts the sensor on a motion: field, errors, noise, ADC; then the truth.
 pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
-    let spec = LSM303DLHC;
+    let Device {
+        spec,
+        errors,
+        accel_bias_mps2,
+        mount,
+        unit,
+    } = sc.device;
     let dt_ms = (1000.0 / spec.rate_hz) as i64;
-    let errors = SensorErrors::draw(&mut Rng::new(sc.seed, Stream::Sensor));
     let mut mag_rng = Rng::new(sc.seed, Stream::MagNoise);
     let mut acc_rng = Rng::new(sc.seed, Stream::AccelNoise);
     let unix: Vec<i64> = (0..sc.states.len())
@@ -478,12 +618,18 @@ pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
     let (mut d_min, mut d_max) = (f64::INFINITY, f64::NEG_INFINITY);
     for (i, (st, f_ned)) in sc.states.iter().zip(&field_ned).enumerate() {
         let [roll, pitch, yaw] = st.attitude;
-        let c_nb = linalg::body_to_ned(roll, pitch, yaw);
+        let c_nv = linalg::body_to_ned(roll, pitch, yaw);
+        // Sensor to NED: through the mount when the sensor is not the vehicle.
+        let c_nb = match &mount {
+            Some(m) => linalg::mul_mm(&c_nv, &m.sensor_to_vehicle),
+            None => c_nv,
+        };
         let true_b = linalg::mul_mtv(&c_nb, *f_ned);
         let dist_b = linalg::mul_mtv(&c_nb, st.disturbance_ned);
         let (mag, clipped) = spec.magnetometer(&errors, linalg::add(true_b, dist_b), &mut mag_rng);
+        let f_sensor = linalg::mul_mtv(&c_nb, st.specific_force_ned);
         let accel = spec.accelerometer(
-            linalg::mul_mtv(&c_nb, st.specific_force_ned),
+            linalg::add(f_sensor, accel_bias_mps2),
             st.accel_noise_std_mps2,
             &mut acc_rng,
         );
@@ -507,6 +653,7 @@ pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
             true_mag_heading_deg: wrap_360(yaw.to_degrees() - decl_deg),
             true_roll_deg: roll.to_degrees(),
             true_pitch_deg: pitch.to_degrees(),
+            true_speed_mps: st.speed_mps,
             position: st.position,
             clipped,
         });
@@ -534,18 +681,32 @@ pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
         })
         .collect();
 
+    let (unit_name, units_per_gauss) = match unit {
+        Unit::Gauss => ("gauss", 1.0),
+        Unit::Microtesla => ("uT", 100.0),
+    };
+    let frame = match mount {
+        None => {
+            "sensor frame = body frame: x forward, y right, z down; \
+                 accelerometer reads specific force (az = -9.81 m/s^2 at rest, level)"
+        }
+        Some(_) => {
+            "sensor frame = the phone's, turned from the vehicle frame (x forward, \
+                    y right, z down) by the mount: v_vehicle = sensor_to_vehicle v_sensor; \
+                    accelerometer reads specific force (|a| = 9.81 m/s^2 at rest); \
+                    true_heading_deg, true_roll_deg, true_pitch_deg are the vehicle's"
+        }
+    };
     let truth = Truth {
         test: sc.test,
         seed: sc.seed,
-        unit: "gauss".to_string(),
-        bias: errors.bias,
+        unit: unit_name.to_string(),
+        bias: errors.bias.map(|b| b * units_per_gauss),
         soft_iron: errors.w,
         s_matrix: errors.s,
         misalignment_deg: errors.misalignment_deg,
         sensor: spec,
-        frame: "sensor frame = body frame: x forward, y right, z down; \
-                accelerometer reads specific force (az = -9.81 m/s^2 at rest, level)"
-            .to_string(),
+        frame: frame.to_string(),
         start_utc: time::rfc3339_ms(sc.start_unix_ms),
         duration_s: rows.len() as f64 / spec.rate_hz,
         samples: rows.len(),
@@ -561,6 +722,8 @@ pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
         },
         sections,
         clipped_samples: rows.iter().filter(|r| r.clipped).count(),
+        mount,
+        accel_bias_mps2: mount.map(|_| accel_bias_mps2),
     };
     Ok(Simulation { rows, truth })
 }

@@ -11,6 +11,7 @@ pub(crate) enum Stream {
     Gps = 4,
     Sections = 5,
     Motion = 6,
+    Mount = 7,
 }
 
 /// xoshiro256** with a Box-Muller normal cache.

@@ -15,7 +15,7 @@ use core::f64::consts::PI;
 use crate::rng::{Rng, Stream};
 use crate::route::ORIGIN;
 use crate::sensor::{LSM303DLHC, STANDARD_GRAVITY_MPS2};
-use crate::{assemble, time, Fix, Scenario, SimError, Simulation, State, Test};
+use crate::{assemble, time, Device, Fix, Scenario, SimError, Simulation, State, Test};
 
 const REST_START_S: f64 = 3.0;
 const TURN_S: f64 = 20.0;
@@ -105,6 +105,7 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
             State {
                 position: ORIGIN,
                 attitude: motion.attitude(t),
+                speed_mps: 0.0,
                 specific_force_ned: [0.0, 0.0, -STANDARD_GRAVITY_MPS2],
                 accel_noise_std_mps2: spec.accel_noise_std_mps2,
                 disturbance_ned: [0.0; 3],
@@ -126,6 +127,7 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
         distance_m: 0.0,
         location: ORIGIN,
         labels: vec![FLAT_LABEL, TUMBLE_LABEL],
+        device: Device::lsm303dlhc(seed),
     })
 }
 

@@ -23,7 +23,7 @@ use core::f64::consts::PI;
 use crate::linalg::{self, Vec3};
 use crate::rng::{Rng, Stream};
 use crate::sensor::{LSM303DLHC, STANDARD_GRAVITY_MPS2};
-use crate::{assemble, time, Fix, Position, Scenario, SimError, Simulation, State, Test};
+use crate::{assemble, time, Device, Fix, Position, Scenario, SimError, Simulation, State, Test};
 
 /// Start of the drive: downtown Montreal.
 pub(crate) const ORIGIN: Position = Position {
@@ -154,7 +154,7 @@ const SECTION_DURATION_S: (f64, f64) = (32.0, 52.0);
 const SECTION_GAP_S: (f64, f64) = (12.0, 20.0);
 const DISTURBANCE_FLOOR_GAUSS: f64 = 0.05;
 const DISTURBANCE_PEAK_GAUSS: (f64, f64) = (0.2, 0.3);
-const SECTION_LABELS: [&str; 2] = ["1", "2"];
+pub(crate) const SECTION_LABELS: [&str; 2] = ["1", "2"];
 
 #[derive(Debug, Clone, Copy)]
 struct Element {
@@ -479,20 +479,52 @@ fn place_sections(rng: &mut Rng, tunnel: (usize, usize)) -> Vec<Disturbance> {
     out
 }
 
-pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
+/// How the GPS receiver reports: its rate, and a position error that is
+/// mostly slow (first-order Gauss-Markov, the receiver's own filter) plus a
+/// little white noise.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GpsModel {
+    /// One fix every this many rows.
+    pub every_rows: usize,
+    /// Standard deviation of the slow error, horizontal and vertical, metres.
+    pub slow_std_m: (f64, f64),
+    /// Correlation time of the slow error, seconds.
+    pub correlation_s: f64,
+    /// White noise on each fix, horizontal and vertical, metres.
+    pub white_std_m: (f64, f64),
+}
+
+/// The route's receiver: 5 Hz, 1.5 m / 3 m with 20 s correlation, no white part.
+const ROUTE_GPS: GpsModel = GpsModel {
+    every_rows: GPS_EVERY_ROWS,
+    slow_std_m: (GPS_HORIZONTAL_STD_M, GPS_VERTICAL_STD_M),
+    correlation_s: GPS_CORRELATION_S,
+    white_std_m: (0.0, 0.0),
+};
+
+/// The drive: the vehicle's state at every 50 Hz row (its attitude, the
+/// specific force, the fixes of `gps`, the disturbed sections of `seed`).
+pub(crate) struct Drive {
+    pub states: Vec<State>,
+    pub length_m: f64,
+    pub start: Position,
+}
+
+pub(crate) fn drive(seed: u64, gps: GpsModel) -> Drive {
     let path = Path::build();
     let profile = Profile::new(&path);
     let spec = LSM303DLHC;
     let dt = 1.0 / spec.rate_hz;
     let n_rows = (profile.duration_s() * spec.rate_hz).floor() as usize + 1;
     let mut gps_rng = Rng::new(seed, Stream::Gps);
-    let gps_step = GPS_EVERY_ROWS as f64 * dt;
-    let alpha = libm::exp(-gps_step / GPS_CORRELATION_S);
+    let gps_step = gps.every_rows as f64 * dt;
+    let alpha = libm::exp(-gps_step / gps.correlation_s);
     let kick = libm::sqrt(1.0 - alpha * alpha);
+    let (h_std, v_std) = gps.slow_std_m;
     let mut gps_err = [
-        GPS_HORIZONTAL_STD_M * gps_rng.normal(),
-        GPS_HORIZONTAL_STD_M * gps_rng.normal(),
-        GPS_VERTICAL_STD_M * gps_rng.normal(),
+        h_std * gps_rng.normal(),
+        h_std * gps_rng.normal(),
+        v_std * gps_rng.normal(),
     ];
     let lag = dt / (BODY_LAG_S + dt);
     let (mut roll_body, mut pitch_body) = (CROWN_ROLL_DEG.to_radians(), 0.0);
@@ -527,18 +559,27 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
         if el.zone == Zone::Tunnel {
             tunnel = Some(tunnel.map_or((i, i + 1), |(a, _)| (a, i + 1)));
         }
-        let fix = if i % GPS_EVERY_ROWS == 0 {
-            for (err, std) in gps_err.iter_mut().zip([
-                GPS_HORIZONTAL_STD_M,
-                GPS_HORIZONTAL_STD_M,
-                GPS_VERTICAL_STD_M,
-            ]) {
+        let fix = if i % gps.every_rows == 0 {
+            for (err, std) in gps_err.iter_mut().zip([h_std, h_std, v_std]) {
                 *err = alpha * *err + kick * std * gps_rng.normal();
             }
             let speed_noise = GPS_SPEED_STD_MPS * gps_rng.normal();
             let course_noise = GPS_COURSE_STD_DEG * gps_rng.normal();
+            let mut white = [0.0; 3];
+            if gps.white_std_m != (0.0, 0.0) {
+                let (wh, wv) = gps.white_std_m;
+                white = [
+                    wh * gps_rng.normal(),
+                    wh * gps_rng.normal(),
+                    wv * gps_rng.normal(),
+                ];
+            }
             (el.zone != Zone::Tunnel).then(|| Fix {
-                position: to_geodetic(east + gps_err[1], north + gps_err[0], h + gps_err[2]),
+                position: to_geodetic(
+                    east + gps_err[1] + white[1],
+                    north + gps_err[0] + white[0],
+                    h + gps_err[2] + white[2],
+                ),
                 speed_mps: (v + speed_noise).max(0.0),
                 course_deg: (v >= GPS_COURSE_MIN_SPEED_MPS)
                     .then(|| (psi.to_degrees() + course_noise).rem_euclid(360.0)),
@@ -549,6 +590,7 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
         states.push(State {
             position,
             attitude: [roll_body, pitch, psi],
+            speed_mps: v,
             specific_force_ned: [acc[0], acc[1], acc[2] - STANDARD_GRAVITY_MPS2],
             accel_noise_std_mps2: spec.accel_noise_std_mps2 + VIBRATION_PER_SPEED * v,
             disturbance_ned: [0.0; 3],
@@ -565,17 +607,30 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
             st.section = Some(d.label);
         }
     }
+    Drive {
+        states,
+        length_m: path.length_m,
+        start: to_geodetic(0.0, 0.0, path.height(0.0).0),
+    }
+}
 
-    let start_unix_ms = time::unix_ms(2015, 5, 25, 14, 0, 0);
+/// UTC of the drive's first row.
+pub(crate) fn start_unix_ms() -> i64 {
+    time::unix_ms(2015, 5, 25, 14, 0, 0)
+}
+
+pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
+    let drive = drive(seed, ROUTE_GPS);
     assemble(Scenario {
         test: Test::Route,
         seed,
-        start_unix_ms,
-        states,
-        gps_rate_hz: spec.rate_hz / GPS_EVERY_ROWS as f64,
-        distance_m: path.length_m,
-        location: to_geodetic(0.0, 0.0, path.height(0.0).0),
+        start_unix_ms: start_unix_ms(),
+        states: drive.states,
+        gps_rate_hz: LSM303DLHC.rate_hz / GPS_EVERY_ROWS as f64,
+        distance_m: drive.length_m,
+        location: drive.start,
         labels: SECTION_LABELS.to_vec(),
+        device: Device::lsm303dlhc(seed),
     })
 }
 

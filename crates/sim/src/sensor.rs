@@ -42,6 +42,23 @@ pub const LSM303DLHC: SensorSpec = SensorSpec {
     accel_noise_std_mps2: 0.02,
 };
 
+/// A phone's raw magnetometer (an AK09918-like part: +-4912 uT, 0.15 uT
+/// steps, 0.3 uT of noise) at 50 Hz, and its accelerometer (+-8 g, 16 bits).
+pub const PHONE: SensorSpec = SensorSpec {
+    range_gauss: 49.12,
+    lsb_per_gauss: [1.0 / 0.0015; 3],
+    noise_std_gauss: 0.003,
+    rate_hz: 50.0,
+    accel_range_mps2: 8.0 * STANDARD_GRAVITY_MPS2,
+    accel_lsb_mps2: 16.0 * STANDARD_GRAVITY_MPS2 / 65536.0,
+    accel_noise_std_mps2: 0.02,
+};
+
+/// A phone's hard iron per axis, gauss (log-uniform in size, either sign).
+const PHONE_BIAS_GAUSS: (f64, f64) = (0.5, 20.0);
+const PHONE_SCALE: (f64, f64) = (0.93, 1.07);
+const PHONE_CROSS_MAX: f64 = 0.03;
+
 /// Ranges the per-seed errors are drawn from (uniformly).
 const BIAS_MAX_GAUSS: f64 = 0.3;
 const SCALE_MIN: f64 = 0.8;
@@ -67,8 +84,34 @@ impl SensorErrors {
     /// misalignment of up to 0.5 degree about each axis.
     pub(crate) fn draw(rng: &mut Rng) -> SensorErrors {
         let bias = [0; 3].map(|_| rng.range(-BIAS_MAX_GAUSS, BIAS_MAX_GAUSS));
-        let diag = [0; 3].map(|_| rng.range(SCALE_MIN, SCALE_MAX));
-        let [xy, xz, yz] = [0; 3].map(|_| rng.range(-CROSS_MAX, CROSS_MAX));
+        Self::with_soft_iron(rng, bias, (SCALE_MIN, SCALE_MAX), CROSS_MAX)
+    }
+
+    /// A raw phone magnetometer's errors: hard iron of 0.5 to 20 G on each
+    /// axis (log-uniform in size, either sign: the phone's own magnets and
+    /// speaker), a milder soft iron (diagonal 0.93..1.07, off-diagonal
+    /// +-0.03) and the same misalignment.
+    pub(crate) fn draw_phone(rng: &mut Rng) -> SensorErrors {
+        let (lo, hi) = PHONE_BIAS_GAUSS;
+        let bias = [0; 3].map(|_| {
+            let size = lo * libm::exp(rng.uniform() * libm::log(hi / lo));
+            if rng.uniform() < 0.5 {
+                -size
+            } else {
+                size
+            }
+        });
+        Self::with_soft_iron(rng, bias, PHONE_SCALE, PHONE_CROSS_MAX)
+    }
+
+    fn with_soft_iron(
+        rng: &mut Rng,
+        bias: Vec3,
+        scale: (f64, f64),
+        cross_max: f64,
+    ) -> SensorErrors {
+        let diag = [0; 3].map(|_| rng.range(scale.0, scale.1));
+        let [xy, xz, yz] = [0; 3].map(|_| rng.range(-cross_max, cross_max));
         let sym = [[diag[0], xy, xz], [xy, diag[1], yz], [xz, yz, diag[2]]];
         let misalignment_deg =
             [0; 3].map(|_| rng.range(-MISALIGNMENT_MAX_DEG, MISALIGNMENT_MAX_DEG));

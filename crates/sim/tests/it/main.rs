@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod files;
+mod phone;
 mod rotation;
 mod route;
 
