@@ -64,6 +64,31 @@ fn simulate_is_deterministic_for_a_seed() {
 }
 
 #[test]
+fn simulate_phone_writes_microtesla_position_only_fixes_and_the_mount() {
+    let dir = tempfile::tempdir().unwrap();
+    let (log, truth) = (dir.path().join("phone.csv"), dir.path().join("truth.json"));
+    ok(&magswarm(&[
+        "simulate",
+        "phone",
+        "--seed",
+        "2",
+        "--output",
+        s(&log),
+        "--truth",
+        s(&truth),
+    ]));
+    let (header, rows) = read_csv(&log);
+    assert_eq!(header, sim::PHONE_COLUMNS);
+    assert_eq!(rows.len(), sim::phone(2).unwrap().rows.len());
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
+    assert_eq!(
+        (t["test"].as_str(), t["unit"].as_str()),
+        (Some("phone"), Some("uT"))
+    );
+    assert!(t["mount"]["sensor_to_vehicle"].is_array());
+}
+
+#[test]
 fn per_sample_output_keeps_every_row_and_column_and_is_thread_count_independent() {
     let dir = tempfile::tempdir().unwrap();
     let log = rotation_log(dir.path());
