@@ -1,86 +1,93 @@
 #!/usr/bin/env bash
-# End-to-end speed of `magswarm field` against Python ppigrf + pandas on the
-# same CSV of points (CSV in, CSV out).
+# End-to-end speed of `magswarm field --input --output` against its Python
+# peer `ppigrf_field.py` (pandas + ppigrf 2.1.0's building blocks vectorised
+# in numpy, from shared/bench), as processes on the same CSV of points, CSV in
+# and CSV out, alternating in one run; medians of each side and their ratio.
 #
-#   scripts/bench_field_vs_ppigrf.sh [N_POINTS]      (default 1000000)
+#   scripts/bench_field_vs_ppigrf.sh [N_POINTS] [ROUNDS]     (defaults 200000, 5)
 #
-# Needs: cargo, python3 with `pip install ppigrf pandas`.
-# The points: random positions (uniform on the sphere, heights -1..1000 km)
-# on 10 distinct dates in 2015-2024. ppigrf evaluates one date per call (its
-# dates are kept out of broadcasting), so the Python side groups by date and
-# evaluates each group in vectorized chunks. magswarm writes more: it also
-# computes the secular variation (dX, dY, dZ, dF), which ppigrf does not.
+# Environment:
+#   PEER_DIR   the peer scripts (default: shared/bench beside the repository)
+#   BENCH_DIR  work folder for the points, outputs and the Python venv
+#              (default /tmp/magswarm-bench)
+#   MAGSWARM   the binary to time (default: build target/release/magswarm)
+#
+# The points follow shared/bench/README.md: dates 1900-2030, latitude
+# uniform on the sphere, heights mostly 0-10 km (one in ten up to 1000 km).
+# Both sides compute the field and its secular variation and write the same
+# 15 columns. The machine may be shared: only the ratio within one run means
+# anything, and CPU seconds (user + sys) are printed beside the wall time.
 set -euo pipefail
-N=${1:-1000000}
+N=${1:-200000}
+ROUNDS=${2:-5}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
+PEER_DIR=${PEER_DIR:-$ROOT/../shared/bench}
 WORK=${BENCH_DIR:-/tmp/magswarm-bench}
 mkdir -p "$WORK"
 POINTS="$WORK/points_$N.csv"
 
-cargo build --release -q -p magswarm --manifest-path "$ROOT/Cargo.toml"
-TARGET=${CARGO_TARGET_DIR:-$ROOT/target}
-BIN="$TARGET/release/magswarm"
+if [ ! -f "$PEER_DIR/ppigrf_field.py" ]; then
+  echo "no $PEER_DIR/ppigrf_field.py: set PEER_DIR to the shared/bench folder" >&2
+  exit 2
+fi
+
+# The peer's pinned set-up (shared/bench/README.md), made once.
+PY="$WORK/venv/bin/python"
+if ! "$PY" -c 'import numpy, pandas, scipy, ppigrf' 2>/dev/null; then
+  python3 -m venv "$WORK/venv"
+  "$WORK/venv/bin/pip" install -q numpy==2.4.6 pandas==3.1.2 scipy==1.17.1 ppigrf==2.1.0
+fi
+
+if [ -z "${MAGSWARM:-}" ]; then
+  cargo build --release -q -p magswarm --manifest-path "$ROOT/Cargo.toml"
+  MAGSWARM=${CARGO_TARGET_DIR:-$ROOT/target}/release/magswarm
+fi
 
 if [ ! -f "$POINTS" ]; then
-  python3 - "$N" "$POINTS" <<'PY'
+  "$PY" - "$N" "$POINTS" <<'PY'
 import sys
 import numpy as np
 n, path = int(sys.argv[1]), sys.argv[2]
 rng = np.random.default_rng(20150525)
-dates = np.round(2015.0 + rng.uniform(0, 10, 10), 6)
-t = dates[rng.integers(0, 10, n)]
-lat = np.degrees(np.arcsin(rng.uniform(-1, 1, n)))
-lon = rng.uniform(-180, 180, n)
-h = rng.uniform(-1, 1000, n)
+t = rng.uniform(1900.0, 2030.0, n)
+lat = np.degrees(np.arcsin(rng.uniform(-1.0, 1.0, n)))
+lon = rng.uniform(-180.0, 180.0, n)
+h = np.where(rng.uniform(0.0, 1.0, n) < 0.9, rng.uniform(0.0, 10.0, n), rng.uniform(10.0, 1000.0, n))
 with open(path, "w") as f:
     f.write("date_decimal_year,lat_deg,lon_deg,height_km\n")
     np.savetxt(f, np.column_stack([t, lat, lon, h]), fmt=["%.6f", "%.8f", "%.8f", "%.6f"], delimiter=",")
 PY
 fi
 
-cat > "$WORK/ppigrf_batch.py" <<'PY'
-import sys, datetime
-import numpy as np, pandas as pd, ppigrf
-src, dst = sys.argv[1], sys.argv[2]
-df = pd.read_csv(src)
-out = {k: np.empty(len(df)) for k in ["X_nT", "Y_nT", "Z_nT", "F_nT", "H_nT", "D_deg", "I_deg"]}
-CHUNK = 100_000  # ppigrf builds (points x coefficients) arrays: bound memory
-for t, idx in df.groupby("date_decimal_year").indices.items():
-    year = int(t)
-    start = datetime.datetime(year, 1, 1)
-    days = (datetime.datetime(year + 1, 1, 1) - start).days
-    date = start + datetime.timedelta(days=(t - year) * days)
-    for lo in range(0, len(idx), CHUNK):
-        i = idx[lo:lo + CHUNK]
-        be, bn, bu = ppigrf.igrf(df.lon_deg.values[i], df.lat_deg.values[i], df.height_km.values[i], date)
-        x, y, z = bn[0], be[0], -bu[0]
-        hh = np.hypot(x, y)
-        out["X_nT"][i], out["Y_nT"][i], out["Z_nT"][i] = x, y, z
-        out["H_nT"][i], out["F_nT"][i] = hh, np.hypot(hh, z)
-        out["D_deg"][i], out["I_deg"][i] = np.degrees(np.arctan2(y, x)), np.degrees(np.arctan2(z, hh))
-for k, v in out.items():
-    df[k] = v
-df.to_csv(dst, index=False, float_format="%.6f")
-PY
-
-# Wall and CPU (user+sys) seconds of each side; CPU time is the fairer
-# figure on a loaded machine.
+# Wall, user and sys seconds of each run, one line per run.
 TIMEFORMAT='%R %U %S'
-{ time "$BIN" field --input "$POINTS" --output "$WORK/out_magswarm.csv"; } 2> "$WORK/time_magswarm"
-{ time python3 "$WORK/ppigrf_batch.py" "$POINTS" "$WORK/out_ppigrf.csv"; } 2> "$WORK/time_ppigrf"
+: > "$WORK/times_magswarm"
+: > "$WORK/times_peer"
+for _ in $(seq "$ROUNDS"); do
+  { time "$MAGSWARM" field --input "$POINTS" --output "$WORK/out_magswarm.csv"; } 2>> "$WORK/times_magswarm"
+  { time "$PY" "$PEER_DIR/ppigrf_field.py" "$POINTS" "$WORK/out_peer.csv"; } 2>> "$WORK/times_peer"
+done
 
-python3 - "$N" "$WORK" <<'PY'
+"$PY" - "$N" "$WORK" <<'PY'
 import sys
+import numpy as np
 import pandas as pd
 n, work = int(sys.argv[1]), sys.argv[2]
-def times(name):
-    wall, user, sys_ = map(float, open(f"{work}/time_{name}").read().split()[-3:])
-    return wall, user + sys_
-(rw, rc), (pw, pc) = times("magswarm"), times("ppigrf")
-a = pd.read_csv(f"{work}/out_magswarm.csv"); b = pd.read_csv(f"{work}/out_ppigrf.csv")
-worst = max((a[c] - b[c]).abs().max() for c in ["X_nT", "Y_nT", "Z_nT", "F_nT"])
-print(f"points: {n}")
-print(f"magswarm field: wall {rw:.2f} s, cpu {rc:.2f} s ({rc / n * 1e6:.2f} us/point)")
-print(f"ppigrf+pandas:  wall {pw:.2f} s, cpu {pc:.2f} s ({pc / n * 1e6:.2f} us/point)")
-print(f"ratio: wall {pw / rw:.1f}x, cpu {pc / rc:.1f}x   max |X,Y,Z,F difference| {worst:.2e} nT")
+def medians(name):
+    t = np.loadtxt(f"{work}/times_{name}", ndmin=2)
+    return np.median(t[:, 0]), np.median(t[:, 1] + t[:, 2]), len(t)
+(mw, mc, k), (pw, pc, _) = medians("magswarm"), medians("peer")
+a = pd.read_csv(f"{work}/out_magswarm.csv")
+b = pd.read_csv(f"{work}/out_peer.csv")
+assert len(a) == len(b) == n, (len(a), len(b), n)
+nt = ["X_nT", "Y_nT", "Z_nT", "F_nT", "H_nT", "dX_nT_per_yr", "dY_nT_per_yr", "dZ_nT_per_yr", "dF_nT_per_yr"]
+worst_nt = max((a[c] - b[c]).abs().max() for c in nt)
+worst_deg = max((a[c] - b[c]).abs().max() for c in ["D_deg", "I_deg"])
+print(f"points: {n}, medians of {k} alternating runs")
+print(f"magswarm field:      wall {mw:.3f} s, cpu {mc:.3f} s ({mw / n * 1e6:.2f} us/point wall)")
+print(f"ppigrf_field.py:     wall {pw:.3f} s, cpu {pc:.3f} s ({pw / n * 1e6:.2f} us/point wall)")
+print(f"ratio (peer/magswarm): wall {pw / mw:.1f}x, cpu {pc / mc:.1f}x")
+print(f"max |difference|: {worst_nt:.2e} nT or nT/yr (X Y Z F H and their SV), {worst_deg:.2e} deg (D I)")
+if worst_nt > 0.01:
+    sys.exit("the outputs differ by more than 0.01 nT")
 PY

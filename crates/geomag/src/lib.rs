@@ -20,11 +20,14 @@
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
+mod batch;
 mod date;
+mod lanes;
 pub use date::{civil_from_days, days_from_civil};
 mod math;
 #[cfg(feature = "alloc")]
 mod parse;
+mod simd;
 mod synth;
 mod table;
 
@@ -87,6 +90,31 @@ pub enum GeomagError {
         /// What was wrong with it.
         &'static str,
     ),
+}
+
+/// Why [`Model::field_many`] computed nothing.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FieldManyError {
+    /// The three slices must have one entry per point.
+    #[error(
+        "{positions} positions, {times} times and {outputs} outputs: give one of each per point"
+    )]
+    LengthMismatch {
+        /// Length of the positions.
+        positions: usize,
+        /// Length of the times.
+        times: usize,
+        /// Length of the output.
+        outputs: usize,
+    },
+    /// The first point that cannot be evaluated (its date is outside the model).
+    #[error("point {index}: {source}")]
+    Point {
+        /// Index of the point in the slices.
+        index: usize,
+        /// What is wrong with it.
+        source: GeomagError,
+    },
 }
 
 /// A geodetic WGS84 position: latitude and longitude in degrees, height above
@@ -489,6 +517,62 @@ impl Model {
         time: DecimalYear,
     ) -> Result<FieldNed, GeomagError> {
         let t = time.value();
+        let seg = self.segment(t)?;
+        let (coeffs, degree, start) = self.segment_coeffs(seg);
+        let at = synth::Spherical::from_geodetic(position);
+        let (b, sv) = synth::synthesize(coeffs, &self.legendre, degree, t - start, &at);
+        Ok(FieldNed {
+            b_ned_nt: b,
+            sv_ned_nt_per_yr: sv,
+        })
+    }
+
+    /// The field and its secular variation at many points at once:
+    /// `out[i]` is what [`Model::field`] gives for `positions[i]` at
+    /// `times[i]`, to the bit. Points of the same time segment are
+    /// synthesised together in SIMD lanes (8 with AVX-512, 4 with AVX2,
+    /// chosen at run time; 2 portably), so a batch costs a fraction of the
+    /// calls one by one. Nothing is allocated; the work is on one thread
+    /// (split the slices to spread it).
+    ///
+    /// Every date is checked before anything is computed: on an error `out`
+    /// is left as it was.
+    ///
+    /// ```
+    /// use geomag::{DecimalYear, Geodetic, MagneticField, Model};
+    /// let model = Model::igrf14();
+    /// let positions = [Geodetic::new(45.5, -73.57, 0.05)?, Geodetic::new(-90.0, 0.0, 0.0)?];
+    /// let times = [DecimalYear::new(2015.39)?, DecimalYear::new(1900.0)?];
+    /// let mut out = [MagneticField::default(); 2];
+    /// model.field_many(&positions, &times, &mut out).unwrap();
+    /// assert_eq!(out[1], model.field(&positions[1], times[1])?);
+    /// # Ok::<(), geomag::GeomagError>(())
+    /// ```
+    pub fn field_many(
+        &self,
+        positions: &[Geodetic],
+        times: &[DecimalYear],
+        out: &mut [MagneticField],
+    ) -> Result<(), FieldManyError> {
+        if positions.len() != times.len() || times.len() != out.len() {
+            return Err(FieldManyError::LengthMismatch {
+                positions: positions.len(),
+                times: times.len(),
+                outputs: out.len(),
+            });
+        }
+        for (index, t) in times.iter().enumerate() {
+            self.segment(t.value())
+                .map_err(|source| FieldManyError::Point { index, source })?;
+        }
+        simd::field_many(self, positions, times, out);
+        Ok(())
+    }
+
+    /// The time segment that holds decimal year `t`: the last one starting
+    /// at or before `t` (the last segment also covers the end of validity).
+    #[inline]
+    fn segment(&self, t: f64) -> Result<usize, GeomagError> {
         if !(self.valid_from..=self.valid_to).contains(&t) {
             return Err(GeomagError::DateOutsideModel {
                 year: t,
@@ -496,26 +580,21 @@ impl Model {
                 valid_to: self.valid_to,
             });
         }
-        // The segment whose start is the last one at or before t; the last
-        // segment also covers the end of validity.
-        let seg = self
+        Ok(self
             .seg_start
             .partition_point(|&s| s <= t)
-            .saturating_sub(1);
+            .saturating_sub(1))
+    }
+
+    /// A segment's coefficients, degree and start year.
+    #[inline]
+    fn segment_coeffs(&self, seg: usize) -> (&[f64], usize, f64) {
         let stride = table::pair_count(self.degree) * table::VALUES_PER_PAIR;
-        let coeffs = &self.coeffs[seg * stride..(seg + 1) * stride];
-        let at = synth::Spherical::from_geodetic(position);
-        let (b, sv) = synth::synthesize(
-            coeffs,
-            &self.legendre,
+        (
+            &self.coeffs[seg * stride..(seg + 1) * stride],
             usize::from(self.seg_degree[seg]),
-            t - self.seg_start[seg],
-            &at,
-        );
-        Ok(FieldNed {
-            b_ned_nt: b,
-            sv_ned_nt_per_yr: sv,
-        })
+            self.seg_start[seg],
+        )
     }
 
     #[cfg(feature = "alloc")]

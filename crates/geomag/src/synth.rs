@@ -6,7 +6,14 @@
 //! geographic poles, where the east component needs `m P(n,m) / sin(theta)`,
 //! and the result there is the limit along the given meridian without any
 //! special case.
+//!
+//! The code is generic over [`Lanes`]: `f64` for one point, a
+//! [`crate::lanes::Pack`] for several points of the same time segment at
+//! once. Only the sines and cosines of the inputs come from the maths library
+//! ([`trig`]); everything after them is IEEE arithmetic in one fixed order,
+//! so a point gets the same bits alone or in a pack.
 
+use crate::lanes::Lanes;
 use crate::math;
 use crate::table::{pair_index, VALUES_PER_PAIR};
 use crate::Geodetic;
@@ -18,36 +25,46 @@ pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// Reference radius of IGRF and WMM, km.
 pub const REFERENCE_RADIUS_KM: f64 = 6371.2;
 
+/// The sines and cosines of a position, the only transcendental functions
+/// the synthesis needs: `[sin_lat, cos_lat, sin_lon, cos_lon]`.
+#[inline]
+pub(crate) fn trig(p: &Geodetic) -> [f64; 4] {
+    let lat = p.lat_deg();
+    // cos(pi/2) is 6e-17 in f64; the exact pole keeps sin(theta) = 0.
+    let (sin_lat, cos_lat) = if lat.abs() == 90.0 {
+        (lat.signum(), 0.0)
+    } else {
+        math::sin_cos(lat.to_radians())
+    };
+    let (sin_lon, cos_lon) = math::sin_cos(p.lon_deg().to_radians());
+    [sin_lat, cos_lat, sin_lon, cos_lon]
+}
+
 /// A point in geocentric spherical coordinates with what the rotation back to
 /// the geodetic frame needs.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Spherical {
-    r_km: f64,
-    cos_theta: f64,
-    sin_theta: f64,
-    cos_lon: f64,
-    sin_lon: f64,
+pub(crate) struct Spherical<T> {
+    r_km: T,
+    cos_theta: T,
+    sin_theta: T,
+    cos_lon: T,
+    sin_lon: T,
     /// Geodetic minus geocentric latitude.
-    cos_delta: f64,
-    sin_delta: f64,
+    cos_delta: T,
+    sin_delta: T,
 }
 
-impl Spherical {
-    pub(crate) fn from_geodetic(p: &Geodetic) -> Spherical {
-        let lat = p.lat_deg();
-        // cos(pi/2) is 6e-17 in f64; the exact pole keeps sin(theta) = 0.
-        let (sin_lat, cos_lat) = if lat.abs() == 90.0 {
-            (lat.signum(), 0.0)
-        } else {
-            math::sin_cos(lat.to_radians())
-        };
-        let (sin_lon, cos_lon) = math::sin_cos(p.lon_deg().to_radians());
-        let e2 = WGS84_F * (2.0 - WGS84_F);
-        let h = p.height_km();
-        let n = WGS84_A_KM / math::sqrt(1.0 - e2 * sin_lat * sin_lat);
+impl<T: Lanes> Spherical<T> {
+    /// From the sines and cosines of [`trig`] and the height above the
+    /// ellipsoid (km).
+    #[inline(always)]
+    pub(crate) fn new([sin_lat, cos_lat, sin_lon, cos_lon]: [T; 4], h: T) -> Spherical<T> {
+        let e2 = T::splat(WGS84_F * (2.0 - WGS84_F));
+        let one = T::splat(1.0);
+        let n = T::splat(WGS84_A_KM) / (one - e2 * sin_lat * sin_lat).sqrt();
         let rho = (n + h) * cos_lat;
-        let z = (n * (1.0 - e2) + h) * sin_lat;
-        let r = math::sqrt(rho * rho + z * z);
+        let z = (n * (one - e2) + h) * sin_lat;
+        let r = (rho * rho + z * z).sqrt();
         let cos_theta = z / r;
         let sin_theta = rho / r;
         Spherical {
@@ -63,8 +80,8 @@ impl Spherical {
     }
 
     /// Geocentric (north, east, down) to geodetic NED.
-    #[inline]
-    fn to_geodetic(self, v: [f64; 3]) -> [f64; 3] {
+    #[inline(always)]
+    fn to_geodetic(self, v: [T; 3]) -> [T; 3] {
         [
             v[0] * self.cos_delta + v[2] * self.sin_delta,
             v[1],
@@ -73,22 +90,34 @@ impl Spherical {
     }
 }
 
-/// Running sums over n for one order m: field (`g`, `h`) and SV (`gd`, `hd`)
-/// weighted by dP/dtheta (x), P/sin(theta) (y) and (n+1) P (z).
-#[derive(Default)]
-struct Sums {
-    x: [f64; 4],
-    y: [f64; 4],
-    z: [f64; 4],
+impl Spherical<f64> {
+    pub(crate) fn from_geodetic(p: &Geodetic) -> Spherical<f64> {
+        Spherical::new(trig(p), p.height_km())
+    }
 }
 
-impl Sums {
+/// Running sums over n for one order m of the segment's four values per
+/// pair (`g`, `h` and their slopes `gd`, `hd`), weighted by dP/dtheta (x),
+/// P/sin(theta) (y) and (n+1) P (z).
+struct Sums<T> {
+    x: [T; 4],
+    y: [T; 4],
+    z: [T; 4],
+}
+
+impl<T: Lanes> Sums<T> {
     #[inline(always)]
-    fn add(&mut self, c: [f64; 4], kdp: f64, kq: f64, kp: f64) {
-        for (i, ci) in c.into_iter().enumerate() {
-            self.x[i] += kdp * ci;
-            self.y[i] += kq * ci;
-            self.z[i] += kp * ci;
+    fn zero() -> Self {
+        let z = [T::splat(0.0); 4];
+        Sums { x: z, y: z, z }
+    }
+    #[inline(always)]
+    fn add(&mut self, c: &[f64; 4], kdp: T, kq: T, kp: T) {
+        for (i, &ci) in c.iter().enumerate() {
+            let ci = T::splat(ci);
+            self.x[i] = self.x[i] + kdp * ci;
+            self.y[i] = self.y[i] + kq * ci;
+            self.z[i] = self.z[i] + kp * ci;
         }
     }
 }
@@ -96,52 +125,63 @@ impl Sums {
 /// Field and SV (geodetic NED, nT and nT/yr) of one time segment's
 /// coefficients `coeffs` (layout of [`crate::table`]) at `dt` years after
 /// the segment start, summed to `degree`.
-pub(crate) fn synthesize(
+#[inline(always)]
+pub(crate) fn synthesize<T: Lanes>(
     coeffs: &[f64],
     legendre: &[[f64; 3]],
     degree: usize,
-    dt: f64,
-    at: &Spherical,
-) -> ([f64; 3], [f64; 3]) {
+    dt: T,
+    at: &Spherical<T>,
+) -> ([T; 3], [T; 3]) {
     let pairs = crate::table::pair_count(degree);
     let coeffs = &coeffs[..pairs * VALUES_PER_PAIR];
     let legendre = &legendre[..pairs];
     let (x, s) = (at.cos_theta, at.sin_theta);
-    let ar = REFERENCE_RADIUS_KM / at.r_km;
+    let ar = T::splat(REFERENCE_RADIUS_KM) / at.r_km;
     let ar3 = ar * ar * ar;
     // The sums are linear in the coefficients, so they are taken over the
     // segment's start values and slopes as stored; the field at t is then
     // S(start) + dt S(slope) and the SV is S(slope).
-    let coeff = |idx: usize| -> [f64; 4] {
+    let coeff = |idx: usize| -> &[f64; 4] {
         let c = &coeffs[idx * VALUES_PER_PAIR..(idx + 1) * VALUES_PER_PAIR];
-        [c[0], c[1], c[2], c[3]]
+        c.try_into().expect("4 values per pair")
     };
+    let zero = T::splat(0.0);
     // Geocentric north, east, down: field in [0], SV in [1].
-    let mut b = [[0.0f64; 3]; 2];
+    let mut b = [[zero; 3]; 2];
 
-    // m = 0: P(n,0) and its derivative by recursion (no division by sin).
+    // m = 0: P(n,0) and its derivative by recursion (no division by sin);
+    // only g and its slope are used (h is 0 and there is no east term).
     {
-        let (mut p1, mut p2, mut d1, mut d2) = (1.0, 0.0, 0.0, 0.0);
+        let (mut p1, mut p2, mut d1, mut d2) = (T::splat(1.0), zero, zero, zero);
         let mut k = ar3;
-        let mut sums = Sums::default();
+        let (mut sx, mut sz) = ([zero; 2], [zero; 2]);
+        let mut n1 = T::splat(2.0);
         for n in 1..=degree {
             let idx = pair_index(n, 0);
             let [a, bb, _] = legendre[idx];
+            let (a, bb) = (T::splat(a), T::splat(bb));
             let p = a * x * p1 - bb * p2;
             let dp = a * (x * d1 - s * p1) - bb * d2;
-            sums.add(coeff(idx), k * dp, 0.0, k * p * (n as f64 + 1.0));
+            let (kdp, kp) = (k * dp, k * p * n1);
+            let c = coeff(idx);
+            for (i, ci) in [c[0], c[2]].into_iter().enumerate() {
+                sx[i] = sx[i] + kdp * T::splat(ci);
+                sz[i] = sz[i] + kp * T::splat(ci);
+            }
             (p2, p1, d2, d1) = (p1, p, d1, dp);
-            k *= ar;
+            k = k * ar;
+            n1 = n1 + T::splat(1.0);
         }
-        b[0][0] += sums.x[0] + dt * sums.x[2];
-        b[0][2] -= sums.z[0] + dt * sums.z[2];
-        b[1][0] += sums.x[2];
-        b[1][2] -= sums.z[2];
+        b[0][0] = b[0][0] + (sx[0] + dt * sx[1]);
+        b[0][2] = b[0][2] - (sz[0] + dt * sz[1]);
+        b[1][0] = b[1][0] + sx[1];
+        b[1][2] = b[1][2] - sz[1];
     }
 
     // m >= 1: Q(n,m) = P(n,m)/sin(theta); dP/dtheta = n cos(theta) Q(n,m) - c Q(n-1,m).
-    let (mut cos_m, mut sin_m) = (1.0f64, 0.0f64);
-    let mut q_mm = 1.0;
+    let (mut cos_m, mut sin_m) = (T::splat(1.0), zero);
+    let mut q_mm = T::splat(1.0);
     let mut k_mm = ar3;
     for m in 1..=degree {
         (cos_m, sin_m) = (
@@ -150,32 +190,37 @@ pub(crate) fn synthesize(
         );
         let mut idx = pair_index(m, m);
         if m >= 2 {
-            q_mm *= legendre[idx][0] * s;
-            k_mm *= ar;
+            q_mm = q_mm * (T::splat(legendre[idx][0]) * s);
+            k_mm = k_mm * ar;
         }
-        let mut sums = Sums::default();
-        let (mut q, mut q1, mut q2) = (q_mm, 0.0, 0.0);
+        let mut sums = Sums::zero();
+        let (mut q, mut q1, mut q2) = (q_mm, zero, zero);
         let mut k = k_mm;
+        let mf = m as f64;
+        // n and n + 1 as floats, counted up exactly.
+        let (mut nf, mut n1) = (T::splat(mf), T::splat(mf + 1.0));
         for n in m..=degree {
             let [a, bb, c] = legendre[idx];
             if n > m {
-                q = a * x * q1 - bb * q2;
+                q = T::splat(a) * x * q1 - T::splat(bb) * q2;
             }
-            let dp = n as f64 * x * q - c * q1;
+            let dp = nf * x * q - T::splat(c) * q1;
             let kq = k * q;
-            sums.add(coeff(idx), k * dp, kq, kq * s * (n as f64 + 1.0));
+            sums.add(coeff(idx), k * dp, kq, kq * s * n1);
             (q2, q1) = (q1, q);
-            k *= ar;
+            k = k * ar;
             idx += n + 1;
+            nf = n1;
+            n1 = n1 + T::splat(1.0);
         }
-        let mf = m as f64;
-        let at_t = |v: &[f64; 4]| [v[0] + dt * v[2], v[1] + dt * v[3], v[2], v[3]];
+        let mf = T::splat(mf);
+        let at_t = |v: &[T; 4]| [v[0] + dt * v[2], v[1] + dt * v[3], v[2], v[3]];
         let (sx, sy, sz) = (at_t(&sums.x), at_t(&sums.y), at_t(&sums.z));
         for (out, i) in [(0, 0), (1, 2)] {
             let (g, h) = (i, i + 1);
-            b[out][0] += sx[g] * cos_m + sx[h] * sin_m;
-            b[out][1] += mf * (sy[g] * sin_m - sy[h] * cos_m);
-            b[out][2] -= sz[g] * cos_m + sz[h] * sin_m;
+            b[out][0] = b[out][0] + (sx[g] * cos_m + sx[h] * sin_m);
+            b[out][1] = b[out][1] + mf * (sy[g] * sin_m - sy[h] * cos_m);
+            b[out][2] = b[out][2] - (sz[g] * cos_m + sz[h] * sin_m);
         }
     }
     (at.to_geodetic(b[0]), at.to_geodetic(b[1]))
