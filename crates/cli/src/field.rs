@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{self, BufReader, BufWriter, Read, Write};
+use std::io::{self, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _};
@@ -213,9 +213,8 @@ fn display_name(path: &Path) -> String {
     }
 }
 
-/// Describes a csv reading error with its line.
-fn csv_error(file: &str, e: &csv::Error) -> anyhow::Error {
-    let line = e.position().map(|p| p.line());
+/// Describes a csv reading error; `line` is where the record starts.
+fn csv_error(file: &str, line: Option<u64>, e: &csv::Error) -> anyhow::Error {
     let at = line.map(|l| format!(": line {l}")).unwrap_or_default();
     match e.kind() {
         csv::ErrorKind::Utf8 { .. } => {
@@ -267,13 +266,15 @@ fn cell<'r>(
     })
 }
 
+/// A finite number. `fast-float2` reads exactly what `str::parse` reads
+/// (same values, same rejections), about a quarter faster.
 fn number(
     record: &csv::StringRecord,
     headers: &csv::StringRecord,
     column: usize,
 ) -> Result<f64, CellError> {
     let text = cell(record, headers, column)?;
-    match text.parse::<f64>() {
+    match fast_float2::parse::<f64, _>(text) {
         Ok(v) if v.is_finite() => Ok(v),
         Ok(_) => Err(CellError {
             column,
@@ -286,13 +287,12 @@ fn number(
     }
 }
 
-/// Reads one row and evaluates the model.
-fn evaluate(
-    model: &Model,
+/// Reads one row's position and time.
+fn read_point(
     cols: &Columns,
     headers: &csv::StringRecord,
     record: &csv::StringRecord,
-) -> Result<MagneticField, CellError> {
+) -> Result<(Geodetic, DecimalYear), CellError> {
     let at = |column: usize| {
         move |e: GeomagError| CellError {
             column,
@@ -316,7 +316,7 @@ fn evaluate(
         };
         at(column)(e)
     })?;
-    model.field(&position, time).map_err(at(cols.date))
+    Ok((position, time))
 }
 
 /// Streams `input` to `output`: one output row per input row, in order,
@@ -345,79 +345,295 @@ fn run_batch(model: &Model, input: &Path, output: &Path) -> anyhow::Result<()> {
     result
 }
 
+/// Input bytes per parallel job, cut at a record boundary.
+const CHUNK_BYTES: usize = 1 << 19;
+/// Jobs in flight per thread: what bounds the memory (a few MB).
+const JOBS_PER_THREAD: usize = 2;
+
+/// The input as chunks that each end at a record boundary: a line break
+/// outside quotes, so that every chunk parses on its own.
+struct Chunks {
+    reader: Box<dyn Read>,
+    /// Bytes read and not yet handed out.
+    pending: Vec<u8>,
+    eof: bool,
+}
+
+impl Chunks {
+    fn next(&mut self) -> io::Result<Option<Vec<u8>>> {
+        let mut scanned = 0;
+        loop {
+            if !self.eof && self.pending.len() < CHUNK_BYTES {
+                let want = CHUNK_BYTES.max(2 * self.pending.len()) - self.pending.len();
+                let got = (&mut self.reader)
+                    .take(want as u64)
+                    .read_to_end(&mut self.pending)?;
+                self.eof = got == 0;
+                continue;
+            }
+            if self.pending.is_empty() {
+                return Ok(None);
+            }
+            if self.eof {
+                return Ok(Some(std::mem::take(&mut self.pending)));
+            }
+            if let Some(cut) = record_boundary(&self.pending, scanned) {
+                let rest = self.pending.split_off(cut);
+                return Ok(Some(std::mem::replace(&mut self.pending, rest)));
+            }
+            // One record longer than the buffer: read more.
+            scanned = self.pending.len();
+            self.pending.reserve(self.pending.len());
+            let want = self.pending.len() as u64;
+            let got = (&mut self.reader)
+                .take(want)
+                .read_to_end(&mut self.pending)?;
+            self.eof = got == 0;
+        }
+    }
+}
+
+/// The end (just past a `\n`) of the last complete record in `bytes`,
+/// which start at a record boundary; `None` if there is none after `from`.
+fn record_boundary(bytes: &[u8], from: usize) -> Option<usize> {
+    if memchr::memchr(b'"', bytes).is_none() {
+        return memchr::memrchr(b'\n', &bytes[from..]).map(|i| from + i + 1);
+    }
+    // Quotes toggle; a doubled quote inside a quoted field toggles twice.
+    let mut quoted = false;
+    let mut cut = None;
+    for i in memchr::memchr2_iter(b'"', b'\n', bytes) {
+        if bytes[i] == b'"' {
+            quoted = !quoted;
+        } else if !quoted && i >= from {
+            cut = Some(i + 1);
+        }
+    }
+    cut
+}
+
+/// What a job made of its chunk: the output rows, and the first fault if
+/// there was one (the rows before it are in `out`).
+struct JobOutput {
+    out: Vec<u8>,
+    rows: u64,
+    newlines: u64,
+    fault: Option<Fault>,
+}
+
+/// A fault at byte `at` of a chunk (the start of the read that met it).
+enum Fault {
+    Cell { at: u64, error: CellError },
+    Csv { at: u64, error: csv::Error },
+}
+
+/// 1-based line, within `chunk`, of the record whose read starts at `at`:
+/// the record itself, after any blank lines and the `\n` of a CRLF.
+fn line_in(chunk: &[u8], at: u64) -> u64 {
+    let at = (at as usize).min(chunk.len());
+    let start = chunk[at..]
+        .iter()
+        .position(|&b| b != b'\n' && b != b'\r')
+        .map_or(chunk.len(), |i| at + i);
+    1 + memchr::memchr_iter(b'\n', &chunk[..start]).count() as u64
+}
+
+/// Parses a chunk's records, evaluates them with [`Model::field_many`] and
+/// formats the output rows.
+fn job(model: &Model, cols: &Columns, headers: &csv::StringRecord, chunk: &[u8]) -> JobOutput {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(chunk);
+    let echoed = [cols.date, cols.lat, cols.lon, cols.height];
+    let mut record = csv::StringRecord::new();
+    let (mut positions, mut times) = (Vec::new(), Vec::new());
+    // Each row's echoed cells ("a,b,c,d,") end at `echo_ends`; `starts` is
+    // where each row's read began, for the line of a fault found later.
+    let (mut echo, mut echo_ends, mut starts) = (Vec::new(), Vec::new(), Vec::new());
+    let mut fault = None;
+    loop {
+        let at = rdr.position().byte();
+        match rdr.read_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(error) => {
+                let at = error.position().map_or(at, |p| p.byte());
+                fault = Some(Fault::Csv { at, error });
+                break;
+            }
+        }
+        if record.iter().all(|f| f.trim().is_empty()) {
+            continue; // a blank line
+        }
+        match read_point(cols, headers, &record) {
+            Ok((p, t)) => {
+                positions.push(p);
+                times.push(t);
+                starts.push(at);
+                // The echoed cells parsed as numbers or RFC 3339 times, so
+                // they hold no comma, quote or line break and need no quoting.
+                for &c in &echoed {
+                    echo.extend_from_slice(record[c].trim().as_bytes());
+                    echo.push(b',');
+                }
+                echo_ends.push(echo.len());
+            }
+            Err(error) => {
+                fault = Some(Fault::Cell { at, error });
+                break;
+            }
+        }
+    }
+    let mut fields = vec![MagneticField::default(); positions.len()];
+    let mut rows = positions.len();
+    if let Err(e) = model.field_many(&positions, &times, &mut fields) {
+        let geomag::FieldManyError::Point { index, source } = e else {
+            unreachable!("the slices have one entry per row")
+        };
+        // The first row whose date is outside the model comes before any
+        // row that did not parse: evaluate up to it and stop there.
+        rows = index;
+        model
+            .field_many(&positions[..rows], &times[..rows], &mut fields[..rows])
+            .expect("the dates before the first bad one are in the model");
+        let error = CellError {
+            column: cols.date,
+            message: source.to_string(),
+        };
+        fault = Some(Fault::Cell {
+            at: starts[index],
+            error,
+        });
+    }
+    let mut out = Vec::with_capacity(rows * 180);
+    let mut echo_start = 0;
+    for (b, &echo_end) in fields[..rows].iter().zip(&echo_ends) {
+        out.extend_from_slice(&echo[echo_start..echo_end]);
+        echo_start = echo_end;
+        push_row(&mut out, b);
+    }
+    JobOutput {
+        out,
+        rows: rows as u64,
+        newlines: memchr::memchr_iter(b'\n', chunk).count() as u64,
+        fault,
+    }
+}
+
+/// The eleven computed columns of a row and its line break.
+fn push_row(out: &mut Vec<u8>, b: &MagneticField) {
+    let values = [
+        (b.x_nt, 6),
+        (b.y_nt, 6),
+        (b.z_nt, 6),
+        (b.f_nt, 6),
+        (b.h_nt, 6),
+        (b.d_deg, 9),
+        (b.i_deg, 9),
+        (b.dx_nt_per_yr, 6),
+        (b.dy_nt_per_yr, 6),
+        (b.dz_nt_per_yr, 6),
+        (b.df_nt_per_yr, 6),
+    ];
+    for (i, (v, decimals)) in values.into_iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        push_fixed(out, v, decimals);
+    }
+    out.push(b'\n');
+}
+
+/// Reads the header on this thread, then hands chunks of records to the
+/// rayon pool a window at a time and writes their output in input order.
 fn stream(
     model: &Model,
     file: &str,
     reader: Box<dyn Read>,
     writer: Box<dyn Write>,
 ) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    let read_error = |e: io::Error| anyhow::anyhow!("{file}: {e}");
+    let mut chunks = Chunks {
+        reader,
+        pending: Vec::new(),
+        eof: false,
+    };
+    let first = chunks.next().map_err(read_error)?.unwrap_or_default();
+    // The header through the csv reader (a byte-order mark, blank lines and
+    // quotes as usual); the rest of the first chunk is the first job.
     let mut rdr = csv::ReaderBuilder::new()
         .flexible(true)
-        .from_reader(BufReader::with_capacity(1 << 16, reader));
-    let headers = rdr.headers().map_err(|e| csv_error(file, &e))?.clone();
+        .from_reader(&first[..]);
+    let headers = match rdr.headers() {
+        Ok(h) => h.clone(),
+        Err(e) => {
+            let line = e.position().map(|p| line_in(&first, p.byte()));
+            return Err(csv_error(file, line, &e));
+        }
+    };
     let cols = find_columns(file, &headers)?;
-    let mut out = BufWriter::with_capacity(1 << 16, writer);
-    let echoed = [cols.date, cols.lat, cols.lon, cols.height];
+    let body = (rdr.position().byte() as usize).min(first.len());
+    let mut line_base = memchr::memchr_iter(b'\n', &first[..body]).count() as u64;
+    let mut pending_first = Some(first[body..].to_vec());
+    drop(first);
 
-    let mut record = csv::StringRecord::new();
-    let mut line_buf: Vec<u8> = Vec::with_capacity(256);
+    let mut out = BufWriter::with_capacity(1 << 16, writer);
+    let window = JOBS_PER_THREAD * rayon::current_num_threads();
     let mut rows = 0u64;
-    while rdr
-        .read_record(&mut record)
-        .map_err(|e| csv_error(file, &e))?
-    {
-        let line = record.position().map_or(0, |p| p.line());
-        if record.iter().all(|f| f.trim().is_empty()) {
-            continue; // a blank line
-        }
-        let b = evaluate(model, &cols, &headers, &record).map_err(|e| {
-            anyhow::anyhow!(
-                "{file}: line {line}, column {} ({}): {}",
-                e.column + 1,
-                headers.get(e.column).unwrap_or("").trim(),
-                e.message
-            )
-        })?;
-        line_buf.clear();
-        if rows == 0 {
-            // The header goes out with the first good row, so bad input
-            // leaves no output that looks like a start.
-            for &c in &echoed {
-                line_buf.extend_from_slice(headers[c].trim().as_bytes());
-                line_buf.push(b',');
+    loop {
+        let mut jobs = Vec::with_capacity(window);
+        jobs.extend(pending_first.take());
+        while jobs.len() < window {
+            match chunks.next().map_err(read_error)? {
+                Some(c) => jobs.push(c),
+                None => break,
             }
-            line_buf.extend_from_slice(OUTPUT_COLUMNS.join(",").as_bytes());
-            line_buf.push(b'\n');
         }
-        // The echoed cells parsed as numbers or RFC 3339 times, so they
-        // hold no comma, quote or line break and need no quoting.
-        for &c in &echoed {
-            line_buf.extend_from_slice(record[c].trim().as_bytes());
-            line_buf.push(b',');
+        if jobs.is_empty() {
+            break;
         }
-        let values = [
-            (b.x_nt, 6),
-            (b.y_nt, 6),
-            (b.z_nt, 6),
-            (b.f_nt, 6),
-            (b.h_nt, 6),
-            (b.d_deg, 9),
-            (b.i_deg, 9),
-            (b.dx_nt_per_yr, 6),
-            (b.dy_nt_per_yr, 6),
-            (b.dz_nt_per_yr, 6),
-            (b.df_nt_per_yr, 6),
-        ];
-        for (i, (v, decimals)) in values.into_iter().enumerate() {
-            if i > 0 {
-                line_buf.push(b',');
+        let outputs: Vec<JobOutput> = jobs
+            .par_iter()
+            .map(|c| job(model, &cols, &headers, c))
+            .collect();
+        for (chunk, o) in jobs.iter().zip(outputs) {
+            if rows == 0 && o.rows > 0 {
+                // The header goes out with the first good row, so bad input
+                // leaves no output that looks like a start.
+                let mut header = Vec::new();
+                for c in [cols.date, cols.lat, cols.lon, cols.height] {
+                    header.extend_from_slice(headers[c].trim().as_bytes());
+                    header.push(b',');
+                }
+                header.extend_from_slice(OUTPUT_COLUMNS.join(",").as_bytes());
+                header.push(b'\n');
+                out.write_all(&header).context("cannot write the output")?;
             }
-            push_fixed(&mut line_buf, v, decimals);
+            out.write_all(&o.out).context("cannot write the output")?;
+            rows += o.rows;
+            match o.fault {
+                None => {}
+                Some(Fault::Csv { at, error }) => {
+                    return Err(csv_error(
+                        file,
+                        Some(line_base + line_in(chunk, at)),
+                        &error,
+                    ));
+                }
+                Some(Fault::Cell { at, error }) => {
+                    bail!(
+                        "{file}: line {}, column {} ({}): {}",
+                        line_base + line_in(chunk, at),
+                        error.column + 1,
+                        headers.get(error.column).unwrap_or("").trim(),
+                        error.message
+                    );
+                }
+            }
+            line_base += o.newlines;
         }
-        line_buf.push(b'\n');
-        out.write_all(&line_buf)
-            .context("cannot write the output")?;
-        rows += 1;
     }
     if rows == 0 {
         bail!("{file}: no data rows after the header (need {NEEDED})");
@@ -426,41 +642,89 @@ fn stream(
     Ok(())
 }
 
-/// Appends `v` with exactly `decimals` decimals, like `{v:.decimals$}` but
-/// through integers: rounding `|v| 10^decimals` to the nearest integer, which
-/// can differ from exact decimal rounding only by one unit in the last place
-/// at near-ties. A value that rounds to zero prints without a minus sign.
+/// Appends `v` with exactly `decimals` (at most 9) decimals, like
+/// `{v:.decimals$}` but through integers: rounding `|v| 10^decimals` to the
+/// nearest integer (half away from zero), which can differ from exact
+/// decimal rounding only by one unit in the last place at near-ties. A value
+/// that rounds to zero prints without a minus sign. The digits go two at a
+/// time from a table, as `itoa` does.
 fn push_fixed(buf: &mut Vec<u8>, v: f64, decimals: u32) {
-    let scale = 10f64.powi(decimals as i32);
-    let scaled = (v.abs() * scale).round();
+    const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
+    let d = decimals as usize;
+    let x = v.abs() * POW10[d];
     // Exact integers only below 2^53; beyond that (never for field values)
-    // fall back to the standard formatter.
-    if scaled.is_nan() || scaled >= 9.0e15 {
-        let _ = write!(buf, "{v:.prec$}", prec = decimals as usize);
+    // and for NaN, the standard formatter.
+    if !(x < 9.0e15) {
+        let _ = write!(buf, "{v:.d$}");
         return;
     }
-    let mut n = scaled as u64;
-    if v < 0.0 && n != 0 {
-        buf.push(b'-');
+    // `x.round()` without the library call: below 2^53 the truncation and
+    // the fraction `x - i` are exact.
+    let i = x as u64;
+    let n = i + u64::from(x - i as f64 >= 0.5);
+    let unit = 10u64.pow(decimals);
+    let (int, frac) = (n / unit, n % unit);
+    let mut tmp = [0u8; 32];
+    let mut len = usize::from(v < 0.0 && n != 0);
+    tmp[0] = b'-';
+    let digits = int.checked_ilog10().map_or(1, |l| l as usize + 1);
+    put_digits(&mut tmp[len..len + digits], int);
+    len += digits;
+    if d > 0 {
+        tmp[len] = b'.';
+        put_digits(&mut tmp[len + 1..len + 1 + d], frac);
+        len += 1 + d;
     }
-    let mut digits = [0u8; 20];
-    let mut len = 0;
-    while n > 0 || len <= decimals as usize {
-        digits[len] = b'0' + (n % 10) as u8;
-        n /= 10;
-        len += 1;
+    buf.extend_from_slice(&tmp[..len]);
+}
+
+/// Writes `v` as exactly `out.len()` decimal digits (zero-padded; the high
+/// digits beyond that are dropped).
+fn put_digits(out: &mut [u8], mut v: u64) {
+    const PAIRS: &[u8; 200] = b"0001020304050607080910111213141516171819\
+        2021222324252627282930313233343536373839\
+        4041424344454647484950515253545556575859\
+        6061626364656667686970717273747576777879\
+        8081828384858687888990919293949596979899";
+    let mut i = out.len();
+    while i >= 2 {
+        let p = (v % 100) as usize * 2;
+        v /= 100;
+        out[i - 2..i].copy_from_slice(&PAIRS[p..p + 2]);
+        i -= 2;
     }
-    for i in (0..len).rev() {
-        buf.push(digits[i]);
-        if i == decimals as usize && decimals > 0 {
-            buf.push(b'.');
-        }
+    if i == 1 {
+        out[0] = b'0' + (v % 10) as u8;
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::push_fixed;
+    use super::{push_fixed, record_boundary};
+    use proptest::prelude::*;
+
+    /// The rule `push_fixed` implements, written the slow and obvious way.
+    fn reference(v: f64, decimals: u32) -> String {
+        let scaled = (v.abs() * 10f64.powi(decimals as i32)).round();
+        if scaled.is_nan() || scaled >= 9.0e15 {
+            return format!("{v:.prec$}", prec = decimals as usize);
+        }
+        let n = scaled as u64;
+        let digits = format!("{n:0>width$}", width = decimals as usize + 1);
+        let (int, frac) = digits.split_at(digits.len() - decimals as usize);
+        let sign = if v < 0.0 && n != 0 { "-" } else { "" };
+        if decimals == 0 {
+            format!("{sign}{int}")
+        } else {
+            format!("{sign}{int}.{frac}")
+        }
+    }
+
+    fn fixed(v: f64, d: u32) -> String {
+        let mut b = Vec::new();
+        push_fixed(&mut b, v, d);
+        String::from_utf8(b).unwrap()
+    }
 
     #[test]
     fn fixed_decimals_match_the_standard_formatter() {
@@ -480,8 +744,6 @@ mod tests {
         ];
         for v in cases {
             for d in [0u32, 1, 6, 9] {
-                let mut b = Vec::new();
-                push_fixed(&mut b, v, d);
                 let std = format!("{v:.prec$}", prec = d as usize);
                 let std = if std
                     .trim_start_matches('-')
@@ -492,11 +754,45 @@ mod tests {
                 } else {
                     std
                 };
-                assert_eq!(String::from_utf8(b).unwrap(), std, "{v} with {d}");
+                assert_eq!(fixed(v, d), std, "{v} with {d}");
             }
         }
-        let mut b = Vec::new();
-        push_fixed(&mut b, 1e300, 6);
-        assert!(String::from_utf8(b).unwrap().starts_with("1000000000"));
+        assert!(fixed(1e300, 6).starts_with("1000000000"));
+        assert_eq!(fixed(f64::NAN, 6), "NaN");
+    }
+
+    #[test]
+    fn fixed_decimals_at_ties_and_limits_follow_the_rule() {
+        let mut cases = vec![0.5e-6, 2.5e-6, -0.5e-6, 0.4999999e-6, -0.0, 4.5e9, 8.99e9];
+        cases.extend([0.5f64, 1.5, 2.5].map(|v| v / 1e6));
+        // Around 2^52 / 1e6 and 9e15 / 1e6, where the exact-integer range ends.
+        for base in [4.503_599_627_370_496e9, 9.0e9, 9.0e6] {
+            cases.extend((-3..=3).map(|k| base + f64::from(k) * 1e-6));
+        }
+        for v in cases {
+            for d in [0u32, 6, 9] {
+                assert_eq!(fixed(v, d), reference(v, d), "{v:e} with {d}");
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn fixed_decimals_follow_the_rule(
+            v in prop_oneof![-1e6f64..1e6, -1.0f64..1.0, -1e-5f64..1e-5, any::<f64>()],
+            d in prop_oneof![Just(6u32), Just(9u32), 0u32..=9],
+        ) {
+            prop_assert_eq!(fixed(v, d), reference(v, d));
+        }
+    }
+
+    #[test]
+    fn records_are_cut_outside_quotes() {
+        assert_eq!(record_boundary(b"a,b\nc,d\ne", 0), Some(8));
+        assert_eq!(record_boundary(b"a,b", 0), None);
+        assert_eq!(record_boundary(b"a,\"x\ny\"\nc", 0), Some(8));
+        assert_eq!(record_boundary(b"a,\"x\ny", 0), None);
+        assert_eq!(record_boundary(b"\"a\"\"\nb\"\n", 0), Some(8));
+        assert_eq!(record_boundary(b"a\nb\n", 3), Some(4));
     }
 }
