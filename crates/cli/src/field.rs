@@ -654,7 +654,7 @@ fn push_fixed(buf: &mut Vec<u8>, v: f64, decimals: u32) {
     let x = v.abs() * POW10[d];
     // Exact integers only below 2^53; beyond that (never for field values)
     // and for NaN, the standard formatter.
-    if !(x < 9.0e15) {
+    if x.is_nan() || x >= 9.0e15 {
         let _ = write!(buf, "{v:.d$}");
         return;
     }

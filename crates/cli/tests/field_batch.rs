@@ -3,28 +3,20 @@
 //! into the file name their true line, and CRLF, blank lines and quotes
 //! read as in a small file.
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 
-fn batch(stdin: &[u8]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_magswarm"))
-        .args(["field", "--input", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let _ = child.stdin.take().unwrap().write_all(stdin);
-    child.wait_with_output().unwrap()
+mod common;
+
+/// `magswarm field` on `input` as a file, the result on stdout.
+fn batch(input: &[u8]) -> Output {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("points.csv");
+    std::fs::write(&path, input).unwrap();
+    common::magswarm(&["field", "--input", common::s(&path)])
 }
 
 fn ok_stdout(o: &Output) -> String {
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::ok(o);
     String::from_utf8(o.stdout.clone()).unwrap()
 }
 
@@ -36,23 +28,18 @@ fn fails_with(o: &Output, needle: &str) {
 
 const HEADER: &str = "date_decimal_year,lat_deg,lon_deg,height_km\n";
 
-/// `n` rows (several megabytes for 40,000) spread over IGRF-14's dates.
+/// `n` rows (megabytes for tens of thousands) spread over IGRF-14's dates
+/// and the globe by Weyl sequences.
 fn rows(n: usize) -> Vec<String> {
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut u = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let weyl = |k: usize, a: f64| (k as f64 * a).fract();
     (0..n)
-        .map(|_| {
+        .map(|k| {
             format!(
                 "{:.6},{:.8},{:.8},{:.6}\n",
-                1900.0 + 130.0 * u(),
-                180.0 * u() - 90.0,
-                360.0 * u() - 180.0,
-                10.0 * u()
+                1900.0 + 130.0 * weyl(k, 0.618_033_988_749_895),
+                180.0 * weyl(k, 0.414_213_562_373_095) - 90.0,
+                360.0 * weyl(k, 0.732_050_807_568_877) - 180.0,
+                10.0 * weyl(k, 0.236_067_977_499_790)
             )
         })
         .collect()
@@ -87,7 +74,10 @@ fn a_fault_far_into_the_file_names_its_line() {
     rows[27_000] = "2015.5,95,0,0\n".into();
     rows[28_000] = "2031.0,45,0,0\n".into();
     let o = batch(format!("{HEADER}{}", rows.concat()).as_bytes());
-    fails_with(&o, "<stdin>: line 27002, column 2 (lat_deg): latitude 95");
+    fails_with(
+        &o,
+        "points.csv: line 27002, column 2 (lat_deg): latitude 95",
+    );
     // The rows before the fault were written, in order.
     let out = String::from_utf8(o.stdout).unwrap();
     assert_eq!(out.lines().count(), 1 + 27_000);
@@ -96,7 +86,7 @@ fn a_fault_far_into_the_file_names_its_line() {
     let o = batch(format!("{HEADER}{}", rows.concat()).as_bytes());
     fails_with(
         &o,
-        "<stdin>: line 28002, column 1 (date_decimal_year): date 2031",
+        "points.csv: line 28002, column 1 (date_decimal_year): date 2031",
     );
 }
 
