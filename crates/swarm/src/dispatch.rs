@@ -78,99 +78,73 @@ impl Path for Portable {
     }
 }
 
-/// The AVX2 path; only [`Avx2::detect`] makes one.
-#[cfg(target_arch = "x86_64")]
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Avx2(());
+/// A SIMD path: its token type, which only `detect` makes (a private field),
+/// how it fills random numbers, and the whole run compiled for its
+/// `features` (`run_generic` is always inlined into `$run`).
+macro_rules! simd_path {
+    ($(#[$doc:meta])* $name:ident, $run:ident, $fill:path, [$($feature:tt),+]) => {
+        $(#[$doc])*
+        #[cfg(target_arch = "x86_64")]
+        #[derive(Debug, Clone, Copy)]
+        pub(crate) struct $name(());
 
-#[cfg(target_arch = "x86_64")]
-impl Avx2 {
-    /// The path, if this CPU has AVX2.
-    #[inline]
-    pub(crate) fn detect() -> Option<Self> {
-        std::arch::is_x86_feature_detected!("avx2").then_some(Self(()))
-    }
+        #[cfg(target_arch = "x86_64")]
+        impl $name {
+            /// The path, if this CPU has its features.
+            #[inline]
+            pub(crate) fn detect() -> Option<Self> {
+                ($(std::arch::is_x86_feature_detected!($feature))&&+).then_some(Self(()))
+            }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        impl Path for $name {
+            #[inline(always)]
+            fn fill_unit(self, rng: &mut LaneRng, out: &mut [f64]) {
+                // SAFETY: `self` exists, so `detect` found the features.
+                unsafe { $fill(self, rng, out) }
+            }
+
+            #[inline(always)]
+            fn run<const D: usize, O: Objective<D>, B: Observer<D>>(
+                self,
+                swarm: &mut Swarm<D>,
+                objective: &O,
+                observer: &mut B,
+            ) -> Outcome<D> {
+                // SAFETY: `self` exists, so `detect` found the features.
+                unsafe { $run(self, swarm, objective, observer) }
+            }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        $(#[target_feature(enable = $feature)])+
+        fn $run<const D: usize, O: Objective<D>, B: Observer<D>>(
+            path: $name,
+            swarm: &mut Swarm<D>,
+            objective: &O,
+            observer: &mut B,
+        ) -> Outcome<D> {
+            swarm.run_generic(path, objective, observer)
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-impl Path for Avx2 {
-    #[inline(always)]
-    fn fill_unit(self, rng: &mut LaneRng, out: &mut [f64]) {
-        // SAFETY: `self` exists, so `Avx2::detect` found AVX2.
-        unsafe { fill::avx2(self, rng, out) }
-    }
+simd_path!(
+    /// The AVX2 path.
+    Avx2,
+    run_avx2,
+    fill::avx2,
+    ["avx2"]
+);
 
-    #[inline(always)]
-    fn run<const D: usize, O: Objective<D>, B: Observer<D>>(
-        self,
-        swarm: &mut Swarm<D>,
-        objective: &O,
-        observer: &mut B,
-    ) -> Outcome<D> {
-        // SAFETY: `self` exists, so `Avx2::detect` found AVX2.
-        unsafe { run_avx2(self, swarm, objective, observer) }
-    }
-}
-
-/// The whole run compiled for AVX2 (`run_generic` is always inlined).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn run_avx2<const D: usize, O: Objective<D>, B: Observer<D>>(
-    path: Avx2,
-    swarm: &mut Swarm<D>,
-    objective: &O,
-    observer: &mut B,
-) -> Outcome<D> {
-    swarm.run_generic(path, objective, observer)
-}
-
-/// The AVX-512 (F and DQ) path; only [`Avx512::detect`] makes one.
-#[cfg(target_arch = "x86_64")]
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Avx512(());
-
-#[cfg(target_arch = "x86_64")]
-impl Avx512 {
-    /// The path, if this CPU has AVX-512F and AVX-512DQ.
-    #[inline]
-    pub(crate) fn detect() -> Option<Self> {
-        (std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512dq"))
-        .then_some(Self(()))
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-impl Path for Avx512 {
-    #[inline(always)]
-    fn fill_unit(self, rng: &mut LaneRng, out: &mut [f64]) {
-        // SAFETY: `self` exists, so `Avx512::detect` found AVX-512F and DQ.
-        unsafe { fill::avx512(self, rng, out) }
-    }
-
-    #[inline(always)]
-    fn run<const D: usize, O: Objective<D>, B: Observer<D>>(
-        self,
-        swarm: &mut Swarm<D>,
-        objective: &O,
-        observer: &mut B,
-    ) -> Outcome<D> {
-        // SAFETY: `self` exists, so `Avx512::detect` found AVX-512F and DQ.
-        unsafe { run_avx512(self, swarm, objective, observer) }
-    }
-}
-
-/// The whole run compiled for AVX-512F and DQ.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-fn run_avx512<const D: usize, O: Objective<D>, B: Observer<D>>(
-    path: Avx512,
-    swarm: &mut Swarm<D>,
-    objective: &O,
-    observer: &mut B,
-) -> Outcome<D> {
-    swarm.run_generic(path, objective, observer)
-}
+simd_path!(
+    /// The AVX-512 path: F, and DQ for its 64-bit integer conversion.
+    Avx512,
+    run_avx512,
+    fill::avx512,
+    ["avx512f", "avx512dq"]
+);
 
 #[cfg(test)]
 mod tests {

@@ -19,33 +19,32 @@ pub(super) fn avx512(_: Avx512, rng: &mut LaneRng, out: &mut [f64]) {
     let (mut s0, mut s1, mut s2, mut s3) =
         (load(&rng.s0), load(&rng.s1), load(&rng.s2), load(&rng.s3));
     let scale = _mm512_set1_pd(1.0 / (1u64 << 53) as f64);
+    // One step of the eight streams; returns their uniforms.
+    macro_rules! step {
+        () => {{
+            let x = _mm512_add_epi64(_mm512_rol_epi64::<23>(_mm512_add_epi64(s0, s3)), s0);
+            let u = _mm512_mul_pd(_mm512_cvtepu64_pd(_mm512_srli_epi64::<11>(x)), scale);
+            let t = _mm512_slli_epi64::<17>(s1);
+            s2 = _mm512_xor_si512(s2, s0);
+            s3 = _mm512_xor_si512(s3, s1);
+            s1 = _mm512_xor_si512(s1, s2);
+            s0 = _mm512_xor_si512(s0, s3);
+            s2 = _mm512_xor_si512(s2, t);
+            s3 = _mm512_rol_epi64::<45>(s3);
+            u
+        }};
+    }
     let mut chunks = out.chunks_exact_mut(LANES);
     let mut last = [0.0; LANES];
     for chunk in &mut chunks {
         let dst = chunk.as_mut_ptr();
-        let x = _mm512_add_epi64(_mm512_rol_epi64::<23>(_mm512_add_epi64(s0, s3)), s0);
-        let u = _mm512_mul_pd(_mm512_cvtepu64_pd(_mm512_srli_epi64::<11>(x)), scale);
-        let t = _mm512_slli_epi64::<17>(s1);
-        s2 = _mm512_xor_si512(s2, s0);
-        s3 = _mm512_xor_si512(s3, s1);
-        s1 = _mm512_xor_si512(s1, s2);
-        s0 = _mm512_xor_si512(s0, s3);
-        s2 = _mm512_xor_si512(s2, t);
-        s3 = _mm512_rol_epi64::<45>(s3);
+        let u = step!();
         // SAFETY: `dst` points at a chunk of LANES f64.
         unsafe { _mm512_storeu_pd(dst, u) };
     }
     let rest = chunks.into_remainder();
     if !rest.is_empty() {
-        let x = _mm512_add_epi64(_mm512_rol_epi64::<23>(_mm512_add_epi64(s0, s3)), s0);
-        let u = _mm512_mul_pd(_mm512_cvtepu64_pd(_mm512_srli_epi64::<11>(x)), scale);
-        let t = _mm512_slli_epi64::<17>(s1);
-        s2 = _mm512_xor_si512(s2, s0);
-        s3 = _mm512_xor_si512(s3, s1);
-        s1 = _mm512_xor_si512(s1, s2);
-        s0 = _mm512_xor_si512(s0, s3);
-        s2 = _mm512_xor_si512(s2, t);
-        s3 = _mm512_rol_epi64::<45>(s3);
+        let u = step!();
         // SAFETY: `last` holds LANES f64.
         unsafe { _mm512_storeu_pd(last.as_mut_ptr(), u) };
         let k = rest.len();
