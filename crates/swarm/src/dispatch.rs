@@ -64,7 +64,7 @@ pub(crate) struct Portable;
 impl Path for Portable {
     #[inline(always)]
     fn fill_unit(self, rng: &mut LaneRng, out: &mut [f64]) {
-        rng.fill_portable(out)
+        rng.fill_lanes(out)
     }
 
     #[inline(always)]

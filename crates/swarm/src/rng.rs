@@ -106,8 +106,13 @@ impl LaneRng {
     /// `i % LANES`. A partial last chunk still advances every stream once.
     /// Portable code that vectorises for SSE2; the SIMD paths fill in
     /// intrinsics (`dispatch::fill`), the same values.
-    #[inline(always)]
     pub(crate) fn fill_portable(&mut self, out: &mut [f64]) {
+        self.fill_lanes(out)
+    }
+
+    /// [`LaneRng::fill_portable`], always inlined: the portable run's fill.
+    #[inline(always)]
+    pub(crate) fn fill_lanes(&mut self, out: &mut [f64]) {
         let (mut s0, mut s1, mut s2, mut s3) = (self.s0, self.s1, self.s2, self.s3);
         // One operation over all lanes at a time: written per lane, LLVM
         // reorders the lanes and shuffles them back every step.
