@@ -16,7 +16,7 @@
 use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, SymmetricEigen, Vector3};
 
 use crate::error::CalibError;
-use crate::model::{from_matrix, Calibration};
+use crate::model::Calibration;
 use crate::Inputs;
 
 const METHOD: &str = "ellipsoid";
@@ -37,22 +37,25 @@ pub struct Ellipsoid {
 impl Ellipsoid {
     /// Geometric mean of the semi-axes, data unit: `det(A)^(-1/6)`.
     pub fn mean_radius(&self) -> f64 {
-        crate::model::to_matrix(&self.shape)
-            .determinant()
-            .powf(-1.0 / 6.0)
+        self.shape_matrix().determinant().powf(-1.0 / 6.0)
     }
 
     /// The calibration mapping this ellipsoid onto the sphere of radius
     /// `radius`: `b = center`, `W = radius * sqrt(A)` (symmetric root).
     pub fn to_calibration(&self, radius: f64) -> Calibration {
-        let eig = SymmetricEigen::new(crate::model::to_matrix(&self.shape));
+        let eig = SymmetricEigen::new(self.shape_matrix());
         let root = eig.eigenvectors
             * Matrix3::from_diagonal(&eig.eigenvalues.map(f64::sqrt))
             * eig.eigenvectors.transpose();
         Calibration {
             bias: self.center,
-            soft_iron: from_matrix(&(root * radius)),
+            // nalgebra's arrays are columns: transpose for rows.
+            soft_iron: (root * radius).transpose().into(),
         }
+    }
+
+    fn shape_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, c| self.shape[r][c])
     }
 }
 
@@ -172,7 +175,7 @@ pub fn fit_quadric(mag: &[[f64; 3]]) -> Result<Ellipsoid, CalibError> {
     let center = mu + cu * sigma;
     Ok(Ellipsoid {
         center: [center[0], center[1], center[2]],
-        shape: from_matrix(&shape),
+        shape: shape.transpose().into(),
     })
 }
 

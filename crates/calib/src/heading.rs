@@ -19,8 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Standard gravity, m/s^2.
-pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
+pub use magtypes::STANDARD_GRAVITY_MPS2;
 
 /// Attitude of the body frame in NED, degrees (Z-Y-X Euler angles).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -7,9 +7,8 @@
 
 use std::collections::BTreeMap;
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
-
-use crate::model::norm3;
 
 /// RMSE, STD (population) and MEAN of the signed error, in the data's unit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -32,7 +31,7 @@ pub struct ErrorStats {
 /// assert_eq!(calib::metrics::signed_error([3.0, 4.0, 0.0], 4.5), 0.5);
 /// ```
 pub fn signed_error(m_cal: [f64; 3], f_ref: f64) -> f64 {
-    norm3(m_cal) - f_ref
+    Vector3::from(m_cal).norm() - f_ref
 }
 
 /// Streaming accumulator of [`ErrorStats`].

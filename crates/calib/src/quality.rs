@@ -18,11 +18,12 @@
 //!   normalised calibrated field visits. A magnitude-only fit can only be
 //!   trusted in directions it has seen.
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::heading::{wrap_180, STANDARD_GRAVITY_MPS2};
 use crate::metrics::{ErrorStats, StatsAccumulator};
-use crate::model::{norm3, Calibration};
+use crate::model::Calibration;
 
 /// GPS course is a heading reference only above this ground speed.
 pub const MIN_COURSE_SPEED_MPS: f64 = 5.0;
@@ -133,7 +134,7 @@ pub struct QualityAccumulator {
 impl QualityAccumulator {
     /// Adds one sample.
     pub fn push(&mut self, s: &QualitySample) {
-        let e = norm3(s.m_cal) - s.f_ref;
+        let e = Vector3::from(s.m_cal).norm() - s.f_ref;
         self.magnitude.push(e);
         if s.disturbed {
             self.disturbed += 1;
@@ -203,7 +204,7 @@ impl QualityAccumulator {
 /// assert!((dip - 70.0).abs() < 1e-9);
 /// ```
 pub fn measured_dip_deg(m_cal: [f64; 3], accel: [f64; 3]) -> Option<f64> {
-    let (na, nm) = (norm3(accel), norm3(m_cal));
+    let (na, nm) = (Vector3::from(accel).norm(), Vector3::from(m_cal).norm());
     if !((na - STANDARD_GRAVITY_MPS2).abs() < QUASI_STATIC_TOL_MPS2 && nm > 0.0 && nm.is_finite()) {
         return None;
     }
@@ -242,7 +243,7 @@ pub fn circular_consistency(diff_deg: &[f64]) -> Option<HeadingConsistency> {
 
 /// Index of the nearest of the 26 cube directions; `None` for a zero vector.
 fn direction_bin(v: [f64; 3]) -> Option<usize> {
-    let n = norm3(v);
+    let n = Vector3::from(v).norm();
     if !(n > 0.0 && n.is_finite()) {
         return None;
     }
@@ -255,7 +256,7 @@ fn direction_bin(v: [f64; 3]) -> Option<usize> {
                     continue;
                 }
                 let d = [f64::from(i), f64::from(j), f64::from(l)];
-                let cos = (d[0] * v[0] + d[1] * v[1] + d[2] * v[2]) / norm3(d);
+                let cos = (d[0] * v[0] + d[1] * v[1] + d[2] * v[2]) / Vector3::from(d).norm();
                 if cos > best.1 {
                     best = (k, cos);
                 }

@@ -267,6 +267,12 @@ pub enum LogError {
     },
 }
 
+impl From<magtypes::UnknownUnit> for LogError {
+    fn from(e: magtypes::UnknownUnit) -> LogError {
+        LogError::UnknownUnit { text: e.text }
+    }
+}
+
 impl LogError {
     /// True for a fault confined to one data row: such rows can be set aside
     /// with `skip_bad_rows` instead of stopping the read.

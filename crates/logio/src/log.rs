@@ -30,16 +30,7 @@ pub struct ReadOptions {
     pub skip_bad_rows: Option<PathBuf>,
 }
 
-/// A geodetic WGS84 position.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Position {
-    /// Latitude, degrees.
-    pub lat_deg: f64,
-    /// Longitude, degrees, -180..=180.
-    pub lon_deg: f64,
-    /// Height above the WGS84 ellipsoid, metres.
-    pub height_m: f64,
-}
+pub use magtypes::Position;
 
 /// A GPS fix at a row.
 #[derive(Debug, Clone, Copy, PartialEq)]

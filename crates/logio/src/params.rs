@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use calib::Calibration;
+use magtypes::Calibration;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
@@ -44,7 +44,7 @@ impl Reference {
 ///
 /// ```
 /// use logio::{Params, Reference, MagUnit};
-/// let params = Params::new(calib::Calibration::IDENTITY, MagUnit::Gauss, "batch", Reference::Igrf14);
+/// let params = Params::new(magtypes::Calibration::IDENTITY, MagUnit::Gauss, "batch", Reference::Igrf14);
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("params.json");
 /// params.save(&path).unwrap();

@@ -2,7 +2,7 @@
 //! interpolated linearly in between (the field is smooth along a drive: the
 //! paper saw at most 3e-4 G of change over 22 km).
 
-use geomag::{DecimalYear, Geodetic, Model};
+use geomag::{DecimalYear, Model};
 
 use crate::linalg::Vec3;
 use crate::{Position, SimError};
@@ -43,7 +43,7 @@ pub(crate) fn along_rows(
 
 /// The model's field at one place and time, NED, gauss.
 pub(crate) fn field_ned_gauss(model: &Model, p: &Position, unix_ms: i64) -> Result<Vec3, SimError> {
-    let place = Geodetic::new(p.lat_deg, p.lon_deg, p.height_m / 1000.0)?;
+    let place = p.geodetic()?;
     let time = DecimalYear::from_unix_seconds(unix_ms as f64 / 1000.0)?;
     let f = model.field(&place, time)?;
     Ok([f.x_nt, f.y_nt, f.z_nt].map(|c| c / NT_PER_GAUSS))

@@ -73,7 +73,8 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-pub use sensor::{SensorSpec, LSM303DLHC, PHONE, STANDARD_GRAVITY_MPS2};
+pub use magtypes::{Position, STANDARD_GRAVITY_MPS2};
+pub use sensor::{SensorSpec, LSM303DLHC, PHONE};
 
 use linalg::Vec3;
 use rng::{Rng, Stream};
@@ -129,17 +130,6 @@ impl FromStr for Test {
             other => Err(SimError::UnknownTest(other.to_string())),
         }
     }
-}
-
-/// A WGS84 position: degrees, and metres above the ellipsoid.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Position {
-    /// Geodetic latitude, degrees.
-    pub lat_deg: f64,
-    /// Longitude, degrees east.
-    pub lon_deg: f64,
-    /// Height above the WGS84 ellipsoid, metres.
-    pub height_m: f64,
 }
 
 /// What the GPS receiver reports on a fix row.
@@ -302,8 +292,8 @@ impl Mount {
 
 impl Truth {
     /// The calibration that undoes the simulated errors (`W`, `b`).
-    pub fn calibration(&self) -> calib::Calibration {
-        calib::Calibration {
+    pub fn calibration(&self) -> magtypes::Calibration {
+        magtypes::Calibration {
             bias: self.bias,
             soft_iron: self.soft_iron,
         }

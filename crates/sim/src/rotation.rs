@@ -14,8 +14,10 @@ use core::f64::consts::PI;
 
 use crate::rng::{Rng, Stream};
 use crate::route::ORIGIN;
-use crate::sensor::{LSM303DLHC, STANDARD_GRAVITY_MPS2};
-use crate::{assemble, time, Device, Fix, Scenario, SimError, Simulation, State, Test};
+use crate::sensor::LSM303DLHC;
+use crate::{
+    assemble, time, Device, Fix, Scenario, SimError, Simulation, State, Test, STANDARD_GRAVITY_MPS2,
+};
 
 const REST_START_S: f64 = 3.0;
 const TURN_S: f64 = 20.0;

@@ -22,8 +22,11 @@ use core::f64::consts::PI;
 
 use crate::linalg::{self, Vec3};
 use crate::rng::{Rng, Stream};
-use crate::sensor::{LSM303DLHC, STANDARD_GRAVITY_MPS2};
-use crate::{assemble, time, Device, Fix, Position, Scenario, SimError, Simulation, State, Test};
+use crate::sensor::LSM303DLHC;
+use crate::{
+    assemble, time, Device, Fix, Position, Scenario, SimError, Simulation, State, Test,
+    STANDARD_GRAVITY_MPS2,
+};
 
 /// Start of the drive: downtown Montreal.
 pub(crate) const ORIGIN: Position = Position {

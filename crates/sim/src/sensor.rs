@@ -6,9 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::linalg::{self, Mat3, Vec3};
 use crate::rng::Rng;
-
-/// Standard gravity, m/s^2 (the accelerometer's unit `g`).
-pub const STANDARD_GRAVITY_MPS2: f64 = 9.806_65;
+use crate::STANDARD_GRAVITY_MPS2;
 
 /// The sensor's fixed characteristics (the same for every seed).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

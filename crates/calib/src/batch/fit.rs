@@ -92,15 +92,7 @@ impl std::fmt::Display for FitMethod {
     }
 }
 
-/// The sensor's mounting found by the vector method.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Mounting {
-    /// Row-major rotation taking sensor-frame vectors to the vehicle frame
-    /// (x forward, y right, z down).
-    pub sensor_to_vehicle: [[f64; 3]; 3],
-    /// The same as ZYX Euler angles (roll, pitch, yaw), degrees.
-    pub roll_pitch_yaw_deg: [f64; 3],
-}
+pub use magtypes::Mounting;
 
 /// The window method's per-window track.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -6,8 +6,8 @@ use nalgebra::{Matrix3, Vector3};
 use super::{Model, FLAG_SKIPPED};
 use crate::{CalibError, Calibration, Inputs};
 
-/// Standard gravity, m/s^2.
-pub const G_MPS2: f64 = 9.80665;
+/// Standard gravity, m/s^2 (the name `batch` gave it).
+pub use magtypes::STANDARD_GRAVITY_MPS2 as G_MPS2;
 
 /// When a sample counts as quasi-static (its accelerometer then measures
 /// gravity alone, so the dip constraint holds).

@@ -210,29 +210,8 @@ impl SourceClock {
     }
 }
 
-/// The axes a vector sample is expressed in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MagFrame {
-    /// The sensor's own axes as its driver reports them, before the mounting
-    /// rotation (ULog `sensor_mag`, `sensor_accel`).
-    Sensor,
-    /// The vehicle's body frame, forward-right-down (ULog after
-    /// `CAL_MAGn_ROT`/`SENS_BOARD_ROT`, DataFlash `MAG`).
-    Body,
-    /// A phone's device axes (x right, y up the screen, z out of the screen).
-    Device,
-}
-
-impl MagFrame {
-    /// Words for stderr.
-    pub fn describe(self) -> &'static str {
-        match self {
-            MagFrame::Sensor => "the sensor's own (driver) frame",
-            MagFrame::Body => "the vehicle body frame (forward-right-down)",
-            MagFrame::Device => "the phone's device frame",
-        }
-    }
-}
+/// The axes a vector sample is expressed in (the shared [`magtypes::Frame`]).
+pub use magtypes::Frame as MagFrame;
 
 /// Whether the log's own calibration is in the magnetometer values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

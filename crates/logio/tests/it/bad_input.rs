@@ -175,7 +175,7 @@ fn one_row_is_a_valid_log() {
 
 #[test]
 fn unknown_unit_lists_the_known_ones() {
-    let e = "tesla".parse::<MagUnit>().unwrap_err();
+    let e: LogError = "tesla".parse::<MagUnit>().unwrap_err().into();
     assert!(matches!(e, LogError::UnknownUnit { .. }));
     assert_eq!(
         e.to_string(),

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use calib::Calibration;
 use logio::{ErrorMetrics, JsonFileError, MagUnit, Params, Reference, Summary};
+use magtypes::Calibration;
 
 fn load(text: &str) -> Result<Params, JsonFileError> {
     Params::from_json(text, Path::new("p.json"))

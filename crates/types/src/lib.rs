@@ -1,0 +1,26 @@
+//! The vocabulary every magswarm crate shares, so that the crates that read
+//! logs (`logio`), simulate them (`sim`) and calibrate them (`calib`) need
+//! not depend on each other for it: the calibration `m_cal = W (m - b)`, the
+//! mounting, the magnetometer unit, positions, frames and standard gravity.
+//!
+//! ```
+//! use magtypes::{Calibration, MagUnit};
+//! let c = Calibration::from_bias_scale([0.1, 0.0, 0.0], [2.0, 1.0, 1.0]);
+//! assert_eq!(c.apply([0.5, 1.0, 1.0]), [0.2, 1.0, 1.0]);
+//! assert_eq!("uT".parse::<MagUnit>()?.nt_per_unit(), 1e3);
+//! # Ok::<(), magtypes::UnknownUnit>(())
+//! ```
+
+mod calibration;
+mod frame;
+mod position;
+mod unit;
+
+pub use calibration::Calibration;
+pub use frame::{Frame, Mounting};
+pub use position::Position;
+pub use unit::{MagUnit, UnknownUnit};
+
+/// Standard gravity, m/s^2 (CGPM 1901): what a level accelerometer at rest
+/// reads, up to the local variation of about 0.5%.
+pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
