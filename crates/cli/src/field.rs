@@ -354,41 +354,35 @@ const JOBS_PER_THREAD: usize = 2;
 /// outside quotes, so that every chunk parses on its own.
 struct Chunks {
     reader: Box<dyn Read>,
-    /// Bytes read and not yet handed out.
-    pending: Vec<u8>,
+    /// Bytes read past the last chunk's end (a partial record).
+    carry: Vec<u8>,
     eof: bool,
 }
 
 impl Chunks {
-    fn next(&mut self) -> io::Result<Option<Vec<u8>>> {
-        let mut scanned = 0;
+    /// Fills `buf` (cleared, its capacity reused) with the next chunk;
+    /// false at the end of the input.
+    fn fill(&mut self, buf: &mut Vec<u8>) -> io::Result<bool> {
+        buf.clear();
+        buf.append(&mut self.carry);
+        let (mut scanned, mut target) = (0, CHUNK_BYTES);
         loop {
-            if !self.eof && self.pending.len() < CHUNK_BYTES {
-                let want = CHUNK_BYTES.max(2 * self.pending.len()) - self.pending.len();
-                let got = (&mut self.reader)
-                    .take(want as u64)
-                    .read_to_end(&mut self.pending)?;
-                self.eof = got == 0;
-                continue;
-            }
-            if self.pending.is_empty() {
-                return Ok(None);
+            if !self.eof && buf.len() < target {
+                let want = (target - buf.len()) as u64;
+                let got = (&mut self.reader).take(want).read_to_end(buf)?;
+                self.eof = (got as u64) < want;
             }
             if self.eof {
-                return Ok(Some(std::mem::take(&mut self.pending)));
+                return Ok(!buf.is_empty());
             }
-            if let Some(cut) = record_boundary(&self.pending, scanned) {
-                let rest = self.pending.split_off(cut);
-                return Ok(Some(std::mem::replace(&mut self.pending, rest)));
+            if let Some(cut) = record_boundary(buf, scanned) {
+                self.carry.extend_from_slice(&buf[cut..]);
+                buf.truncate(cut);
+                return Ok(true);
             }
-            // One record longer than the buffer: read more.
-            scanned = self.pending.len();
-            self.pending.reserve(self.pending.len());
-            let want = self.pending.len() as u64;
-            let got = (&mut self.reader)
-                .take(want)
-                .read_to_end(&mut self.pending)?;
-            self.eof = got == 0;
+            // One record longer than the chunk: read more.
+            scanned = buf.len();
+            target = 2 * buf.len();
         }
     }
 }
@@ -412,9 +406,20 @@ fn record_boundary(bytes: &[u8], from: usize) -> Option<usize> {
     cut
 }
 
-/// What a job made of its chunk: the output rows, and the first fault if
-/// there was one (the rows before it are in `out`).
-struct JobOutput {
+/// One job's chunk, its working buffers (kept from chunk to chunk, so that
+/// memory is allocated once) and what it found.
+#[derive(Default)]
+struct Slot {
+    chunk: Vec<u8>,
+    positions: Vec<Geodetic>,
+    times: Vec<DecimalYear>,
+    /// Each row's echoed cells ("a,b,c,d,") end at `echo_ends`; `starts` is
+    /// where each row's read began, for the line of a fault found later.
+    echo: Vec<u8>,
+    echo_ends: Vec<usize>,
+    starts: Vec<u64>,
+    fields: Vec<MagneticField>,
+    /// The output rows (those before the fault if there is one).
     out: Vec<u8>,
     rows: u64,
     newlines: u64,
@@ -438,20 +443,22 @@ fn line_in(chunk: &[u8], at: u64) -> u64 {
     1 + memchr::memchr_iter(b'\n', &chunk[..start]).count() as u64
 }
 
-/// Parses a chunk's records, evaluates them with [`Model::field_many`] and
+/// Parses a slot's records, evaluates them with [`Model::field_many`] and
 /// formats the output rows.
-fn job(model: &Model, cols: &Columns, headers: &csv::StringRecord, chunk: &[u8]) -> JobOutput {
+fn job(model: &Model, cols: &Columns, headers: &csv::StringRecord, slot: &mut Slot) {
+    let chunk = &slot.chunk[..];
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .from_reader(chunk);
     let echoed = [cols.date, cols.lat, cols.lon, cols.height];
     let mut record = csv::StringRecord::new();
-    let (mut positions, mut times) = (Vec::new(), Vec::new());
-    // Each row's echoed cells ("a,b,c,d,") end at `echo_ends`; `starts` is
-    // where each row's read began, for the line of a fault found later.
-    let (mut echo, mut echo_ends, mut starts) = (Vec::new(), Vec::new(), Vec::new());
-    let mut fault = None;
+    slot.positions.clear();
+    slot.times.clear();
+    slot.echo.clear();
+    slot.echo_ends.clear();
+    slot.starts.clear();
+    slot.fault = None;
     loop {
         let at = rdr.position().byte();
         match rdr.read_record(&mut record) {
@@ -459,7 +466,7 @@ fn job(model: &Model, cols: &Columns, headers: &csv::StringRecord, chunk: &[u8])
             Ok(false) => break,
             Err(error) => {
                 let at = error.position().map_or(at, |p| p.byte());
-                fault = Some(Fault::Csv { at, error });
+                slot.fault = Some(Fault::Csv { at, error });
                 break;
             }
         }
@@ -468,26 +475,28 @@ fn job(model: &Model, cols: &Columns, headers: &csv::StringRecord, chunk: &[u8])
         }
         match read_point(cols, headers, &record) {
             Ok((p, t)) => {
-                positions.push(p);
-                times.push(t);
-                starts.push(at);
+                slot.positions.push(p);
+                slot.times.push(t);
+                slot.starts.push(at);
                 // The echoed cells parsed as numbers or RFC 3339 times, so
                 // they hold no comma, quote or line break and need no quoting.
                 for &c in &echoed {
-                    echo.extend_from_slice(record[c].trim().as_bytes());
-                    echo.push(b',');
+                    slot.echo.extend_from_slice(record[c].trim().as_bytes());
+                    slot.echo.push(b',');
                 }
-                echo_ends.push(echo.len());
+                slot.echo_ends.push(slot.echo.len());
             }
             Err(error) => {
-                fault = Some(Fault::Cell { at, error });
+                slot.fault = Some(Fault::Cell { at, error });
                 break;
             }
         }
     }
-    let mut fields = vec![MagneticField::default(); positions.len()];
-    let mut rows = positions.len();
-    if let Err(e) = model.field_many(&positions, &times, &mut fields) {
+    let mut rows = slot.positions.len();
+    slot.fields.clear();
+    slot.fields.resize(rows, MagneticField::default());
+    let (positions, times) = (&slot.positions, &slot.times);
+    if let Err(e) = model.field_many(positions, times, &mut slot.fields) {
         let geomag::FieldManyError::Point { index, source } = e else {
             unreachable!("the slices have one entry per row")
         };
@@ -495,52 +504,45 @@ fn job(model: &Model, cols: &Columns, headers: &csv::StringRecord, chunk: &[u8])
         // row that did not parse: evaluate up to it and stop there.
         rows = index;
         model
-            .field_many(&positions[..rows], &times[..rows], &mut fields[..rows])
+            .field_many(&positions[..rows], &times[..rows], &mut slot.fields[..rows])
             .expect("the dates before the first bad one are in the model");
         let error = CellError {
             column: cols.date,
             message: source.to_string(),
         };
-        fault = Some(Fault::Cell {
-            at: starts[index],
+        slot.fault = Some(Fault::Cell {
+            at: slot.starts[index],
             error,
         });
     }
-    let mut out = Vec::with_capacity(rows * 180);
+    slot.out.clear();
     let mut echo_start = 0;
-    for (b, &echo_end) in fields[..rows].iter().zip(&echo_ends) {
-        out.extend_from_slice(&echo[echo_start..echo_end]);
+    for (b, &echo_end) in slot.fields[..rows].iter().zip(&slot.echo_ends) {
+        slot.out.extend_from_slice(&slot.echo[echo_start..echo_end]);
         echo_start = echo_end;
-        push_row(&mut out, b);
+        push_row(&mut slot.out, b);
     }
-    JobOutput {
-        out,
-        rows: rows as u64,
-        newlines: memchr::memchr_iter(b'\n', chunk).count() as u64,
-        fault,
-    }
+    slot.rows = rows as u64;
+    slot.newlines = memchr::memchr_iter(b'\n', chunk).count() as u64;
 }
 
 /// The eleven computed columns of a row and its line break.
 fn push_row(out: &mut Vec<u8>, b: &MagneticField) {
-    let values = [
-        (b.x_nt, 6),
-        (b.y_nt, 6),
-        (b.z_nt, 6),
-        (b.f_nt, 6),
-        (b.h_nt, 6),
-        (b.d_deg, 9),
-        (b.i_deg, 9),
-        (b.dx_nt_per_yr, 6),
-        (b.dy_nt_per_yr, 6),
-        (b.dz_nt_per_yr, 6),
-        (b.df_nt_per_yr, 6),
-    ];
-    for (i, (v, decimals)) in values.into_iter().enumerate() {
-        if i > 0 {
-            out.push(b',');
-        }
-        push_fixed(out, v, decimals);
+    for v in [b.x_nt, b.y_nt, b.z_nt, b.f_nt, b.h_nt] {
+        push_fixed::<6>(out, v);
+        out.push(b',');
+    }
+    push_fixed::<9>(out, b.d_deg);
+    out.push(b',');
+    push_fixed::<9>(out, b.i_deg);
+    for v in [
+        b.dx_nt_per_yr,
+        b.dy_nt_per_yr,
+        b.dz_nt_per_yr,
+        b.df_nt_per_yr,
+    ] {
+        out.push(b',');
+        push_fixed::<6>(out, v);
     }
     out.push(b'\n');
 }
@@ -557,49 +559,52 @@ fn stream(
     let read_error = |e: io::Error| anyhow::anyhow!("{file}: {e}");
     let mut chunks = Chunks {
         reader,
-        pending: Vec::new(),
+        carry: Vec::new(),
         eof: false,
     };
-    let first = chunks.next().map_err(read_error)?.unwrap_or_default();
+    let window = JOBS_PER_THREAD * rayon::current_num_threads();
+    let mut slots: Vec<Slot> = (0..window).map(|_| Slot::default()).collect();
+    chunks.fill(&mut slots[0].chunk).map_err(read_error)?;
     // The header through the csv reader (a byte-order mark, blank lines and
     // quotes as usual); the rest of the first chunk is the first job.
+    let first = &slots[0].chunk;
     let mut rdr = csv::ReaderBuilder::new()
         .flexible(true)
         .from_reader(&first[..]);
     let headers = match rdr.headers() {
         Ok(h) => h.clone(),
         Err(e) => {
-            let line = e.position().map(|p| line_in(&first, p.byte()));
+            let line = e.position().map(|p| line_in(first, p.byte()));
             return Err(csv_error(file, line, &e));
         }
     };
     let cols = find_columns(file, &headers)?;
     let body = (rdr.position().byte() as usize).min(first.len());
     let mut line_base = memchr::memchr_iter(b'\n', &first[..body]).count() as u64;
-    let mut pending_first = Some(first[body..].to_vec());
-    drop(first);
+    slots[0].chunk.drain(..body);
 
     let mut out = BufWriter::with_capacity(1 << 16, writer);
-    let window = JOBS_PER_THREAD * rayon::current_num_threads();
     let mut rows = 0u64;
+    let mut first_is_filled = true;
     loop {
-        let mut jobs = Vec::with_capacity(window);
-        jobs.extend(pending_first.take());
-        while jobs.len() < window {
-            match chunks.next().map_err(read_error)? {
-                Some(c) => jobs.push(c),
-                None => break,
+        let mut used = 0;
+        for slot in &mut slots {
+            if std::mem::take(&mut first_is_filled)
+                || chunks.fill(&mut slot.chunk).map_err(read_error)?
+            {
+                used += 1;
+            } else {
+                break;
             }
         }
-        if jobs.is_empty() {
+        if used == 0 {
             break;
         }
-        let outputs: Vec<JobOutput> = jobs
-            .par_iter()
-            .map(|c| job(model, &cols, &headers, c))
-            .collect();
-        for (chunk, o) in jobs.iter().zip(outputs) {
-            if rows == 0 && o.rows > 0 {
+        slots[..used]
+            .par_iter_mut()
+            .for_each(|slot| job(model, &cols, &headers, slot));
+        for slot in &mut slots[..used] {
+            if rows == 0 && slot.rows > 0 {
                 // The header goes out with the first good row, so bad input
                 // leaves no output that looks like a start.
                 let mut header = Vec::new();
@@ -611,28 +616,26 @@ fn stream(
                 header.push(b'\n');
                 out.write_all(&header).context("cannot write the output")?;
             }
-            out.write_all(&o.out).context("cannot write the output")?;
-            rows += o.rows;
-            match o.fault {
+            out.write_all(&slot.out)
+                .context("cannot write the output")?;
+            rows += slot.rows;
+            let line = |at| line_base + line_in(&slot.chunk, at);
+            match slot.fault.take() {
                 None => {}
                 Some(Fault::Csv { at, error }) => {
-                    return Err(csv_error(
-                        file,
-                        Some(line_base + line_in(chunk, at)),
-                        &error,
-                    ));
+                    return Err(csv_error(file, Some(line(at)), &error));
                 }
                 Some(Fault::Cell { at, error }) => {
                     bail!(
                         "{file}: line {}, column {} ({}): {}",
-                        line_base + line_in(chunk, at),
+                        line(at),
                         error.column + 1,
                         headers.get(error.column).unwrap_or("").trim(),
                         error.message
                     );
                 }
             }
-            line_base += o.newlines;
+            line_base += slot.newlines;
         }
     }
     if rows == 0 {
@@ -642,15 +645,16 @@ fn stream(
     Ok(())
 }
 
-/// Appends `v` with exactly `decimals` (at most 9) decimals, like
-/// `{v:.decimals$}` but through integers: rounding `|v| 10^decimals` to the
+/// Appends `v` with exactly `DECIMALS` (at most 9) decimals, like
+/// `{v:.DECIMALS$}` but through integers: rounding `|v| 10^DECIMALS` to the
 /// nearest integer (half away from zero), which can differ from exact
 /// decimal rounding only by one unit in the last place at near-ties. A value
 /// that rounds to zero prints without a minus sign. The digits go two at a
 /// time from a table, as `itoa` does.
-fn push_fixed(buf: &mut Vec<u8>, v: f64, decimals: u32) {
+#[inline]
+fn push_fixed<const DECIMALS: u32>(buf: &mut Vec<u8>, v: f64) {
     const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
-    let d = decimals as usize;
+    let d = DECIMALS as usize;
     let x = v.abs() * POW10[d];
     // Exact integers only below 2^53; beyond that (never for field values)
     // and for NaN, the standard formatter.
@@ -662,7 +666,7 @@ fn push_fixed(buf: &mut Vec<u8>, v: f64, decimals: u32) {
     // the fraction `x - i` are exact.
     let i = x as u64;
     let n = i + u64::from(x - i as f64 >= 0.5);
-    let unit = 10u64.pow(decimals);
+    let unit = 10u64.pow(DECIMALS);
     let (int, frac) = (n / unit, n % unit);
     let mut tmp = [0u8; 32];
     let mut len = usize::from(v < 0.0 && n != 0);
@@ -675,7 +679,10 @@ fn push_fixed(buf: &mut Vec<u8>, v: f64, decimals: u32) {
         put_digits(&mut tmp[len + 1..len + 1 + d], frac);
         len += 1 + d;
     }
-    buf.extend_from_slice(&tmp[..len]);
+    // A fixed-size copy (no call to memmove), then the length.
+    let at = buf.len();
+    buf.extend_from_slice(&tmp);
+    buf.truncate(at + len);
 }
 
 /// Writes `v` as exactly `out.len()` decimal digits (zero-padded; the high
@@ -722,7 +729,18 @@ mod tests {
 
     fn fixed(v: f64, d: u32) -> String {
         let mut b = Vec::new();
-        push_fixed(&mut b, v, d);
+        match d {
+            0 => push_fixed::<0>(&mut b, v),
+            1 => push_fixed::<1>(&mut b, v),
+            2 => push_fixed::<2>(&mut b, v),
+            3 => push_fixed::<3>(&mut b, v),
+            4 => push_fixed::<4>(&mut b, v),
+            5 => push_fixed::<5>(&mut b, v),
+            6 => push_fixed::<6>(&mut b, v),
+            7 => push_fixed::<7>(&mut b, v),
+            8 => push_fixed::<8>(&mut b, v),
+            _ => push_fixed::<9>(&mut b, v),
+        }
         String::from_utf8(b).unwrap()
     }
 
