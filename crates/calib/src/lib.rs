@@ -1,9 +1,13 @@
-//! Magnetometer calibration: the sensor error model, the paper's per-sample
-//! PSO, the well-posed fits, metrics and heading.
+//! Magnetometer calibration: the paper's per-sample PSO, the well-posed fits,
+//! metrics, the verdict and heading.
 //!
-//! Module owners while the crate is being written (issues 4 and 5):
-//! `model`, `metrics`, `heading`, `reference`, `per_sample`, `ellipsoid`,
-//! `quality` (core); `lm`, `batch`, `vector`, `window`, `auto` (well-posed fits).
+//! The methods: [`per_sample`] (the paper's), [`batch`] (one calibration for
+//! the log; it also holds the fit vocabulary the others share), [`window`],
+//! [`vector`] (with the mounting), [`ellipsoid`], and [`auto`], which picks
+//! one. Around them: [`reference`](mod@reference) (the model field per sample), [`lm`] (the
+//! solver), [`motion`] (vehicle acceleration from GPS), [`metrics`],
+//! [`quality`] (the verdict) and [`heading`]. The calibration itself,
+//! `m_cal = W (m - b)`, is [`magtypes::Calibration`], re-exported here.
 
 pub mod auto;
 pub mod batch;

@@ -1,6 +1,6 @@
-//! Sensor-log CSV reading and writing, magnetometer units, GPS interpolation,
-//! and the params and summary JSON files of magswarm
-//! (`shared/spec/INTERFACE.md`).
+//! Sensor-log CSV reading and writing, the magnetometer unit's inference,
+//! GPS interpolation, and the params and summary JSON files of magswarm
+//! (`docs/INTERFACE.md`).
 //!
 //! Data flow for `calibrate`: [`SensorLog::read`] (first pass, columns in
 //! memory) -> the calibration -> [`CalibratedWriter`] (second pass over the
