@@ -30,6 +30,53 @@ fn params_round_trip_with_extra_keys() {
 }
 
 #[test]
+fn params_read_back_to_the_bits_they_were_written_from() {
+    // Values of the simulated route's batch fit that serde_json's default
+    // (fast, not correctly rounded) float parser reads one ulp off; then
+    // `apply` would not reproduce `calibrate`.
+    let w = [
+        [
+            1.1793336963246488,
+            0.019614330174136392,
+            0.02310737031859845,
+        ],
+        [
+            0.019614330174136392,
+            0.9153664555977903,
+            -0.026035830617919687,
+        ],
+        [
+            0.02310737031859845,
+            -0.026035830617919687,
+            1.1330232234023379,
+        ],
+    ];
+    let params = Params::new(
+        Calibration {
+            bias: [
+                0.12890474281781042,
+                -0.24200903498403217,
+                0.006023517958080926,
+            ],
+            soft_iron: w,
+        },
+        MagUnit::Gauss,
+        "batch",
+        Reference::Igrf14,
+    );
+    let back = load(&params.to_json()).unwrap();
+    for (a, b) in back
+        .calibration
+        .soft_iron
+        .iter()
+        .flatten()
+        .zip(w.iter().flatten())
+    {
+        assert_eq!(a.to_bits(), b.to_bits(), "{a} read back from {b}");
+    }
+}
+
+#[test]
 fn sphere_reference_carries_its_radius() {
     let params = Params::new(
         Calibration::IDENTITY,
