@@ -8,8 +8,8 @@
 //! hard iron of a phone (0.5 to 20 G per axis) and is written in microtesla
 //! (0.15 uT steps, 0.3 uT noise, 50 Hz); its accelerometer has a bias of up
 //! to 0.1 m/s^2 per axis. Its GPS gives position only (no speed or course)
-//! once a second, with the error of a phone's GNSS filter: a slow drift of a
-//! few metres (30 s correlation) plus a little white noise.
+//! once a second, with the error of a phone's GNSS filter: a slow, smooth
+//! drift of a few metres (30 s correlation) plus a little white noise.
 
 use crate::linalg::Vec3;
 use crate::rng::{Rng, Stream};
@@ -17,13 +17,16 @@ use crate::route::{self, GpsModel, SECTION_LABELS};
 use crate::sensor::{SensorErrors, PHONE};
 use crate::{assemble, Device, Mount, Scenario, SimError, Simulation, Test, Unit};
 
-/// The phone's receiver: 1 Hz; 2.5 m horizontal and 4 m vertical of slow
-/// error with 30 s correlation; 0.3 m and 0.6 m of white noise.
+/// The phone's receiver: 1 Hz; 2.5 m horizontal and 4 m vertical of slow,
+/// smooth error with 30 s correlation (the chipset's filter: it drifts by
+/// about 0.1 m/s, it does not jump from fix to fix); 0.3 m and 0.6 m of
+/// white noise.
 const PHONE_GPS: GpsModel = GpsModel {
     every_rows: 50,
     slow_std_m: (2.5, 4.0),
     correlation_s: 30.0,
     white_std_m: (0.3, 0.6),
+    smooth: true,
 };
 
 /// Mount ranges, degrees: |yaw|, pitch, |roll|.

@@ -495,6 +495,10 @@ pub(crate) struct GpsModel {
     pub correlation_s: f64,
     /// White noise on each fix, horizontal and vertical, metres.
     pub white_std_m: (f64, f64),
+    /// The slow error is smooth (a second-order, critically damped
+    /// Gauss-Markov process: the output of a receiver's own filter, whose
+    /// error drifts without jumping from fix to fix) rather than first order.
+    pub smooth: bool,
 }
 
 /// The route's receiver: 5 Hz, 1.5 m / 3 m with 20 s correlation, no white part.
@@ -503,6 +507,7 @@ const ROUTE_GPS: GpsModel = GpsModel {
     slow_std_m: (GPS_HORIZONTAL_STD_M, GPS_VERTICAL_STD_M),
     correlation_s: GPS_CORRELATION_S,
     white_std_m: (0.0, 0.0),
+    smooth: false,
 };
 
 /// The drive: the vehicle's state at every 50 Hz row (its attitude, the
@@ -529,6 +534,14 @@ pub(crate) fn drive(seed: u64, gps: GpsModel) -> Drive {
         h_std * gps_rng.normal(),
         v_std * gps_rng.normal(),
     ];
+    // The smooth error's rate, started from its stationary spread (omega sigma).
+    let omega = 1.0 / gps.correlation_s;
+    let mut gps_err_rate = [0.0; 3];
+    if gps.smooth {
+        for (rate, std) in gps_err_rate.iter_mut().zip([h_std, h_std, v_std]) {
+            *rate = omega * std * gps_rng.normal();
+        }
+    }
     let lag = dt / (BODY_LAG_S + dt);
     let (mut roll_body, mut pitch_body) = (CROWN_ROLL_DEG.to_radians(), 0.0);
     let mut cursor = 0;
@@ -563,8 +576,27 @@ pub(crate) fn drive(seed: u64, gps: GpsModel) -> Drive {
             tunnel = Some(tunnel.map_or((i, i + 1), |(a, _)| (a, i + 1)));
         }
         let fix = if i % gps.every_rows == 0 {
-            for (err, std) in gps_err.iter_mut().zip([h_std, h_std, v_std]) {
-                *err = alpha * *err + kick * std * gps_rng.normal();
+            if gps.smooth {
+                // x'' = -2 w x' - w^2 x + noise of density 4 w^3 sigma^2
+                // (stationary spread sigma), in 0.1 s steps.
+                const SUBSTEPS: usize = 10;
+                let h = gps_step / SUBSTEPS as f64;
+                for ((err, rate), std) in gps_err
+                    .iter_mut()
+                    .zip(gps_err_rate.iter_mut())
+                    .zip([h_std, h_std, v_std])
+                {
+                    let kick = libm::sqrt(4.0 * omega * omega * omega * std * std * h);
+                    for _ in 0..SUBSTEPS {
+                        *rate += (-2.0 * omega * *rate - omega * omega * *err) * h
+                            + kick * gps_rng.normal();
+                        *err += *rate * h;
+                    }
+                }
+            } else {
+                for (err, std) in gps_err.iter_mut().zip([h_std, h_std, v_std]) {
+                    *err = alpha * *err + kick * std * gps_rng.normal();
+                }
             }
             let speed_noise = GPS_SPEED_STD_MPS * gps_rng.normal();
             let course_noise = GPS_COURSE_STD_DEG * gps_rng.normal();

@@ -13,7 +13,7 @@ const AT_REST_TOL_MPS2: f64 = 0.1;
 /// "A few metres" of slow GPS error.
 const GPS_RMS_M: (f64, f64) = (1.0, 8.0);
 /// Slow: from one fix to the next (1 s) the error changes by a fraction.
-const GPS_STEP_OVER_RMS_MAX: f64 = 0.5;
+const GPS_STEP_OVER_RMS_MAX: f64 = 0.3;
 
 fn phone_1() -> &'static Simulation {
     static SIM: std::sync::OnceLock<Simulation> = std::sync::OnceLock::new();
