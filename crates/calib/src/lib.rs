@@ -14,6 +14,7 @@ pub mod batch;
 pub mod ellipsoid;
 pub mod error;
 pub mod heading;
+pub mod kinematics;
 pub mod lm;
 pub mod metrics;
 pub mod model;

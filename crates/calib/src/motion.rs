@@ -28,6 +28,7 @@ pub struct MotionTrack {
     t_s: Vec<f64>,
     accel: Vec<[f64; 2]>,
     moving: bool,
+    fix_interval_s: f64,
 }
 
 impl MotionTrack {
@@ -65,6 +66,33 @@ impl MotionTrack {
     /// [`MIN_TURN_SPEED_MPS`]), not a sensor at a fixed place.
     pub fn is_vehicle(&self) -> bool {
         self.moving
+    }
+
+    /// The same track, its speed and course derived from fixes `interval_s`
+    /// apart: the gravity window then spans at least
+    /// [`GRAVITY_WINDOW_FIXES`] of them, since an acceleration taken from
+    /// positions is only as sharp as their spacing.
+    ///
+    /// ```
+    /// let t = calib::motion::MotionTrack::default().with_fix_interval(1.0);
+    /// assert_eq!(t.gravity_window_s(), 4.0);
+    /// ```
+    pub fn with_fix_interval(self, interval_s: f64) -> MotionTrack {
+        MotionTrack {
+            fix_interval_s: interval_s,
+            ..self
+        }
+    }
+
+    /// The width of the gravity average, seconds: [`GRAVITY_WINDOW_S`], or
+    /// [`GRAVITY_WINDOW_FIXES`] fix intervals when that is longer.
+    pub fn gravity_window_s(&self) -> f64 {
+        let w = GRAVITY_WINDOW_FIXES * self.fix_interval_s;
+        if w.is_finite() {
+            GRAVITY_WINDOW_S.max(w)
+        } else {
+            GRAVITY_WINDOW_S
+        }
     }
 }
 
@@ -177,6 +205,10 @@ pub fn gravity_only(specific_force: [f64; 3], vehicle_accel: [f64; 3]) -> [f64; 
 /// Gravity on a car changes slowly; accelerometer noise and vibration do
 /// not. Each row gets the mean over this window, centred, seconds.
 pub const GRAVITY_WINDOW_S: f64 = 2.0;
+/// The gravity window spans at least this many fix intervals when the
+/// vehicle's acceleration comes from positions (measured on `simulate
+/// phone`, 1 Hz fixes: heading 2.3 deg RMS with a 2 s window, 1.6 with 4 s).
+pub const GRAVITY_WINDOW_FIXES: f64 = 4.0;
 
 /// Gravity per row, in the sensor frame: the accelerometer minus the
 /// vehicle's own acceleration (taken into the sensor frame through the
@@ -222,7 +254,7 @@ impl<'a, A: Fn(usize) -> Option<[f64; 3]>> GravitySmoother<'a, A> {
             t_s,
             accel,
             half_window_s: if motion.is_vehicle() {
-                0.5 * GRAVITY_WINDOW_S
+                0.5 * motion.gravity_window_s()
             } else {
                 0.0
             },

@@ -271,12 +271,7 @@ pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibErr
     let n = pol.x.len();
     pol.x[n - 3..].fill(0.0);
     let calibration = layout.calibration(&pol.x);
-    batch::check_plausible(
-        batch::FitMethod::Vector,
-        &calibration,
-        data.f_mean,
-        &bopts.bounds,
-    )?;
+    batch::check_plausible(batch::FitMethod::Vector, &calibration, &data, &bopts.bounds)?;
     let rot = Rotation3::from_matrix_unchecked(r);
     let (roll, pitch, yaw) = rot.euler_angles();
     let mounting = Mounting {

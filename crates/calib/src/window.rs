@@ -142,12 +142,7 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
         &bopts.robust,
     )?;
     let global_cal = layout.calibration(&global.x);
-    batch::check_plausible(
-        batch::FitMethod::Window,
-        &global_cal,
-        data.f_mean,
-        &bopts.bounds,
-    )?;
+    batch::check_plausible(batch::FitMethod::Window, &global_cal, &data, &bopts.bounds)?;
 
     let n = layout.n();
     let mut sigma = vec![opts.max_change_w; n];
@@ -208,7 +203,7 @@ pub fn fit_window(inputs: &Inputs, opts: &WindowOptions) -> Result<Fit, CalibErr
                 if batch::check_plausible(
                     batch::FitMethod::Window,
                     &layout.calibration(&p.x),
-                    data.f_mean,
+                    &data,
                     &bopts.bounds,
                 )
                 .is_ok()

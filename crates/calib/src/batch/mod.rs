@@ -143,7 +143,7 @@ pub(crate) fn fit_from(
         &opts.robust,
     )?;
     let calibration = layout.calibration(&pol.x);
-    check_plausible(FitMethod::Batch, &calibration, data.f_mean, &opts.bounds)?;
+    check_plausible(FitMethod::Batch, &calibration, data, &opts.bounds)?;
     Ok(package(FitMethod::Batch, data, layout, pol, calibration))
 }
 

@@ -1,10 +1,15 @@
 //! Plausibility checks on a fitted calibration.
 
-use super::FitMethod;
+use super::{Data, FitMethod};
 use crate::{CalibError, Calibration};
 
-/// Plausibility bounds on a fitted calibration (ArduPilot's
-/// `CompassCalibrator` uses the same kind of limits).
+/// Plausibility bounds on a fitted calibration, judged by the sensor rather
+/// than the Earth: a raw phone magnetometer carries 40 to 2600 uT of hard
+/// iron, 10 to 50 times the field, so the default sets no limit on `|b|` and
+/// asks instead that the centre sits among the samples (every sample lies
+/// one data radius from it). [`Plausibility::autopilot`] keeps the limits of
+/// a drone autopilot, whose sensors are already trimmed (ArduPilot's
+/// `CompassCalibrator`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plausibility {
     /// Smallest allowed diagonal of `W`.
@@ -15,8 +20,13 @@ pub struct Plausibility {
     pub offdiag_max: f64,
     /// Largest allowed condition number of `W`.
     pub cond_max: f64,
-    /// Largest allowed `|b|`, in multiples of the mean reference magnitude.
+    /// Largest allowed `|b|`, in multiples of the mean reference magnitude
+    /// (infinite by default).
     pub bias_max_f: f64,
+    /// Largest allowed distance from the centre `b` to the samples' mean, in
+    /// data radii (`F` over the mean scale of `W`): a centre farther than one
+    /// radius from every sample has left the data.
+    pub centre_max_radii: f64,
     /// The raw data's fitted radius (`F / mean scale of W`) over the reference
     /// must lie in `[1 / radius_ratio_max, radius_ratio_max]`.
     pub radius_ratio_max: f64,
@@ -29,8 +39,26 @@ impl Default for Plausibility {
             diag_max: 5.0,
             offdiag_max: 1.0,
             cond_max: 10.0,
-            bias_max_f: 4.0,
+            bias_max_f: f64::INFINITY,
+            centre_max_radii: 1.5,
             radius_ratio_max: 5.0,
+        }
+    }
+}
+
+impl Plausibility {
+    /// A drone autopilot's limits (`--limits autopilot`): also `|b|` at most
+    /// 4 times the reference field.
+    ///
+    /// ```
+    /// let p = calib::batch::Plausibility::autopilot();
+    /// assert_eq!(p.bias_max_f, 4.0);
+    /// assert!(calib::batch::Plausibility::default().bias_max_f.is_infinite());
+    /// ```
+    pub fn autopilot() -> Plausibility {
+        Plausibility {
+            bias_max_f: 4.0,
+            ..Plausibility::default()
         }
     }
 }
@@ -39,9 +67,10 @@ impl Default for Plausibility {
 pub(crate) fn check_plausible(
     method: FitMethod,
     c: &Calibration,
-    f_mean: f64,
+    data: &Data,
     bounds: &Plausibility,
 ) -> Result<(), CalibError> {
+    let f_mean = data.f_mean;
     let fail = |why: String| {
         Err(CalibError::FitFailed {
             method: method.name(),
@@ -74,9 +103,18 @@ pub(crate) fn check_plausible(
     }
     let bn = c.bias_norm();
     if bn > bounds.bias_max_f * f_mean {
-        return fail(format!("|b| = {bn:.4} is more than {} times the reference field {f_mean:.4}: the centre left the data", bounds.bias_max_f));
+        return fail(format!("|b| = {bn:.4} is more than {} times the reference field {f_mean:.4} (the autopilot limits; the default has none)", bounds.bias_max_f));
     }
     let scale = (w[0][0] + w[1][1] + w[2][2]) / 3.0;
+    let radius = f_mean / scale;
+    let off = (data.m_mean - nalgebra::Vector3::from(c.bias)).norm();
+    if off > bounds.centre_max_radii * radius {
+        return fail(format!(
+            "the centre is {:.1} data radii from the samples' mean (limit {}): the centre left the data",
+            off / radius,
+            bounds.centre_max_radii
+        ));
+    }
     let ratio = 1.0 / scale;
     if ratio > bounds.radius_ratio_max || ratio < 1.0 / bounds.radius_ratio_max {
         return fail(format!(
@@ -84,4 +122,56 @@ pub(crate) fn check_plausible(
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::StaticOptions;
+    use crate::Inputs;
+
+    /// A sensor turned through many orientations with `b` of 30 times F
+    /// (a raw phone magnetometer's hard iron): plausible by default, not by
+    /// the autopilot's limits; a centre away from the data is never.
+    #[test]
+    fn huge_hard_iron_is_plausible_but_a_centre_off_the_data_is_not() {
+        let f = 50.0;
+        let b = [1500.0, -200.0, 300.0];
+        let mag: Vec<[f64; 3]> = (0..400)
+            .map(|i| {
+                let (a, e) = (i as f64 * 0.37, ((i * 7 % 400) as f64 / 400.0 - 0.5) * 3.0);
+                [
+                    b[0] + f * e.cos() * a.cos(),
+                    b[1] + f * e.cos() * a.sin(),
+                    b[2] + f * e.sin(),
+                ]
+            })
+            .collect();
+        let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.02).collect();
+        let inputs = Inputs {
+            mag: &mag,
+            f_ref: &[f; 400],
+            field_ned: None,
+            accel: None,
+            course_deg: None,
+            speed_mps: None,
+            t_s: &t,
+        };
+        let data = Data::prepare(&inputs, false, &StaticOptions::default()).unwrap();
+        let good = Calibration {
+            bias: b,
+            ..Calibration::IDENTITY
+        };
+        let check =
+            |c: &Calibration, p: &Plausibility| check_plausible(FitMethod::Batch, c, &data, p);
+        assert!(check(&good, &Plausibility::default()).is_ok());
+        let e = check(&good, &Plausibility::autopilot()).unwrap_err();
+        assert!(e.to_string().contains("autopilot"), "{e}");
+        let off = Calibration {
+            bias: [b[0] + 3.0 * f, b[1], b[2]],
+            ..Calibration::IDENTITY
+        };
+        let e = check(&off, &Plausibility::default()).unwrap_err();
+        assert!(e.to_string().contains("left the data"), "{e}");
+    }
 }

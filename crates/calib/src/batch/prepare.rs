@@ -50,6 +50,8 @@ pub(crate) struct Data {
     /// Inclination of the model field (radians), when there is a model vector.
     pub inc: Option<Vec<f64>>,
     pub f_mean: f64,
+    /// Mean of the prepared raw samples.
+    pub m_mean: Vector3<f64>,
     pub t: Vec<f64>,
 }
 
@@ -107,11 +109,29 @@ fn wrap_deg(d: f64) -> f64 {
 }
 
 /// GPS kinematics per sample: course rate (deg/s) and speed rate (m/s^2) by
-/// central differences over `half_window_s`; NaN where not available.
+/// central differences over `half_window_s`, widened so that the window
+/// spans at least 1.5 intervals between rows with a course (a 1 Hz export
+/// holds no second row within +-0.5 s); NaN where not available.
 pub(crate) fn gps_rates(inputs: &Inputs, half_window_s: f64) -> Option<(Vec<f64>, Vec<f64>)> {
     let course = inputs.course_deg?;
     let speed = inputs.speed_mps?;
-    let w = windows(inputs.t_s, half_window_s);
+    let mut gaps: Vec<f64> = inputs
+        .t_s
+        .iter()
+        .zip(course)
+        .filter(|(_, c)| c.is_finite())
+        .map(|(t, _)| *t)
+        .collect::<Vec<f64>>()
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .collect();
+    let interval = if gaps.is_empty() {
+        0.0
+    } else {
+        let mid = gaps.len() / 2;
+        *gaps.select_nth_unstable_by(mid, f64::total_cmp).1
+    };
+    let w = windows(inputs.t_s, half_window_s.max(0.75 * interval));
     let mut course_rate = vec![f64::NAN; course.len()];
     let mut speed_rate = vec![f64::NAN; course.len()];
     for (i, &(lo, hi)) in w.iter().enumerate() {
@@ -190,6 +210,7 @@ impl Data {
             down: vec![],
             inc: inputs.field_ned.map(|_| vec![]),
             f_mean: 0.0,
+            m_mean: Vector3::zeros(),
             t: vec![],
         };
         for i in 0..inputs.mag.len() {
@@ -229,6 +250,7 @@ impl Data {
             });
         }
         d.f_mean = d.f.iter().sum::<f64>() / d.f.len() as f64;
+        d.m_mean = d.m.iter().sum::<Vector3<f64>>() / d.m.len() as f64;
         Ok(d)
     }
 
