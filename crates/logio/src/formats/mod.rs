@@ -20,7 +20,7 @@
 //! | format | crate | why |
 //! |---|---|---|
 //! | PX4 ULog | see [the ULog reader](#px4-ulog) | |
-//! | ArduPilot DataFlash | not read yet | |
+//! | ArduPilot DataFlash | none: a reader driven by the file's own `FMT` records ([`dataflash`]) | the format describes itself (type, length, name, format characters, columns), so a few hundred lines read logs of every age (`TimeMS` 2013-2015 to `TimeUS` with the instance field `I`) and resynchronise on damage our way; `ardupilot-binlog` 0.2 (two releases) adds a dependency for what the file already specifies |
 //! | Sensor Logger | `csv` (already ours), `zip` for the zipped export | columns by name, the same reader for the folder and the zip |
 //!
 //! # PX4 ULog
@@ -28,6 +28,7 @@
 //! Decided with the ULog reader; see `formats::ulog`.
 
 mod assemble;
+pub mod dataflash;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -431,10 +432,11 @@ impl SourceError {
 /// assert!(matches!(read_source(&csv, &SourceOptions::default()), Err(SourceError::NotSupported { .. })));
 /// ```
 pub fn read_source(path: &Path, options: &SourceOptions) -> Result<SourceLog, SourceError> {
-    let _ = options;
-    let format = SourceFormat::detect(path)?;
-    Err(SourceError::NotSupported {
-        file: path.display().to_string(),
-        format,
-    })
+    match SourceFormat::detect(path)? {
+        SourceFormat::DataFlash => dataflash::read_dataflash(path, options),
+        format => Err(SourceError::NotSupported {
+            file: path.display().to_string(),
+            format,
+        }),
+    }
 }

@@ -2,6 +2,7 @@
 
 mod accepted;
 mod bad_input;
+mod dataflash;
 mod fuzz;
 mod params_summary;
 mod realdata;
