@@ -177,6 +177,29 @@ impl ReferenceTrack {
         Interpolator { track: self, k: 0 }
     }
 
+    /// The field at `t_s`, searching from the fix interval `hint` (0 at
+    /// first) and leaving it there: O(1) amortised for times in increasing
+    /// order, as [`Interpolator`], for a caller that owns the track.
+    ///
+    /// ```
+    /// # use calib::reference::{ReferencePoint, ReferenceTrack};
+    /// let p = |x: f64| ReferencePoint { ned_nt: [x, 0.0, 0.0], f_nt: x, d_deg: 0.0, i_deg: 0.0 };
+    /// let track = ReferenceTrack::from_points(&[(0.0, p(100.0)), (1.0, p(200.0))])?;
+    /// let mut hint = 0;
+    /// assert_eq!(track.at_from(&mut hint, 0.25).f_nt, 125.0);
+    /// # Ok::<(), calib::CalibError>(())
+    /// ```
+    pub fn at_from(&self, hint: &mut usize, t_s: f64) -> ReferencePoint {
+        let t = &self.t_s;
+        if t_s < t[*hint] {
+            *hint = t.partition_point(|&x| x <= t_s).saturating_sub(1);
+        }
+        while *hint + 1 < t.len() && t[*hint + 1] <= t_s {
+            *hint += 1;
+        }
+        self.interpolate(*hint, t_s)
+    }
+
     /// Interpolates on the interval starting at fix `k`.
     fn interpolate(&self, k: usize, t_s: f64) -> ReferencePoint {
         let last = self.t_s.len() - 1;
@@ -213,14 +236,7 @@ pub struct Interpolator<'a> {
 impl Interpolator<'_> {
     /// The field at `t_s`.
     pub fn at(&mut self, t_s: f64) -> ReferencePoint {
-        let t = &self.track.t_s;
-        if t_s < t[self.k] {
-            self.k = t.partition_point(|&x| x <= t_s).saturating_sub(1);
-        }
-        while self.k + 1 < t.len() && t[self.k + 1] <= t_s {
-            self.k += 1;
-        }
-        self.track.interpolate(self.k, t_s)
+        self.track.at_from(&mut self.k, t_s)
     }
 }
 

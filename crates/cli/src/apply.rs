@@ -4,11 +4,12 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
+use engine::{ReferenceSpec, RunInfo};
 use logio::{Params, Reference as ParamsReference};
 
-use crate::calibrate::{thresholds, InputArgs, Scored, DISTURBANCE_LIMIT_KEY};
+use crate::calibrate::InputArgs;
 use crate::progress::Progress;
-use crate::stream::{apply_streaming, StreamOptions, StreamReference, Streamed};
+use crate::stream::{apply_streaming, StreamOptions, Streamed};
 
 /// Arguments of `magswarm apply`.
 #[derive(Debug, clap::Args)]
@@ -37,20 +38,13 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         );
     }
     let reference = match &params.reference {
-        ParamsReference::Sphere { radius } => StreamReference::Sphere(*radius),
+        ParamsReference::Sphere { radius } => ReferenceSpec::Sphere(Some(*radius)),
         other => {
             let name = other.name();
             let model = crate::field::load_model(&name)
                 .with_context(|| format!("the reference of {}", args.params.display()))?;
-            StreamReference::Model(model, name)
+            ReferenceSpec::Model(model, name)
         }
-    };
-    let mounting: Option<calib::batch::Mounting> = match params.extra.get("mounting") {
-        Some(v) => Some(
-            serde_json::from_value(v.clone())
-                .with_context(|| format!("{}: key \"mounting\"", args.params.display()))?,
-        ),
-        None => None,
     };
     let start_unix_s = match &io.start {
         Some(s) => {
@@ -67,17 +61,11 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         None => None,
     };
     let options = StreamOptions {
-        unit: params.unit,
-        calibration: params.calibration,
-        mounting,
+        params,
         reference,
         start_unix_s,
         fixed_location,
         skip_bad_rows: io.skip_bad_rows.clone(),
-        disturbance_limit: params
-            .extra
-            .get(DISTURBANCE_LIMIT_KEY)
-            .and_then(serde_json::Value::as_f64),
     };
     let mut bar: Option<Progress> = None;
     let out = apply_streaming(&io.input, &io.output, &options, |done, total| {
@@ -87,6 +75,7 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
     if let Some(bar) = bar {
         bar.finish();
     }
+    let params = &options.params;
     let unit = params.unit.name();
     eprintln!(
         "magswarm: {}: {} rows; unit {unit} (from the parameters); {} GPS fixes kept",
@@ -108,14 +97,14 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
             path.display()
         );
     }
-    if let Some(s) = &out.overall {
+    if let Some(s) = &out.scores.overall {
         eprintln!(
             "magswarm: {} rows; RMSE {:.6} {unit} STD {:.6} MEAN {:+.3e}",
-            out.rows_written, s.rmse, s.std, s.mean
+            out.scores.rows, s.rmse, s.std, s.mean
         );
     }
     if let Some(path) = &args.summary {
-        summary(&out, &params).save(path)?;
+        summary(&out, params).save(path)?;
     }
     Ok(0)
 }
@@ -137,19 +126,15 @@ fn checked_location(p: logio::Position) -> Result<logio::Position> {
 /// The summary file: that of a batch run with the saved parameters.
 fn summary(out: &Streamed, params: &Params) -> logio::Summary {
     // Orientation coverage is required only of fits on the magnitude alone.
-    let constrained = out.has_accel && out.quality.dip.is_some();
-    let verdict = calib::quality::verdict(&out.quality, &thresholds(constrained));
-    Scored {
-        rows: out.rows_written,
+    let constrained = out.has_accel && out.scores.quality.dip.is_some();
+    let verdict = engine::verdict(&out.scores.quality, constrained);
+    let run = RunInfo {
         unit: params.unit,
         counts: out.counts,
-        overall: out.overall.as_ref(),
-        sections: &out.sections,
-        quality: &out.quality,
-        calibration: Some(&params.calibration),
+        calibration: Some(params.calibration),
         method: format!("apply ({})", params.method),
         reason: format!("parameters from the params file ({})", params.method),
         reference: params.reference.name(),
-    }
-    .summary(&verdict)
+    };
+    out.scores.summary(&run, &verdict)
 }

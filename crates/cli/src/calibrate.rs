@@ -4,14 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use calib::per_sample::{PerSampleOptions, PAPER_SCALE_RANGE};
-use logio::{ErrorMetrics, MagUnit, Params, ReadOptions, Reference as ParamsReference, SensorLog};
-use serde_json::json;
+use calib::per_sample::{Init, PerSampleOptions, PAPER_SCALE_RANGE};
+use engine::{units_per_gauss, Calibrated, Method, Options, ReferenceSpec, Samples};
+use logio::{MagUnit, ReadOptions, SensorLog, SensorLogSource};
 
-use crate::pipeline::{
-    self, units_per_gauss, Calibrated, Method, Reference, ReferenceSpec, RunOptions,
-};
-use crate::progress::Progress;
+use crate::pipeline::calibrate_log;
 use crate::report_data;
 
 /// The PSO update rule of `--pso`.
@@ -81,7 +78,7 @@ fn parse_unit(s: &str) -> Result<MagUnit, String> {
 
 impl InputArgs {
     /// Reads the log with these options, printing what was assumed.
-    pub fn read(&self) -> Result<SensorLog> {
+    pub fn read(&self) -> Result<(Samples, SensorLogSource)> {
         let start_unix_s = match &self.start {
             Some(s) => Some(
                 geomag::parse_rfc3339_unix_seconds(s).with_context(|| format!("--start {s:?}"))?,
@@ -120,7 +117,7 @@ impl InputArgs {
                     .display()
             );
         }
-        Ok(log)
+        Ok(Samples::from_log(log))
     }
 
     /// The model named by `--field-model`.
@@ -198,8 +195,8 @@ pub struct CalibrateArgs {
 }
 
 impl CalibrateArgs {
-    /// The validated run options for `log`.
-    pub fn run_options(&self, log: &SensorLog) -> Result<RunOptions> {
+    /// The validated options for data in `unit`.
+    pub fn options(&self, unit: MagUnit) -> Result<Options> {
         let rule = match self.pso {
             PsoRule::Improved => swarm::Rule::Improved {
                 m: self.inertial_control,
@@ -220,18 +217,15 @@ impl CalibrateArgs {
         settings.validate().context("the PSO settings")?;
         let per_sample = PerSampleOptions {
             settings,
-            bias_half_width: self.bias_box_gauss * units_per_gauss(log.unit),
+            bias_half_width: self.bias_box_gauss * units_per_gauss(unit),
             scale_range: PAPER_SCALE_RANGE,
-            init: pipeline::init_from_carry(self.carry_over),
+            init: if self.carry_over {
+                Init::CarryOver
+            } else {
+                Init::Reinitialize
+            },
             seed: self.seed,
             parallel: !self.carry_over,
-        };
-        let reference = match self.reference {
-            ReferenceKind::Model => {
-                let (model, name) = self.io.field_model()?;
-                ReferenceSpec::Model(model, name)
-            }
-            ReferenceKind::Sphere => ReferenceSpec::Sphere(None),
         };
         if !(self.window_s.is_finite() && self.window_s > 0.0) {
             bail!(
@@ -239,7 +233,7 @@ impl CalibrateArgs {
                 self.window_s
             );
         }
-        Ok(RunOptions {
+        Ok(Options {
             method: self.method,
             model: self.model.map(|m| match m {
                 SoftIron::Bias => calib::batch::Model::Bias,
@@ -250,248 +244,84 @@ impl CalibrateArgs {
             seed: self.seed,
             window_s: self.window_s,
             disturbance_k: self.disturbance_k,
-            reference,
-            keep_rows: false,
+        })
+    }
+
+    /// The reference of `--reference`.
+    pub fn reference(&self) -> Result<ReferenceSpec> {
+        Ok(match self.reference {
+            ReferenceKind::Model => {
+                let (model, name) = self.io.field_model()?;
+                ReferenceSpec::Model(model, name)
+            }
+            ReferenceKind::Sphere => ReferenceSpec::Sphere(None),
         })
     }
 }
 
-/// Runs the whole calibration of one log: reference, fit, output pass.
-pub fn calibrate_log(
-    log: &SensorLog,
-    options: &RunOptions,
-    output: Option<&Path>,
-) -> Result<Calibrated> {
-    let reference = Reference::build(log, &options.reference)?;
-    let (fitted, choice) = pipeline::fit(log, &reference, options)?;
-    if options.method == Method::Auto {
-        eprintln!(
-            "magswarm: method {} ({})",
-            choice.method.name(),
-            choice.reason
-        );
-    }
-    let progress = Progress::new(log.len() as u64, "calibrating");
-    let out = pipeline::calibrate_rows(log, &reference, fitted, choice, options, output, |n| {
-        progress.set(n)
-    })?;
-    progress.finish();
-    Ok(out)
-}
-
 /// Runs `magswarm calibrate`; returns the exit code (1 when the verdict fails).
 pub fn run(args: &CalibrateArgs) -> Result<u8> {
-    let log = args.io.read()?;
-    let options = args.run_options(&log)?;
+    let (samples, source) = args.io.read()?;
+    let options = args.options(samples.unit())?;
+    let spec = args.reference()?;
     if args.save_params.is_some() && args.method == Method::PerSample {
         bail!("--save-params: the per-sample method has no single parameter set (its parameters are output columns)");
     }
-    let out = calibrate_log(&log, &options, Some(&args.io.output))?;
-    let verdict = calib::quality::verdict(&out.quality, &thresholds(constrained(&log, &out)));
-    let reference_name = options.reference.name();
-    print_summary(&log, &out, &verdict);
+    let out = calibrate_log(
+        &samples,
+        &source,
+        &spec,
+        &options,
+        Some(&args.io.output),
+        |_| {},
+    )?;
+    print_summary(&samples, &out);
     if let Some(path) = &args.save_params {
-        let calibration = out
-            .calibration
-            .context("--save-params: this method gave no single parameter set")?;
-        params_for(&log, &out, &options, calibration)?
+        out.params(samples.unit())
+            .context("--save-params")?
             .save(path)
             .with_context(|| format!("--save-params {}", path.display()))?;
     }
     if let Some(path) = &args.summary {
-        Scored::of(&log, &out, &reference_name)
-            .summary(&verdict)
-            .save(path)?;
+        out.summary(samples.unit(), samples.counts()).save(path)?;
     }
     if let Some(path) = &args.report {
-        let data = report_data::for_log(&log, &out, &verdict, &reference_name);
-        report_data::write(&data, path)?;
+        report_data::write(&report_data::for_log(&samples, &out), path)?;
     }
-    Ok(if verdict.pass { 0 } else { crate::EXIT_QUALITY })
+    Ok(if out.verdict.pass {
+        0
+    } else {
+        crate::EXIT_QUALITY
+    })
 }
 
-/// The verdict's thresholds: orientation coverage is required only of fits
-/// that rest on the magnitude alone (`constrained` false); the vector, dip and
-/// course constraints do not need the sensor tumbled.
-pub fn thresholds(constrained: bool) -> calib::quality::Thresholds {
-    calib::quality::Thresholds {
-        min_coverage: if constrained {
-            None
-        } else {
-            calib::quality::Thresholds::default().min_coverage
-        },
-        ..Default::default()
-    }
-}
-
-/// True if the method ran rests on more than the magnitude.
-fn constrained(log: &SensorLog, out: &Calibrated) -> bool {
-    match out.choice.method {
-        Method::Vector => true,
-        Method::Batch | Method::Window | Method::Auto => {
-            log.accel.is_some() && out.quality.dip.is_some()
-        }
-        Method::PerSample | Method::Ellipsoid => false,
-    }
-}
-
-/// The params key of the fit's outlier limit on |err| (data unit), with which
-/// `apply` scores disturbed rows apart as `calibrate` did.
-pub const DISTURBANCE_LIMIT_KEY: &str = "disturbance_limit";
-
-/// The params file content of a one-set calibration.
-pub fn params_for(
-    log: &SensorLog,
-    out: &Calibrated,
-    options: &RunOptions,
-    calibration: calib::Calibration,
-) -> Result<Params> {
-    let reference = match &options.reference {
-        ReferenceSpec::Model(_, name) => match name.as_str() {
-            "igrf14" => ParamsReference::Igrf14,
-            "wmm2025" => ParamsReference::Wmm2025,
-            path => ParamsReference::ModelFile(path.into()),
-        },
-        ReferenceSpec::Sphere(_) => ParamsReference::Sphere {
-            radius: out.quality.mean_f_ref.context("no reference radius")?,
-        },
-    };
-    let mut params = Params::new(calibration, log.unit, out.choice.method.name(), reference);
-    if let Some(limit) = out.disturbance_limit {
-        params
-            .extra
-            .insert(DISTURBANCE_LIMIT_KEY.into(), json!(limit));
-    }
-    if let Some(fit) = &out.fit {
-        params.extra.insert("model".into(), json!(fit.model.name()));
-        if let Some(m) = &fit.mounting {
-            params.extra.insert("mounting".into(), json!(m));
-        }
-        let sigma: serde_json::Map<String, serde_json::Value> = fit
-            .param_names
-            .iter()
-            .zip(&fit.param_sigma)
-            .map(|(n, s)| (n.to_string(), json!(finite_or_null(*s))))
-            .collect();
-        params.extra.insert("param_sigma".into(), sigma.into());
-    }
-    Ok(params)
-}
-
-fn finite_or_null(v: f64) -> Option<f64> {
-    v.is_finite().then_some(v)
-}
-
-fn metrics(s: &calib::metrics::ErrorStats) -> ErrorMetrics {
-    ErrorMetrics {
-        rmse: s.rmse,
-        std: s.std,
-        mean: s.mean,
-        samples: s.n as u64,
-    }
-}
-
-/// What a summary file reports of a calibrated log, whichever command made it.
-pub struct Scored<'a> {
-    /// Rows written.
-    pub rows: u64,
-    /// The log's unit.
-    pub unit: MagUnit,
-    /// What the read counted.
-    pub counts: logio::LogCounts,
-    /// `err` over all rows.
-    pub overall: Option<&'a calib::metrics::ErrorStats>,
-    /// `err` per section label.
-    pub sections: &'a std::collections::BTreeMap<String, calib::metrics::ErrorStats>,
-    /// Quality figures.
-    pub quality: &'a calib::quality::Quality,
-    /// The one parameter set, if any.
-    pub calibration: Option<&'a calib::Calibration>,
-    /// The method, as the summary names it.
-    pub method: String,
-    /// Why that method.
-    pub reason: String,
-    /// The reference's name.
-    pub reference: String,
-}
-
-impl Scored<'_> {
-    /// The view of a `calibrate` run.
-    pub fn of<'a>(log: &SensorLog, out: &'a Calibrated, reference: &str) -> Scored<'a> {
-        Scored {
-            rows: out.rows_written,
-            unit: log.unit,
-            counts: log.counts,
-            overall: out.overall.as_ref(),
-            sections: &out.sections,
-            quality: &out.quality,
-            calibration: out.calibration.as_ref(),
-            method: out.choice.method.name().into(),
-            reason: out.choice.reason.clone(),
-            reference: reference.into(),
-        }
-    }
-
-    /// The summary file.
-    pub fn summary(&self, verdict: &calib::quality::Verdict) -> logio::Summary {
-        let overall = self.overall.map(metrics).unwrap_or(ErrorMetrics {
-            rmse: 0.0,
-            std: 0.0,
-            mean: 0.0,
-            samples: 0,
-        });
-        let mut s = logio::Summary::new(self.rows, self.unit, overall);
-        s.sections = self
-            .sections
-            .iter()
-            .map(|(k, v)| (k.clone(), metrics(v)))
-            .collect();
-        s.method = Some(self.method.clone());
-        s.reference = Some(self.reference.clone());
-        s.verdict = Some(if verdict.pass { "pass" } else { "fail" }.into());
-        s.reasons = verdict.reasons.clone();
-        s.heading = self.quality.heading.map(|h| logio::HeadingMetrics {
-            rms_vs_course_deg: h.rms_deg,
-            mean_offset_deg: h.offset_deg,
-            samples: h.n as u64,
-            min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
-        });
-        if let Some(c) = self.calibration {
-            s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
-        }
-        s.input = Some(self.counts);
-        s.extra.insert("method_reason".into(), json!(self.reason));
-        s.extra.insert("quality".into(), json!(self.quality));
-        s
-    }
-}
-
-fn print_summary(log: &SensorLog, out: &Calibrated, verdict: &calib::quality::Verdict) {
-    let unit = log.unit.name();
+fn print_summary(samples: &Samples, out: &Calibrated) {
+    let unit = samples.unit().name();
+    let (scores, verdict) = (&out.scores, &out.verdict);
     eprintln!(
         "magswarm: {} rows calibrated with {}",
-        out.rows_written,
+        scores.rows,
         out.choice.method.name()
     );
-    if let Some(s) = &out.overall {
+    if let Some(s) = &scores.overall {
         eprintln!(
             "  all rows      RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}",
             s.rmse, s.std, s.mean
         );
     }
-    for (label, s) in &out.sections {
+    for (label, s) in &scores.sections {
         eprintln!(
             "  section {label:<5} RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}",
             s.rmse, s.std, s.mean
         );
     }
-    if let Some(u) = &out.quality.magnitude_undisturbed {
+    if let Some(u) = &scores.quality.magnitude_undisturbed {
         eprintln!(
             "  undisturbed   RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}  ({} rows flagged as disturbed, scored apart)",
-            u.rmse, u.std, u.mean, out.quality.disturbed_samples
+            u.rmse, u.std, u.mean, scores.quality.disturbed_samples
         );
     }
-    if let Some(h) = &out.quality.heading {
+    if let Some(h) = &scores.quality.heading {
         eprintln!(
             "  heading vs GPS course: {:.2} deg RMS (offset {:+.2} deg, {} rows)",
             h.rms_deg, h.offset_deg, h.n

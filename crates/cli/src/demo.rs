@@ -9,11 +9,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use calib::heading::wrap_180;
 use calib::metrics::ErrorStats;
-use logio::{ReadOptions, SensorLog};
+use engine::{Calibrated, Method, Options, ReferenceSpec, RowOut, Samples};
+use logio::{ReadOptions, SensorLog, SensorLogSource};
 use serde::Serialize;
 
-use crate::calibrate::calibrate_log;
-use crate::pipeline::{Calibrated, Method, ReferenceSpec, RunOptions};
+use crate::pipeline::calibrate_log;
 use crate::report_data;
 
 /// Arguments of `magswarm demo`.
@@ -93,7 +93,14 @@ pub struct DemoResults {
 struct Test {
     name: &'static str,
     sim: sim::Simulation,
-    log: SensorLog,
+    samples: Samples,
+    source: SensorLogSource,
+}
+
+/// A calibration and its rows.
+struct Run {
+    out: Calibrated,
+    rows: Vec<RowOut>,
 }
 
 fn simulate(test: sim::Test, seed: u64, out: &Path) -> Result<Test> {
@@ -109,37 +116,28 @@ fn simulate(test: sim::Test, seed: u64, out: &Path) -> Result<Test> {
         mag_unit: Some(logio::MagUnit::Gauss),
         ..ReadOptions::default()
     };
-    let log = SensorLog::read(&log_path, &options)?;
+    let (samples, source) = Samples::from_log(SensorLog::read(&log_path, &options)?);
     Ok(Test {
         name,
         sim: simulation,
-        log,
+        samples,
+        source,
     })
 }
 
-fn options(method: Method, rule: swarm::Rule, seed: u64) -> RunOptions {
-    let settings = swarm::Settings {
-        rule,
-        ..swarm::Settings::default()
-    };
-    let mut per_sample = calib::per_sample::PerSampleOptions::paper(1.0, settings);
-    per_sample.seed = seed;
-    RunOptions {
-        method,
-        model: None,
-        per_sample,
-        seed,
-        window_s: 120.0,
-        disturbance_k: 4.0,
-        reference: ReferenceSpec::Model(geomag::Model::igrf14(), "igrf14".into()),
-        keep_rows: true,
-    }
+fn options(method: Method, rule: swarm::Rule, seed: u64) -> Options {
+    let mut options = Options::new(logio::MagUnit::Gauss)
+        .with_method(method)
+        .with_seed(seed);
+    options.per_sample.settings.rule = rule;
+    options.window_s = 120.0;
+    options
 }
 
 /// Scores a calibrated run against the simulation's truth, outside the
 /// distorted sections of the route (the rotation has none).
-fn score(test: &Test, method: &str, out: &Calibrated) -> TruthScore {
-    let rows = out.rows.as_ref().expect("demo keeps rows");
+fn score(test: &Test, method: &str, run: &Run) -> TruthScore {
+    let (out, rows) = (&run.out, &run.rows);
     let truth = test.sim.truth.calibration();
     let distorted = |r: &sim::Row| r.disturbance_gauss.iter().any(|d| *d != 0.0);
     let mut mag = Vec::new();
@@ -221,11 +219,16 @@ fn stats_row(test: &str, method: &str, s: Option<&ErrorStats>, paper_rmse: f64) 
     }
 }
 
-fn run_method(test: &Test, label: &str, opts: &RunOptions, out_dir: &Path) -> Result<Calibrated> {
+fn run_method(test: &Test, label: &str, opts: &Options, out_dir: &Path) -> Result<Run> {
     let path = out_dir.join(format!("{}_{}.csv", test.name, label));
     eprintln!("magswarm demo: {} with {label}", test.name);
-    calibrate_log(&test.log, opts, Some(&path))
-        .with_context(|| format!("{} with {label}", test.name))
+    let spec = ReferenceSpec::builtin("igrf14").expect("a built-in model");
+    let mut rows = Vec::with_capacity(test.samples.len());
+    let out = calibrate_log(&test.samples, &test.source, &spec, opts, Some(&path), |r| {
+        rows.extend_from_slice(r)
+    })
+    .with_context(|| format!("{} with {label}", test.name))?;
+    Ok(Run { out, rows })
 }
 
 /// Runs `magswarm demo`.
@@ -263,13 +266,17 @@ pub fn run(args: &DemoArgs) -> Result<u8> {
                 .map(|l| {
                     (
                         format!("Section {l}"),
-                        std_out.sections.get(*l).copied(),
-                        imp_out.sections.get(*l).copied(),
+                        std_out.out.scores.sections.get(*l).copied(),
+                        imp_out.out.scores.sections.get(*l).copied(),
                     )
                 })
                 .collect()
         } else {
-            vec![("360° rotation".into(), std_out.overall, imp_out.overall)]
+            vec![(
+                "360° rotation".into(),
+                std_out.out.scores.overall,
+                imp_out.out.scores.overall,
+            )]
         };
         for (name, s, i) in pairs {
             let paper = |m: &str| {
@@ -418,8 +425,8 @@ fn render_tables(
 fn demo_report(
     route: &Test,
     rotation: &Test,
-    per_sample_runs: &[(Calibrated, Calibrated)],
-    best_runs: &[Option<Calibrated>],
+    per_sample_runs: &[(Run, Run)],
+    best_runs: &[Option<Run>],
     table: &[TableRow],
     scores: &[TruthScore],
     seed: u64,
@@ -427,7 +434,7 @@ fn demo_report(
     let mut runs = Vec::new();
     for (k, test) in [route, rotation].into_iter().enumerate() {
         let (std_out, imp_out) = &per_sample_runs[k];
-        let shown = best_runs[k].as_ref().unwrap_or(imp_out);
+        let shown = &best_runs[k].as_ref().unwrap_or(imp_out).out;
         let mut run = report_data::run_data(
             &format!(
                 "{} test, {} ({})",
@@ -435,7 +442,7 @@ fn demo_report(
                 shown.choice.method.name(),
                 shown.choice.reason
             ),
-            &test.log,
+            &test.samples,
             shown,
         );
         let drawn = &shown.series.rows;
@@ -451,8 +458,12 @@ fn demo_report(
             run.params = report_data::param_rows(&c, Some(&test.sim.truth.calibration()), "G");
         }
         if test.name == "rotation" {
-            let flat = test.log.section_labels.iter().position(|l| l == "flat");
-            if let (Some(flat), Some(sec)) = (flat, &test.log.section) {
+            let flat = test
+                .samples
+                .section_labels()
+                .iter()
+                .position(|l| l == "flat");
+            if let (Some(flat), Some(sec)) = (flat, test.samples.section()) {
                 let first = drawn.iter().position(|&r| usize::from(sec[r]) == flat);
                 let last = drawn.iter().rposition(|&r| usize::from(sec[r]) == flat);
                 if let (Some(a), Some(b)) = (first, last) {
@@ -461,7 +472,7 @@ fn demo_report(
             }
         }
         // Convergence of the per-sample PSO on a few samples, both rules.
-        let picks = [test.log.len() / 5, test.log.len() / 2];
+        let picks = [test.samples.len() / 5, test.samples.len() / 2];
         for (rule_name, opts) in [
             (
                 "improved",
@@ -473,9 +484,9 @@ fn demo_report(
             ),
         ] {
             for &row in &picks {
-                let f_ref = imp_out.rows.as_ref().map_or(f64::NAN, |r| r[row].f_ref);
+                let f_ref = imp_out.rows[row].reference.f;
                 run.convergence.push(report_data::convergence(
-                    &test.log,
+                    test.samples.mag()[row],
                     f_ref,
                     row,
                     &opts.per_sample,

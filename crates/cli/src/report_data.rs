@@ -4,18 +4,16 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use calib::per_sample::{sample_seed, PerSampleOptions, SampleObjective};
-use logio::SensorLog;
+use engine::{Calibrated, Samples};
 use report::{Curve, MetricRow, ParamRow, ReportData, RunData};
 use swarm::{Bounds, Observer, Swarm};
 
-use crate::pipeline::Calibrated;
-
 /// The report's run for one calibrated log: the drawn rows of `out.series`.
-pub fn run_data(name: &str, log: &SensorLog, out: &Calibrated) -> RunData {
+pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
     let s = &out.series;
     let rows = &s.rows;
     let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    let section = match &log.section {
+    let section = match log.section() {
         Some(sec) => rows
             .iter()
             .map(|&r| sec[r].checked_sub(1))
@@ -23,14 +21,14 @@ pub fn run_data(name: &str, log: &SensorLog, out: &Calibrated) -> RunData {
         None => Vec::new(),
     };
     let positions: Vec<_> = rows.iter().map(|&r| log.position(r)).collect();
-    let located = !log.fixes.is_empty();
+    let located = !log.positions().fixes.is_empty();
     let heading = s
         .heading_true_deg
         .iter()
         .zip(&s.heading_deg)
         .map(|(t, m)| if t.is_finite() { *t } else { *m })
         .collect();
-    let gps_course_deg = match (&log.course_deg, &log.speed_mps) {
+    let gps_course_deg = match (log.course_deg(), log.speed_mps()) {
         (Some(c), Some(v)) => rows
             .iter()
             .map(|&r| {
@@ -41,15 +39,15 @@ pub fn run_data(name: &str, log: &SensorLog, out: &Calibrated) -> RunData {
         _ => Vec::new(),
     };
     let mut metrics = Vec::new();
-    if let Some(o) = &out.overall {
+    if let Some(o) = &out.scores.overall {
         metrics.push(metric_row("all rows", o));
     }
-    for (label, st) in &out.sections {
+    for (label, st) in &out.scores.sections {
         metrics.push(metric_row(&format!("section {label}"), st));
     }
     RunData {
         name: name.to_string(),
-        t_s: rows.iter().map(|&r| log.t_s[r]).collect(),
+        t_s: rows.iter().map(|&r| log.t_s()[r]).collect(),
         model_ned: if s.ned.len() == rows.len() {
             s.ned.clone()
         } else {
@@ -65,7 +63,7 @@ pub fn run_data(name: &str, log: &SensorLog, out: &Calibrated) -> RunData {
             .map(|(c, f)| norm(c) - f)
             .collect(),
         section,
-        section_labels: log.section_labels.iter().skip(1).cloned().collect(),
+        section_labels: log.section_labels().iter().skip(1).cloned().collect(),
         heading_deg: heading,
         true_heading_deg: Vec::new(),
         gps_course_deg,
@@ -91,7 +89,7 @@ pub fn run_data(name: &str, log: &SensorLog, out: &Calibrated) -> RunData {
         metrics,
         params: out
             .calibration
-            .map(|c| param_rows(&c, None, log.unit.name()))
+            .map(|c| param_rows(&c, None, log.unit().name()))
             .unwrap_or_default(),
         verdict: None,
     }
@@ -143,10 +141,10 @@ impl<const D: usize> Observer<D> for Recorder {
     }
 }
 
-/// The per-sample PSO's convergence on sample `row` of `log`, replayed with
-/// that sample's own seed (the same run the calibration made).
+/// The per-sample PSO's convergence on sample `row` (raw field `m`), replayed
+/// with that sample's own seed (the same run the calibration made).
 pub fn convergence(
-    log: &SensorLog,
+    m: [f64; 3],
     f_ref: f64,
     row: usize,
     options: &PerSampleOptions,
@@ -158,13 +156,7 @@ pub fn convergence(
     let mut swarm = Swarm::new(options.settings.clone(), bounds, options.seed)?;
     swarm.reinitialize(sample_seed(options.seed, row as u64));
     let mut rec = Recorder(Vec::new());
-    swarm.minimize_observed(
-        &SampleObjective {
-            m: log.mag[row],
-            f_ref,
-        },
-        &mut rec,
-    );
+    swarm.minimize_observed(&SampleObjective { m, f_ref }, &mut rec);
     Ok(Curve {
         label,
         best_fitness: rec.0,
@@ -180,22 +172,17 @@ pub fn verdict(v: &calib::quality::Verdict) -> report::Verdict {
 }
 
 /// The report of one calibrated log (`calibrate --report`).
-pub fn for_log(
-    log: &SensorLog,
-    out: &Calibrated,
-    v: &calib::quality::Verdict,
-    reference: &str,
-) -> ReportData {
-    let mut run = run_data(log.source.name(), log, out);
-    run.verdict = Some(verdict(v));
+pub fn for_log(log: &Samples, out: &Calibrated) -> ReportData {
+    let mut run = run_data(log.name(), log, out);
+    run.verdict = Some(verdict(&out.verdict));
     ReportData {
         title: "magswarm calibration report".into(),
         meta: report::Meta {
             tool_version: format!("magswarm {}", env!("CARGO_PKG_VERSION")),
-            input: log.source.name().to_string(),
+            input: log.name().to_string(),
             method: format!("{} ({})", out.choice.method.name(), out.choice.reason),
-            reference: reference.to_string(),
-            unit: log.unit.name().to_string(),
+            reference: out.reference.clone(),
+            unit: log.unit().name().to_string(),
             generated: String::new(),
             extra: Vec::new(),
         },

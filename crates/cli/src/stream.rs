@@ -24,58 +24,34 @@ use std::collections::VecDeque;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use calib::heading::{magnetic_heading_deg, true_heading_deg};
-use calib::metrics::{ErrorStats, SectionStats};
 use calib::motion::{gravity_only, MotionBuilder, MotionCursor, MotionTrack, GRAVITY_WINDOW_S};
-use calib::quality::{Quality, QualityAccumulator, QualitySample};
-use calib::Calibration;
 use csv::ByteRecord;
-use logio::{GpsCell, LogCounts, LogError, LogReader, MagUnit, Position, RecordWriter, Row};
-
-use crate::pipeline::{self, output_columns, Reference};
-
-/// Where `F_ref` comes from in a streaming run.
-pub enum StreamReference {
-    /// The model at each GPS fix (or at the fixed location).
-    Model(geomag::Model, String),
-    /// A constant radius, data unit.
-    Sphere(f64),
-}
+use engine::{output_columns, Positions, Reference, ReferenceSpec, RowCalibrator, Sample, Scores};
+use logio::{
+    Fix, FixCollector, GpsCell, LogCounts, LogError, LogReader, MagUnit, Params, Position,
+    RecordWriter, Row,
+};
 
 /// What a streaming `apply` needs besides the input and output paths.
 pub struct StreamOptions {
-    /// The magnetometer unit of the log (the parameters' unit).
-    pub unit: MagUnit,
-    /// The calibration of the magnetic field, sensor frame.
-    pub calibration: Calibration,
-    /// The mounting of a vector fit: heading and gravity are taken in the
-    /// vehicle frame through it.
-    pub mounting: Option<calib::batch::Mounting>,
-    /// The reference.
-    pub reference: StreamReference,
+    /// The saved parameters (their unit is the log's).
+    pub params: Params,
+    /// The reference (a sphere's radius is given).
+    pub reference: ReferenceSpec,
     /// `--start`: Unix seconds of `t_s = 0`.
     pub start_unix_s: Option<f64>,
     /// `--lat --lon --height-m`, for a log without GPS fixes.
     pub fixed_location: Option<Position>,
     /// `--skip-bad-rows`: set bad rows aside in this CSV instead of stopping.
     pub skip_bad_rows: Option<std::path::PathBuf>,
-    /// Rows whose |err| exceeds this are scored as disturbed (the fit's
-    /// outlier limit, from the params file).
-    pub disturbance_limit: Option<f64>,
 }
 
 /// The result of a streaming run.
 pub struct Streamed {
-    /// Rows written (the kept rows).
-    pub rows_written: u64,
     /// What pass 1 counted.
     pub counts: LogCounts,
-    /// `err` over all rows.
-    pub overall: Option<ErrorStats>,
-    /// `err` per section label.
-    pub sections: std::collections::BTreeMap<String, ErrorStats>,
-    /// Quality figures.
-    pub quality: Quality,
+    /// The rows' scores.
+    pub scores: Scores,
     /// True if the log has an accelerometer (for the verdict's thresholds).
     pub has_accel: bool,
     /// GPS fixes kept for the reference (the figure memory grows with).
@@ -84,20 +60,9 @@ pub struct Streamed {
     pub notes: Vec<String>,
 }
 
-/// A kept GPS fix: the row's time and position, height rounded to f32 as
-/// [`logio::Fix`] keeps it.
-#[derive(Debug, Clone, Copy)]
-struct FixRow {
-    line: u64,
-    t_s: f64,
-    lat_deg: f64,
-    lon_deg: f64,
-    height_m: f32,
-}
-
 /// What pass 1 keeps.
 struct FirstPass {
-    fixes: Vec<FixRow>,
+    fixes: Vec<Fix>,
     motion: MotionBuilder,
     counts: LogCounts,
     first_t_s: f64,
@@ -126,14 +91,13 @@ pub fn apply_streaming(
         .into());
     }
     let file = source.name().to_string();
-    let first = first_pass(&source, options)?;
+    let mut first = first_pass(&source, options)?;
     let notes = notes(&first, options);
-    let reference = build_reference(&first, options, &file)?;
-    let fixes_kept = first.fixes.len();
+    let fixes = std::mem::take(&mut first.fixes);
+    let fixes_kept = fixes.len();
+    let reference = build_reference(&first, fixes, options, &file)?;
     let total = first.counts.rows;
-    drop(first.fixes);
     let motion = first.motion.finish();
-    let sensor_to_vehicle = options.mounting.map(|m| m.sensor_to_vehicle);
     progress(0, total);
 
     let mut reader = LogReader::new(&source, options.start_unix_s)?;
@@ -143,25 +107,14 @@ pub fn apply_streaming(
         reader.header_record(),
         &output_columns(false, false),
     )?;
+    let rows = RowCalibrator::from_params(&options.params, reference)?;
+    let sensor_to_vehicle = rows.sensor_to_vehicle();
     let mut out = Output {
         writer: &mut writer,
-        cursor: reference.cursor(),
-        calibration: options.calibration,
-        heading_calibration: options
-            .mounting
-            .as_ref()
-            .map(|m| calib::vector::vehicle_calibration(&options.calibration, m)),
-        sensor_to_vehicle,
-        has_speed: false,
-        has_course: false,
-        sections: SectionStats::default(),
-        quality: QualityAccumulator::default(),
-        disturbance_limit: options.disturbance_limit,
+        rows,
         extra: Vec::with_capacity(8),
         written: 0,
     };
-    out.has_speed = reader.has_speed();
-    out.has_course = reader.has_course();
     let mut gravity = Lookahead::new(first.has_accel, &motion, sensor_to_vehicle);
     let mut rejected = 0u64;
     loop {
@@ -189,26 +142,11 @@ pub fn apply_streaming(
         );
     }
     progress(total, total);
-    let labels = reader.section_labels().to_vec();
-    let Output {
-        sections,
-        quality,
-        calibration,
-        written,
-        ..
-    } = out;
+    let scores = out.rows.finish(reader.section_labels());
     writer.finish()?;
     Ok(Streamed {
-        rows_written: written,
         counts: first.counts,
-        overall: sections.overall(),
-        sections: sections
-            .sections()
-            .into_iter()
-            .filter(|(label, _)| *label != 0)
-            .map(|(label, s)| (labels[label as usize].clone(), s))
-            .collect(),
-        quality: quality.finish(Some(&calibration)),
+        scores,
         has_accel: first.has_accel,
         fixes_kept,
         notes,
@@ -237,7 +175,7 @@ fn first_pass(source: &logio::SensorLogSource, options: &StreamOptions) -> Resul
         has_accel: reader.has_accel(),
         header_unit: reader.header_unit(),
     };
-    let mut pending_fix: Option<FixRow> = None;
+    let mut fixes = FixCollector::default();
     loop {
         let row = match reader.next_row() {
             Ok(Some(row)) => row,
@@ -271,26 +209,18 @@ fn first_pass(source: &logio::SensorLogSource, options: &StreamOptions) -> Resul
                 height_m,
             } => {
                 p.counts.fix_rows += 1;
-                let fix = FixRow {
-                    line: row.line,
+                fixes.push(Fix {
+                    row: (p.counts.rows - 1) as u32,
                     t_s: row.t_s,
+                    line: row.line,
                     lat_deg,
                     lon_deg,
                     height_m: height_m as f32,
-                };
-                let same = p.fixes.last().is_some_and(|f| {
-                    f.lat_deg == lat_deg && f.lon_deg == lon_deg && f.height_m == fix.height_m
                 });
-                if same {
-                    pending_fix = Some(fix);
-                } else {
-                    p.fixes.extend(pending_fix.take());
-                    p.fixes.push(fix);
-                }
             }
         }
     }
-    p.fixes.extend(pending_fix.take());
+    p.fixes = fixes.finish();
     if let Some(w) = rejects {
         w.finish()?;
     }
@@ -313,17 +243,16 @@ fn first_pass(source: &logio::SensorLogSource, options: &StreamOptions) -> Resul
         }
         .into());
     }
-    p.fixes.shrink_to_fit();
     Ok(p)
 }
 
 /// The remarks [`logio::SensorLog::from_source`] makes, from pass 1's counts.
 fn notes(p: &FirstPass, options: &StreamOptions) -> Vec<String> {
     let mut notes = Vec::new();
-    if let Some(h) = p.header_unit.filter(|h| *h != options.unit) {
+    if let Some(h) = p.header_unit.filter(|h| *h != options.params.unit) {
         notes.push(format!(
             "unit {} of the parameters overrides the header's {h}",
-            options.unit
+            options.params.unit
         ));
     }
     if options.fixed_location.is_some() && p.has_gps {
@@ -350,27 +279,29 @@ fn notes(p: &FirstPass, options: &StreamOptions) -> Vec<String> {
 }
 
 /// The reference as [`Reference::build`] makes it, from pass 1's fixes.
-fn build_reference(p: &FirstPass, options: &StreamOptions, file: &str) -> Result<Reference> {
-    let (model, name) = match &options.reference {
-        StreamReference::Sphere(r) => return Ok(Reference::Sphere(*r)),
-        StreamReference::Model(model, name) => (model, name),
-    };
-    pipeline::model_reference(
-        model,
-        name,
-        file,
-        options.unit,
-        p.unix_s0,
-        p.fixes.iter().map(|f| pipeline::GpsFix {
-            t_s: f.t_s,
-            lat_deg: f.lat_deg,
-            lon_deg: f.lon_deg,
-            height_m: f.height_m,
-            line: f.line,
-        }),
-        options.fixed_location,
-        (p.first_t_s, p.last_t_s),
-    )
+fn build_reference(
+    p: &FirstPass,
+    fixes: Vec<Fix>,
+    options: &StreamOptions,
+    file: &str,
+) -> Result<Reference> {
+    Ok(match &options.reference {
+        ReferenceSpec::Sphere(r) => {
+            Reference::sphere(r.context("a sphere reference needs its radius")?)
+        }
+        ReferenceSpec::Model(model, name) => Reference::model(
+            model,
+            name,
+            file,
+            options.params.unit,
+            &Positions {
+                unix_s0: p.unix_s0,
+                fixes,
+                fixed_location: options.fixed_location,
+            },
+            (p.first_t_s, p.last_t_s),
+        )?,
+    })
 }
 
 /// A row waiting for its gravity window to close.
@@ -519,62 +450,30 @@ impl<'m> Lookahead<'m> {
 }
 
 /// Pass 2's per-row work: the calibrated columns, the metrics, the write.
-struct Output<'w, 'r> {
+struct Output<'w> {
     writer: &'w mut RecordWriter,
-    cursor: crate::pipeline::RefCursor<'r>,
-    calibration: Calibration,
-    heading_calibration: Option<Calibration>,
-    sensor_to_vehicle: Option<[[f64; 3]; 3]>,
-    has_speed: bool,
-    has_course: bool,
-    sections: SectionStats,
-    quality: QualityAccumulator,
-    disturbance_limit: Option<f64>,
+    rows: RowCalibrator,
     extra: Vec<f64>,
     written: u64,
 }
 
-impl Output<'_, '_> {
+impl Output<'_> {
     fn emit(&mut self, r: Ready<'_>) -> Result<()> {
         let row = r.row;
-        let p = self.cursor.at(row.t_s);
-        let m_cal = self.calibration.apply(row.mag);
-        let m_heading = self.heading_calibration.map_or(m_cal, |h| h.apply(row.mag));
-        let accel_heading = r
-            .gravity
-            .map(|a| self.sensor_to_vehicle.map_or(a, |rot| mul(&rot, a)));
-        let err = norm(m_cal) - p.f;
-        let heading = magnetic_heading_deg(m_heading, accel_heading).unwrap_or(f64::NAN);
-        let heading_true = match p.d_deg {
-            Some(d) if heading.is_finite() => true_heading_deg(heading, d),
-            _ => f64::NAN,
-        };
-        self.sections.push(err, row.section);
-        self.quality.push(&QualitySample {
-            m_cal,
-            f_ref: p.f,
-            heading_deg: heading_true.is_finite().then_some(heading_true),
-            course_deg: self.has_course.then(|| f64::from(row.course_deg as f32)),
-            speed_mps: self.has_speed.then(|| f64::from(row.speed_mps as f32)),
-            accel: r.gravity,
-            inclination_deg: p.i_deg,
-            disturbed: self.disturbance_limit.is_some_and(|l| err.abs() > l),
+        let out = self.rows.push(&Sample {
+            t_s: row.t_s,
+            mag: row.mag,
+            gravity: r.gravity,
+            speed_mps: f64::from(row.speed_mps as f32),
+            course_deg: f64::from(row.course_deg as f32),
+            section: row.section,
         });
         self.extra.clear();
-        self.extra.extend_from_slice(&m_cal);
-        self.extra.extend([p.f, err, heading, heading_true]);
+        out.extend_columns(&mut self.extra);
         self.writer.write(r.record, &self.extra)?;
         self.written += 1;
         Ok(())
     }
-}
-
-fn mul(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
-    std::array::from_fn(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
-}
-
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
 /// The `--skip-bad-rows` file, in the format of [`logio::SensorLog`]'s:

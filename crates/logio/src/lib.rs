@@ -30,7 +30,10 @@ mod unit;
 mod writer;
 
 pub use error::{JsonFileError, LogError};
-pub use log::{Fix, FixBracket, LogCounts, Position, ReadOptions, SensorLog, TimeBase};
+pub use log::{
+    fix_bracket, position_at, Fix, FixBracket, FixCollector, LogCounts, Position, ReadOptions,
+    SensorLog, TimeBase,
+};
 pub use params::{Params, Reference};
 pub use reader::{GpsCell, LogReader, Row};
 pub use source::SensorLogSource;

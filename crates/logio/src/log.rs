@@ -1,7 +1,7 @@
 //! A whole sensor log in compact column storage, for `calibrate`.
 //!
 //! Memory per row: `t_s` 8 B, `mag` 24 B, accelerometer 12 B (f32),
-//! speed and course 4 B each (f32), section 2 B, plus 24 B per kept GPS fix
+//! speed and course 4 B each (f32), section 2 B, plus 48 B per kept GPS fix
 //! (runs of an identical fix keep only their first and last row): 54 B a
 //! row with every column, so a 10,000,000-row log with a fix on every fifth
 //! row holds about 590 MB ([`SensorLog::heap_bytes`] gives the figure of a
@@ -37,6 +37,11 @@ pub use magtypes::Position;
 pub struct Fix {
     /// Row index (into the log's columns).
     pub row: u32,
+    /// The row's time, seconds (the log's `t_s` axis).
+    pub t_s: f64,
+    /// The row's line in the file (the header is line 1); 0 for samples
+    /// that did not come from a file.
+    pub line: u64,
     /// Latitude, degrees.
     pub lat_deg: f64,
     /// Longitude, degrees.
@@ -168,8 +173,7 @@ impl SensorLog {
         let mut speed = reader.has_speed().then(Vec::new);
         let mut course = reader.has_course().then(Vec::new);
         let mut section = reader.has_section().then(Vec::new);
-        let mut fixes: Vec<Fix> = Vec::new();
-        let mut pending_fix: Option<Fix> = None;
+        let mut fixes = FixCollector::default();
 
         loop {
             let row = match reader.next_row() {
@@ -230,25 +234,18 @@ impl SensorLog {
                     height_m,
                 } => {
                     counts.fix_rows += 1;
-                    let fix = Fix {
+                    fixes.push(Fix {
                         row: index,
+                        t_s: row.t_s,
+                        line: row.line,
                         lat_deg,
                         lon_deg,
                         height_m: height_m as f32,
-                    };
-                    let same = fixes.last().is_some_and(|f| {
-                        f.lat_deg == lat_deg && f.lon_deg == lon_deg && f.height_m == fix.height_m
                     });
-                    if same {
-                        pending_fix = Some(fix);
-                    } else {
-                        fixes.extend(pending_fix.take());
-                        fixes.push(fix);
-                    }
                 }
             }
         }
-        fixes.extend(pending_fix.take());
+        let fixes = fixes.finish();
         if let Some(w) = rejects {
             w.finish()?;
         }
@@ -278,7 +275,6 @@ impl SensorLog {
         speed.iter_mut().for_each(Vec::shrink_to_fit);
         course.iter_mut().for_each(Vec::shrink_to_fit);
         section.iter_mut().for_each(Vec::shrink_to_fit);
-        fixes.shrink_to_fit();
 
         let (unit, unit_note) = match (options.mag_unit, header_unit) {
             (Some(u), None) => (u, format!("unit {u} from --mag-unit")),
@@ -457,57 +453,14 @@ impl SensorLog {
     /// assert_eq!(log.position(1).unwrap().height_m, 20.0);
     /// ```
     pub fn fix_bracket(&self, row: usize) -> Option<FixBracket> {
-        self.fixes.first()?;
-        let after = self.fixes.partition_point(|f| (f.row as usize) <= row);
-        if after == 0 {
-            return Some(FixBracket {
-                before: 0,
-                after: 0,
-                weight_after: 0.0,
-            });
-        }
-        let before = after - 1;
-        if after == self.fixes.len() || self.fixes[before].row as usize == row {
-            return Some(FixBracket {
-                before,
-                after: before,
-                weight_after: 0.0,
-            });
-        }
-        let t0 = self.t_s[self.fixes[before].row as usize];
-        let t1 = self.t_s[self.fixes[after].row as usize];
-        Some(FixBracket {
-            before,
-            after,
-            weight_after: (self.t_s[row] - t0) / (t1 - t0),
-        })
+        fix_bracket(&self.fixes, row, self.t_s[row])
     }
 
     /// A row's position: the fixes interpolated linearly in time (longitude
     /// across the antimeridian the short way), held before the first and after
     /// the last; or the fixed location; None without either.
     pub fn position(&self, row: usize) -> Option<Position> {
-        let Some(b) = self.fix_bracket(row) else {
-            return self.fixed_location;
-        };
-        let (f0, f1, w) = (self.fixes[b.before], self.fixes[b.after], b.weight_after);
-        let mut dlon = f1.lon_deg - f0.lon_deg;
-        if dlon > 180.0 {
-            dlon -= 360.0;
-        } else if dlon < -180.0 {
-            dlon += 360.0;
-        }
-        let mut lon_deg = f0.lon_deg + w * dlon;
-        if lon_deg > 180.0 {
-            lon_deg -= 360.0;
-        } else if lon_deg < -180.0 {
-            lon_deg += 360.0;
-        }
-        Some(Position {
-            lat_deg: f0.lat_deg + w * (f1.lat_deg - f0.lat_deg),
-            lon_deg,
-            height_m: f64::from(f0.height_m) + w * f64::from(f1.height_m - f0.height_m),
-        })
+        position_at(&self.fixes, row, self.t_s[row]).or(self.fixed_location)
     }
 
     /// Heap bytes held by the columns: the figure behind the memory budget.
@@ -523,6 +476,100 @@ impl SensorLog {
             + self.course_deg.as_ref().map_or(0, |v| v.capacity() * 4)
             + self.section.as_ref().map_or(0, |v| v.capacity() * 2)
             + self.fixes.capacity() * size_of::<Fix>()
+    }
+}
+
+/// Where row `row` (at time `t_s`) lies between `fixes` (in row order);
+/// None without fixes.
+pub fn fix_bracket(fixes: &[Fix], row: usize, t_s: f64) -> Option<FixBracket> {
+    fixes.first()?;
+    let after = fixes.partition_point(|f| (f.row as usize) <= row);
+    if after == 0 {
+        return Some(FixBracket {
+            before: 0,
+            after: 0,
+            weight_after: 0.0,
+        });
+    }
+    let before = after - 1;
+    if after == fixes.len() || fixes[before].row as usize == row {
+        return Some(FixBracket {
+            before,
+            after: before,
+            weight_after: 0.0,
+        });
+    }
+    let (t0, t1) = (fixes[before].t_s, fixes[after].t_s);
+    Some(FixBracket {
+        before,
+        after,
+        weight_after: (t_s - t0) / (t1 - t0),
+    })
+}
+
+/// Row `row`'s position (at time `t_s`) from `fixes`: interpolated linearly
+/// in time, longitude across the antimeridian the short way, held before the
+/// first fix and after the last; None without fixes.
+pub fn position_at(fixes: &[Fix], row: usize, t_s: f64) -> Option<Position> {
+    let b = fix_bracket(fixes, row, t_s)?;
+    let (f0, f1, w) = (fixes[b.before], fixes[b.after], b.weight_after);
+    let mut dlon = f1.lon_deg - f0.lon_deg;
+    if dlon > 180.0 {
+        dlon -= 360.0;
+    } else if dlon < -180.0 {
+        dlon += 360.0;
+    }
+    let mut lon_deg = f0.lon_deg + w * dlon;
+    if lon_deg > 180.0 {
+        lon_deg -= 360.0;
+    } else if lon_deg < -180.0 {
+        lon_deg += 360.0;
+    }
+    Some(Position {
+        lat_deg: f0.lat_deg + w * (f1.lat_deg - f0.lat_deg),
+        lon_deg,
+        height_m: f64::from(f0.height_m) + w * f64::from(f1.height_m - f0.height_m),
+    })
+}
+
+/// Collects GPS fixes in row order, keeping of a run of identical
+/// consecutive fixes only the first and the last (a receiver repeats its
+/// last fix on every row between updates; the run's ends carry its timing).
+///
+/// ```
+/// let fix = |row: u32, lat_deg: f64| logio::Fix { row, t_s: row as f64, line: 0, lat_deg, lon_deg: 7.0, height_m: 0.0 };
+/// let mut c = logio::FixCollector::default();
+/// for (row, lat) in [(0, 45.0), (1, 45.0), (2, 45.0), (3, 46.0)] {
+///     c.push(fix(row, lat));
+/// }
+/// let rows: Vec<u32> = c.finish().iter().map(|f| f.row).collect();
+/// assert_eq!(rows, [0, 2, 3]);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct FixCollector {
+    fixes: Vec<Fix>,
+    pending: Option<Fix>,
+}
+
+impl FixCollector {
+    /// The next fix in row order.
+    pub fn push(&mut self, fix: Fix) {
+        let same = self.fixes.last().is_some_and(|f| {
+            f.lat_deg == fix.lat_deg && f.lon_deg == fix.lon_deg && f.height_m == fix.height_m
+        });
+        if same {
+            self.pending = Some(fix);
+        } else {
+            self.fixes.extend(self.pending.take());
+            self.fixes.push(fix);
+        }
+    }
+
+    /// The fixes kept.
+    pub fn finish(mut self) -> Vec<Fix> {
+        self.fixes.extend(self.pending.take());
+        self.fixes.shrink_to_fit();
+        self.fixes
     }
 }
 

@@ -1,0 +1,340 @@
+//! The whole job on in-memory samples: reference, fit, every row through one
+//! [`RowCalibrator`], metrics and verdict; and the summary and params files
+//! of the result.
+
+use calib::batch::Fit;
+use calib::motion::GravitySmoother;
+use calib::per_sample::CHUNK;
+use calib::quality::{Quality, Thresholds, Verdict};
+use calib::Calibration;
+use logio::{ErrorMetrics, LogCounts, MagUnit, Params};
+use serde_json::json;
+
+use crate::fit::{fit, motion_track, Choice, Fitted, Method, Options};
+use crate::reference::{Reference, ReferenceSpec};
+use crate::row::{RowCalibrator, RowOut, Sample, Scores, DISTURBANCE_LIMIT_KEY, MOUNTING_KEY};
+use crate::samples::Samples;
+use crate::EngineError;
+
+/// Drawn series for the report: an even stride of the rows.
+#[derive(Debug, Default, Clone)]
+pub struct Series {
+    /// Row index of each kept point.
+    pub rows: Vec<usize>,
+    /// Raw magnetometer.
+    pub raw: Vec<[f64; 3]>,
+    /// Calibrated.
+    pub cal: Vec<[f64; 3]>,
+    /// Reference magnitude.
+    pub f_ref: Vec<f64>,
+    /// Model field NED (empty for a sphere reference).
+    pub ned: Vec<[f64; 3]>,
+    /// Magnetic heading.
+    pub heading_deg: Vec<f64>,
+    /// True heading.
+    pub heading_true_deg: Vec<f64>,
+}
+
+/// At most this many points per series are kept for drawing.
+pub const SERIES_MAX_POINTS: usize = 100_000;
+
+/// A calibrated log: what was run, the scores, the verdict.
+#[derive(Debug, Clone)]
+pub struct Calibrated {
+    /// The method run and why.
+    pub choice: Choice,
+    /// The rows' scores.
+    pub scores: Scores,
+    /// The verdict on the scores.
+    pub verdict: Verdict,
+    /// The one parameter set, if the method gives one.
+    pub calibration: Option<Calibration>,
+    /// The fit details, if any.
+    pub fit: Option<Box<Fit>>,
+    /// The drawn series.
+    pub series: Series,
+    /// Per-sample parameters of the drawn rows (per-sample method): bias, scale.
+    pub per_sample_params: Vec<[f64; 6]>,
+    /// Rows with |err| above this were scored as disturbed (the fit's outlier
+    /// limit, data unit); None without a fit.
+    pub disturbance_limit: Option<f64>,
+    /// The reference's name.
+    pub reference: String,
+    /// True for a constant radius (its value is the quality's mean `F_ref`).
+    pub sphere: bool,
+}
+
+/// Calibrates `samples`: the reference, the fit, then every row through
+/// [`calibrate_rows`] (which see for `on_chunk`).
+///
+/// ```
+/// use engine::{calibrate, Options, ReferenceSpec, Samples};
+/// // A sensor turned through every direction in a 0.5 G field, with a bias.
+/// let (t, mag): (Vec<f64>, Vec<[f64; 3]>) = (0..400).map(|k| {
+///     let (a, b) = (k as f64 * 0.1, k as f64 * 0.0131);
+///     (k as f64 * 0.1, [0.5 * a.cos() * b.sin() + 0.1, 0.5 * a.sin() * b.sin(), 0.5 * b.cos() - 0.05])
+/// }).unzip();
+/// let samples = Samples::new("turned", logio::MagUnit::Gauss, t, mag)?;
+/// let mut m_cal = Vec::new();
+/// let cal = calibrate(&samples, &ReferenceSpec::Sphere(None), &Options::new(samples.unit()), |_, rows| {
+///     m_cal.extend(rows.iter().map(|r| r.m_cal));
+///     true
+/// })?;
+/// assert_eq!(m_cal.len(), 400);
+/// assert!(cal.verdict.pass, "{:?}", cal.verdict.reasons);
+/// let summary = cal.summary(samples.unit(), samples.counts()).to_json().unwrap();
+/// assert!(summary.contains("\"verdict\": \"pass\""));
+/// # Ok::<(), engine::EngineError>(())
+/// ```
+pub fn calibrate(
+    samples: &Samples,
+    reference: &ReferenceSpec,
+    options: &Options,
+    on_chunk: impl FnMut(usize, &[RowOut]) -> bool,
+) -> Result<Calibrated, EngineError> {
+    let reference = Reference::build(samples, reference)?;
+    let (fitted, choice) = fit(samples, &reference, options)?;
+    calibrate_rows(samples, reference, fitted, choice, on_chunk)
+}
+
+/// The output pass: every row in order through one [`RowCalibrator`], with
+/// gravity from the accelerometer (the vehicle's own acceleration taken out,
+/// averaged over [`calib::motion::GRAVITY_WINDOW_S`] on a moving vehicle).
+/// `on_chunk(first_row, rows)` gets the calibrated rows a chunk at a time
+/// and returns false to stop early (a writer that failed).
+pub fn calibrate_rows(
+    samples: &Samples,
+    reference: Reference,
+    mut fitted: Fitted,
+    choice: Choice,
+    mut on_chunk: impl FnMut(usize, &[RowOut]) -> bool,
+) -> Result<Calibrated, EngineError> {
+    let n = samples.len();
+    let t = samples.t_s();
+    let stride = n.div_ceil(SERIES_MAX_POINTS).max(1);
+    let (reference_name, sphere) = (reference.name().to_string(), !reference.has_vector());
+    let mut rows = RowCalibrator::from_fitted(&fitted, reference);
+    let disturbance_limit = rows.disturbance_limit();
+    let motion = motion_track(samples);
+    let mut gravity =
+        GravitySmoother::new(t, |r| samples.accel(r), &motion, rows.sensor_to_vehicle());
+    let mut series = Series::default();
+    let mut per_sample_params = Vec::new();
+    let mut out = Vec::with_capacity(CHUNK);
+    let (mut hint, mut f_chunk) = (0, Vec::with_capacity(CHUNK));
+    for start in (0..n).step_by(CHUNK) {
+        let end = (start + CHUNK).min(n);
+        let fits = match &mut fitted {
+            Fitted::PerSample(runner) => {
+                f_chunk.clear();
+                f_chunk.extend((start..end).map(|r| rows.reference().at(&mut hint, t[r]).f));
+                Some(
+                    runner
+                        .run_chunk(&samples.mag()[start..end], &f_chunk, start)
+                        .map_err(|source| EngineError::PerSample {
+                            name: samples.name().to_string(),
+                            source,
+                        })?,
+                )
+            }
+            Fitted::Set { .. } => None,
+        };
+        out.clear();
+        for (k, row) in (start..end).enumerate() {
+            let s = Sample {
+                t_s: t[row],
+                mag: samples.mag()[row],
+                gravity: gravity.next().flatten(),
+                speed_mps: samples.speed_mps().map_or(f64::NAN, |v| f64::from(v[row])),
+                course_deg: samples.course_deg().map_or(f64::NAN, |v| f64::from(v[row])),
+                section: samples.section().map_or(0, |v| v[row]),
+            };
+            let r = match &fits {
+                Some(fits) => rows.push_fitted(&s, &fits[k]),
+                None => rows.push(&s),
+            };
+            if row % stride == 0 {
+                series.rows.push(row);
+                series.raw.push(s.mag);
+                series.cal.push(r.m_cal);
+                series.f_ref.push(r.reference.f);
+                series.ned.extend(r.reference.ned);
+                series.heading_deg.push(r.heading_deg);
+                series.heading_true_deg.push(r.heading_true_deg);
+                if let Some(f) = &r.sample_fit {
+                    per_sample_params.push([
+                        f.bias[0], f.bias[1], f.bias[2], f.scale[0], f.scale[1], f.scale[2],
+                    ]);
+                }
+            }
+            out.push(r);
+        }
+        if !on_chunk(start, &out) {
+            break;
+        }
+    }
+    let scores = rows.finish(samples.section_labels());
+    let (calibration, fit) = match fitted {
+        Fitted::Set {
+            fit, calibration, ..
+        } => {
+            let single = fit.as_ref().is_none_or(|f| f.window.is_none());
+            (single.then_some(calibration), fit)
+        }
+        Fitted::PerSample(_) => (None, None),
+    };
+    let constrained = match choice.method {
+        Method::Vector => true,
+        Method::Batch | Method::Window | Method::Auto => {
+            samples.has_accel() && scores.quality.dip.is_some()
+        }
+        Method::PerSample | Method::Ellipsoid => false,
+    };
+    Ok(Calibrated {
+        verdict: verdict(&scores.quality, constrained),
+        choice,
+        scores,
+        calibration,
+        fit,
+        series,
+        per_sample_params,
+        disturbance_limit,
+        reference: reference_name,
+        sphere,
+    })
+}
+
+/// The verdict's thresholds: orientation coverage is required only of fits
+/// that rest on the magnitude alone (`constrained` false); the vector, dip and
+/// course constraints do not need the sensor tumbled.
+pub fn thresholds(constrained: bool) -> Thresholds {
+    Thresholds {
+        min_coverage: if constrained {
+            None
+        } else {
+            Thresholds::default().min_coverage
+        },
+        ..Default::default()
+    }
+}
+
+/// The verdict on `quality`; `constrained` as in [`thresholds`].
+pub fn verdict(quality: &Quality, constrained: bool) -> Verdict {
+    calib::quality::verdict(quality, &thresholds(constrained))
+}
+
+impl Calibrated {
+    /// The params file of a one-set calibration (`--save-params`), with the
+    /// mounting, the outlier limit and the parameters' sigmas.
+    pub fn params(&self, unit: MagUnit) -> Result<Params, EngineError> {
+        let calibration = self.calibration.ok_or(EngineError::NoParameterSet(
+            "this method gave no single parameter set",
+        ))?;
+        let reference = match self.reference.as_str() {
+            _ if self.sphere => logio::Reference::Sphere {
+                radius: (self.scores.quality.mean_f_ref)
+                    .ok_or(EngineError::NoParameterSet("no reference radius"))?,
+            },
+            "igrf14" => logio::Reference::Igrf14,
+            "wmm2025" => logio::Reference::Wmm2025,
+            path => logio::Reference::ModelFile(path.into()),
+        };
+        let mut params = Params::new(calibration, unit, self.choice.method.name(), reference);
+        if let Some(limit) = self.disturbance_limit {
+            params
+                .extra
+                .insert(DISTURBANCE_LIMIT_KEY.into(), json!(limit));
+        }
+        if let Some(fit) = &self.fit {
+            params.extra.insert("model".into(), json!(fit.model.name()));
+            if let Some(m) = &fit.mounting {
+                params.extra.insert(MOUNTING_KEY.into(), json!(m));
+            }
+            let sigma: serde_json::Map<String, serde_json::Value> = fit
+                .param_names
+                .iter()
+                .zip(&fit.param_sigma)
+                .map(|(n, s)| (n.to_string(), json!(s.is_finite().then_some(*s))))
+                .collect();
+            params.extra.insert("param_sigma".into(), sigma.into());
+        }
+        Ok(params)
+    }
+
+    /// The summary file (`--summary`) of samples in `unit` with `counts`.
+    pub fn summary(&self, unit: MagUnit, counts: LogCounts) -> logio::Summary {
+        self.scores.summary(
+            &RunInfo {
+                unit,
+                counts,
+                calibration: self.calibration,
+                method: self.choice.method.name().into(),
+                reason: self.choice.reason.clone(),
+                reference: self.reference.clone(),
+            },
+            &self.verdict,
+        )
+    }
+}
+
+/// What a summary says of a run besides its scores.
+#[derive(Debug, Clone)]
+pub struct RunInfo {
+    /// The data unit.
+    pub unit: MagUnit,
+    /// What the read counted.
+    pub counts: LogCounts,
+    /// The one parameter set, if any.
+    pub calibration: Option<Calibration>,
+    /// The method, as the summary names it.
+    pub method: String,
+    /// Why that method.
+    pub reason: String,
+    /// The reference's name.
+    pub reference: String,
+}
+
+fn metrics(s: &calib::metrics::ErrorStats) -> ErrorMetrics {
+    ErrorMetrics {
+        rmse: s.rmse,
+        std: s.std,
+        mean: s.mean,
+        samples: s.n as u64,
+    }
+}
+
+impl Scores {
+    /// The summary file of these scores.
+    pub fn summary(&self, run: &RunInfo, verdict: &Verdict) -> logio::Summary {
+        let overall = self.overall.as_ref().map(metrics).unwrap_or(ErrorMetrics {
+            rmse: 0.0,
+            std: 0.0,
+            mean: 0.0,
+            samples: 0,
+        });
+        let mut s = logio::Summary::new(self.rows, run.unit, overall);
+        s.sections = self
+            .sections
+            .iter()
+            .map(|(k, v)| (k.clone(), metrics(v)))
+            .collect();
+        s.method = Some(run.method.clone());
+        s.reference = Some(run.reference.clone());
+        s.verdict = Some(if verdict.pass { "pass" } else { "fail" }.into());
+        s.reasons = verdict.reasons.clone();
+        s.heading = self.quality.heading.map(|h| logio::HeadingMetrics {
+            rms_vs_course_deg: h.rms_deg,
+            mean_offset_deg: h.offset_deg,
+            samples: h.n as u64,
+            min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
+        });
+        if let Some(c) = run.calibration {
+            s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
+        }
+        s.input = Some(run.counts);
+        s.extra
+            .insert("method_reason".into(), json!(run.reason.clone()));
+        s.extra.insert("quality".into(), json!(self.quality));
+        s
+    }
+}
