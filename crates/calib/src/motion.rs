@@ -212,11 +212,158 @@ pub const GRAVITY_WINDOW_FIXES: f64 = 4.0;
 
 /// Gravity per row, in the sensor frame: the accelerometer minus the
 /// vehicle's own acceleration (taken into the sensor frame through the
-/// mounting), averaged over a centred window of [`GRAVITY_WINDOW_S`] when the
+/// mounting), averaged over a centred window ([`MotionTrack::gravity_window_s`]) when the
 /// motion is known from GPS (a vehicle, whose attitude changes slowly); a
 /// sensor turned by hand changes attitude within a second, so without GPS
-/// motion each row keeps its own reading. Streams in row order with a
-/// window's worth of memory.
+/// motion each row keeps its own reading.
+///
+/// Rows go in one at a time with an item of the caller's (a row index, a
+/// record to write) and come out in the same order with their gravity, once
+/// a row more than half a window later has arrived or the input ended: the
+/// window holds about a second of rows, whatever the length of the log. The
+/// running sum is added to and taken from in row order, so the same rows
+/// give the same bits however they are fed.
+///
+/// ```
+/// use calib::motion::{GravityWindow, MotionTrack};
+/// let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
+/// // A vehicle cruising north at 10 m/s, vibrating +-1 m/s^2 on x.
+/// let track = MotionTrack::from_gps(&t, &vec![10.0; 200], &vec![0.0; 200]);
+/// let mut window = GravityWindow::new(true, &track, None);
+/// let mut g = Vec::new();
+/// for (k, &t_s) in t.iter().enumerate() {
+///     let a = [if k % 2 == 0 { 1.0 } else { -1.0 }, 0.0, -9.8];
+///     window.push(t_s, Some(a), k, |_, gravity| Ok::<_, ()>(g.push(gravity))).unwrap();
+/// }
+/// window.finish(|_, gravity| Ok::<_, ()>(g.push(gravity))).unwrap();
+/// let mid = g[100].unwrap();
+/// assert!(mid[0].abs() < 0.05 && (mid[2] + 9.8).abs() < 1e-9);
+/// ```
+pub struct GravityWindow<'m, T> {
+    has_accel: bool,
+    /// Half the window, seconds: 0 unless GPS shows a moving vehicle.
+    h: f64,
+    motion: MotionCursor<'m>,
+    sensor_to_vehicle: Option<[[f64; 3]; 3]>,
+    /// Rows waiting for their window to close: time, reading, item.
+    pending: std::collections::VecDeque<(f64, Option<[f64; 3]>, T)>,
+    /// Leading entries of `pending` already in the window.
+    pushed: usize,
+    window: std::collections::VecDeque<(f64, [f64; 3])>,
+    sum: [f64; 3],
+    max_pending: usize,
+}
+
+impl<'m, T> GravityWindow<'m, T> {
+    /// For rows with an accelerometer (`has_accel`; without one every row
+    /// leaves at once, with no gravity), the vehicle's `motion` from GPS, and
+    /// the mounting rotation (row-major, sensor to vehicle) if known.
+    pub fn new(
+        has_accel: bool,
+        motion: &'m MotionTrack,
+        sensor_to_vehicle: Option<[[f64; 3]; 3]>,
+    ) -> GravityWindow<'m, T> {
+        GravityWindow {
+            has_accel,
+            h: if motion.is_vehicle() {
+                0.5 * motion.gravity_window_s()
+            } else {
+                0.0
+            },
+            motion: motion.cursor(),
+            sensor_to_vehicle,
+            pending: std::collections::VecDeque::new(),
+            pushed: 0,
+            window: std::collections::VecDeque::new(),
+            sum: [0.0; 3],
+            max_pending: 0,
+        }
+    }
+
+    /// The next row: its time (s), its accelerometer reading (sensor frame,
+    /// m/s^2; None where absent) and the caller's item; `emit` gets every
+    /// earlier row whose window this row closes (its error stops the push).
+    pub fn push<E>(
+        &mut self,
+        t_s: f64,
+        accel: Option<[f64; 3]>,
+        item: T,
+        mut emit: impl FnMut(T, Option<[f64; 3]>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        while let Some(front) = self.pending.front() {
+            if self.has_accel && t_s <= front.0 + self.h {
+                break;
+            }
+            self.emit_front(&mut emit)?;
+        }
+        self.pending.push_back((t_s, accel, item));
+        self.max_pending = self.max_pending.max(self.pending.len());
+        if !self.has_accel {
+            self.emit_front(&mut emit)?;
+        }
+        Ok(())
+    }
+
+    /// The rows still waiting at the end of the input.
+    pub fn finish<E>(
+        &mut self,
+        mut emit: impl FnMut(T, Option<[f64; 3]>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        while !self.pending.is_empty() {
+            self.emit_front(&mut emit)?;
+        }
+        Ok(())
+    }
+
+    /// The most rows that ever waited (the buffer's bound).
+    pub fn max_pending(&self) -> usize {
+        self.max_pending
+    }
+
+    fn emit_front<E>(
+        &mut self,
+        emit: &mut impl FnMut(T, Option<[f64; 3]>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let h = self.h;
+        let t_r = self.pending[0].0;
+        let mut gravity = None;
+        if self.has_accel {
+            while self.pushed < self.pending.len() && self.pending[self.pushed].0 <= t_r + h {
+                let (t, accel, _) = &self.pending[self.pushed];
+                if let Some(a) = *accel {
+                    let m = self.motion.at(*t);
+                    let m = match &self.sensor_to_vehicle {
+                        Some(r) => std::array::from_fn(|k| {
+                            r[0][k] * m[0] + r[1][k] * m[1] + r[2][k] * m[2]
+                        }),
+                        None => m,
+                    };
+                    let g = gravity_only(a, m);
+                    self.window.push_back((*t, g));
+                    (0..3).for_each(|k| self.sum[k] += g[k]);
+                }
+                self.pushed += 1;
+            }
+            while let Some(&(t, g)) = self.window.front() {
+                if t >= t_r - h {
+                    break;
+                }
+                (0..3).for_each(|k| self.sum[k] -= g[k]);
+                self.window.pop_front();
+            }
+            if self.pending[0].1.is_some() && !self.window.is_empty() {
+                let k = self.window.len() as f64;
+                gravity = Some(self.sum.map(|s| s / k));
+            }
+        }
+        let (_, _, item) = self.pending.pop_front().expect("a pending row");
+        self.pushed = self.pushed.saturating_sub(1);
+        emit(item, gravity)
+    }
+}
+
+/// [`GravityWindow`] over rows held in memory, as an iterator: each row's
+/// gravity (None where it has no reading), in row order.
 ///
 /// ```
 /// use calib::motion::{GravitySmoother, MotionTrack};
@@ -232,13 +379,9 @@ pub const GRAVITY_WINDOW_FIXES: f64 = 4.0;
 pub struct GravitySmoother<'a, A> {
     t_s: &'a [f64],
     accel: A,
-    motion: MotionCursor<'a>,
-    sensor_to_vehicle: Option<[[f64; 3]; 3]>,
-    window: std::collections::VecDeque<(usize, [f64; 3])>,
-    half_window_s: f64,
-    sum: [f64; 3],
+    window: GravityWindow<'a, ()>,
+    ready: std::collections::VecDeque<Option<[f64; 3]>>,
     next_in: usize,
-    row: usize,
 }
 
 impl<'a, A: Fn(usize) -> Option<[f64; 3]>> GravitySmoother<'a, A> {
@@ -253,28 +396,10 @@ impl<'a, A: Fn(usize) -> Option<[f64; 3]>> GravitySmoother<'a, A> {
         GravitySmoother {
             t_s,
             accel,
-            half_window_s: if motion.is_vehicle() {
-                0.5 * motion.gravity_window_s()
-            } else {
-                0.0
-            },
-            motion: motion.cursor(),
-            sensor_to_vehicle,
-            window: std::collections::VecDeque::new(),
-            sum: [0.0; 3],
+            window: GravityWindow::new(true, motion, sensor_to_vehicle),
+            ready: std::collections::VecDeque::new(),
             next_in: 0,
-            row: 0,
         }
-    }
-
-    fn compensated(&mut self, i: usize) -> Option<[f64; 3]> {
-        let a = (self.accel)(i)?;
-        let m = self.motion.at(self.t_s[i]);
-        let m = match &self.sensor_to_vehicle {
-            Some(r) => std::array::from_fn(|k| r[0][k] * m[0] + r[1][k] * m[1] + r[2][k] * m[2]),
-            None => m,
-        };
-        Some(gravity_only(a, m))
     }
 }
 
@@ -282,31 +407,29 @@ impl<A: Fn(usize) -> Option<[f64; 3]>> Iterator for GravitySmoother<'_, A> {
     type Item = Option<[f64; 3]>;
 
     fn next(&mut self) -> Option<Option<[f64; 3]>> {
-        let n = self.t_s.len();
-        if self.row >= n {
-            return None;
-        }
-        let (r, h) = (self.row, self.half_window_s);
-        while self.next_in < n && self.t_s[self.next_in] <= self.t_s[r] + h {
-            if let Some(g) = self.compensated(self.next_in) {
-                self.window.push_back((self.next_in, g));
-                (0..3).for_each(|k| self.sum[k] += g[k]);
+        use std::convert::Infallible;
+        fn kept(r: Result<(), Infallible>) {
+            match r {
+                Ok(()) => {}
+                Err(never) => match never {},
             }
+        }
+        while self.ready.is_empty() && self.next_in < self.t_s.len() {
+            let (r, ready) = (self.next_in, &mut self.ready);
+            kept(self.window.push(self.t_s[r], (self.accel)(r), (), |(), g| {
+                ready.push_back(g);
+                Ok(())
+            }));
             self.next_in += 1;
         }
-        while let Some(&(i, g)) = self.window.front() {
-            if self.t_s[i] >= self.t_s[r] - h {
-                break;
-            }
-            (0..3).for_each(|k| self.sum[k] -= g[k]);
-            self.window.pop_front();
+        if self.ready.is_empty() {
+            let ready = &mut self.ready;
+            kept(self.window.finish(|(), g| {
+                ready.push_back(g);
+                Ok(())
+            }));
         }
-        self.row += 1;
-        if (self.accel)(r).is_none() || self.window.is_empty() {
-            return Some(None);
-        }
-        let k = self.window.len() as f64;
-        Some(Some(self.sum.map(|s| s / k)))
+        self.ready.pop_front()
     }
 }
 
@@ -347,6 +470,87 @@ mod tests {
         let mut cur = track.cursor();
         assert!((cur.at(1.13)[0] - 3.0).abs() < 1e-3);
         assert_eq!(cur.at(100.0), [0.0; 3]);
+    }
+
+    /// A 50 Hz log with vibration and gaps in the accelerometer, GPS speed
+    /// and course at 10 Hz with a 5 s outage, at `speed_mps` (0: a sensor at
+    /// a fixed place): time, accelerometer, track.
+    fn synthetic(rows: usize, speed_mps: f32) -> (Vec<f64>, Vec<Option<[f64; 3]>>, MotionTrack) {
+        let t: Vec<f64> = (0..rows).map(|k| k as f64 * 0.02).collect();
+        let accel = (0..rows)
+            .map(|k| {
+                let x = (k as f64 * 0.37).sin();
+                (k % 97 != 5).then_some([x, 0.5 * x, -9.8 + 0.1 * x])
+            })
+            .collect();
+        let gps = |k: usize| k.is_multiple_of(5) && !(1000..1250).contains(&k);
+        let speed: Vec<f32> = (0..rows)
+            .map(|k| match gps(k) {
+                true => speed_mps * (1.0 + 0.1 * (k as f32 * 0.01).sin()),
+                false => f32::NAN,
+            })
+            .collect();
+        let course: Vec<f32> = (0..rows).map(|k| (k as f32 * 0.05) % 360.0).collect();
+        let track = MotionTrack::from_gps(&t, &speed, &course);
+        (t, accel, track)
+    }
+
+    #[test]
+    fn each_row_gets_the_mean_of_its_centred_window_and_the_buffer_stays_bounded() {
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        let turned = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
+        for (speed, rotation) in [(10.0, None), (10.0, Some(turned)), (0.0, None)] {
+            let (t, accel, track) = synthetic(5000, speed);
+            let got: Vec<_> = GravitySmoother::new(&t, |r| accel[r], &track, rotation).collect();
+            let h = if speed > 0.0 {
+                0.5 * GRAVITY_WINDOW_S
+            } else {
+                0.0
+            };
+            let mut cursor = track.cursor();
+            let g: Vec<Option<[f64; 3]>> = (0..t.len())
+                .map(|r| {
+                    let m = cursor.at(t[r]);
+                    let m = rotation.map_or(m, |q| {
+                        std::array::from_fn(|k| q[0][k] * m[0] + q[1][k] * m[1] + q[2][k] * m[2])
+                    });
+                    accel[r].map(|a| gravity_only(a, m))
+                })
+                .collect();
+            for r in 0..t.len() {
+                let window: Vec<[f64; 3]> = (0..t.len())
+                    .filter(|&i| (t[i] - t[r]).abs() <= h + 1e-12)
+                    .filter_map(|i| g[i])
+                    .collect();
+                let want: Option<[f64; 3]> = accel[r].map(|_| {
+                    let n = window.len() as f64;
+                    std::array::from_fn(|k| window.iter().map(|v| v[k]).sum::<f64>() / n)
+                });
+                match (got[r], want) {
+                    (Some(a), Some(b)) => {
+                        assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-9), "row {r}")
+                    }
+                    (a, b) => assert_eq!(a.is_some(), b.is_some(), "row {r}"),
+                }
+            }
+            assert!(got.iter().any(Option::is_none) && got.iter().any(Option::is_some));
+        }
+        // Rows within half a window after the oldest waiting row, plus the one that closes it.
+        let bound = (0.5 * GRAVITY_WINDOW_S / 0.02).round() as usize + 2;
+        for rows in [2_000, 20_000] {
+            let (t, accel, track) = synthetic(rows, 10.0);
+            let mut window = GravityWindow::new(true, &track, None);
+            for (k, &t_s) in t.iter().enumerate() {
+                window
+                    .push(t_s, accel[k], k, |_, _| Ok::<_, ()>(()))
+                    .unwrap();
+            }
+            assert!(
+                window.max_pending() <= bound,
+                "{} rows buffered, bound {bound}",
+                window.max_pending()
+            );
+        }
     }
 
     #[test]

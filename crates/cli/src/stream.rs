@@ -17,14 +17,13 @@
 //!
 //! Every value matches the in-memory pipeline bit for bit: the
 //! accelerometer, speed and course are rounded to f32 as
-//! [`logio::SensorLog`] stores them, and the gravity window is the running
-//! sum of [`calib::motion::GravitySmoother`] in the same order.
+//! [`logio::SensorLog`] stores them, and gravity comes from the same
+//! [`calib::motion::GravityWindow`] as the in-memory calibration's.
 
-use std::collections::VecDeque;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use calib::motion::{gravity_only, MotionBuilder, MotionCursor, MotionTrack, GRAVITY_WINDOW_S};
+use calib::motion::{GravityWindow, MotionBuilder};
 use csv::ByteRecord;
 use engine::{output_columns, Positions, Reference, ReferenceSpec, RowCalibrator, Sample, Scores};
 use logio::{
@@ -115,7 +114,9 @@ pub fn apply_streaming(
         extra: Vec::with_capacity(8),
         written: 0,
     };
-    let mut gravity = Lookahead::new(first.has_accel, &motion, sensor_to_vehicle);
+    // Each row waits (with a copy of its record) until its gravity window closes.
+    let mut gravity = GravityWindow::new(first.has_accel, &motion, sensor_to_vehicle);
+    let mut spare: Vec<ByteRecord> = Vec::new();
     let mut rejected = 0u64;
     loop {
         let row = match reader.next_row() {
@@ -127,12 +128,23 @@ pub fn apply_streaming(
             }
             Err(e) => return Err(e.into()),
         };
-        gravity.push(row, reader.record(), |r| out.emit(r))?;
+        let mut record = spare.pop().unwrap_or_default();
+        record.clone_from(reader.record());
+        // The accelerometer as `logio::SensorLog` stores it (f32).
+        let accel = row.accel.and_then(|a| {
+            let a = a.map(|v| v as f32);
+            a.iter().all(|v| v.is_finite()).then(|| a.map(f64::from))
+        });
+        gravity.push(row.t_s, accel, (row, record), |(row, record), g| {
+            out.emit(&row, &record, g)?;
+            spare.push(record);
+            anyhow::Ok(())
+        })?;
         if out.written.is_multiple_of(65_536) {
             progress(out.written, total);
         }
     }
-    gravity.finish(|r| out.emit(r))?;
+    gravity.finish(|(row, record), g| out.emit(&row, &record, g))?;
     if rejected != first.counts.rejected_rows || out.written != total {
         bail!(
             "{file}: the file changed while it was being read (first pass kept {total} rows \
@@ -304,151 +316,6 @@ fn build_reference(
     })
 }
 
-/// A row waiting for its gravity window to close.
-struct Pending {
-    row: Row,
-    record: ByteRecord,
-    /// The accelerometer as [`logio::SensorLog`] stores it (f32), None where absent.
-    accel: Option<[f64; 3]>,
-}
-
-/// A row ready to be written, with its smoothed gravity (sensor frame).
-struct Ready<'r> {
-    row: &'r Row,
-    record: &'r ByteRecord,
-    gravity: Option<[f64; 3]>,
-}
-
-/// [`calib::motion::GravitySmoother`] over a stream: a row leaves once a row
-/// more than half the window after it has arrived (or the input ended). The
-/// running sum is added to and taken from in the same order as the
-/// smoother's, so the means are the same to the bit.
-struct Lookahead<'m> {
-    has_accel: bool,
-    /// Half the gravity window, seconds: 0 unless GPS shows a moving vehicle
-    /// (as the smoother decides).
-    h: f64,
-    motion: MotionCursor<'m>,
-    sensor_to_vehicle: Option<[[f64; 3]; 3]>,
-    pending: VecDeque<Pending>,
-    /// Leading entries of `pending` already in the window.
-    pushed: usize,
-    window: VecDeque<(f64, [f64; 3])>,
-    sum: [f64; 3],
-    spare: Vec<ByteRecord>,
-    /// The most rows ever waiting: the buffer's bound, for the tests.
-    max_pending: usize,
-}
-
-impl<'m> Lookahead<'m> {
-    fn new(
-        has_accel: bool,
-        motion: &'m MotionTrack,
-        sensor_to_vehicle: Option<[[f64; 3]; 3]>,
-    ) -> Lookahead<'m> {
-        Lookahead {
-            has_accel,
-            h: if motion.is_vehicle() {
-                0.5 * GRAVITY_WINDOW_S
-            } else {
-                0.0
-            },
-            motion: motion.cursor(),
-            sensor_to_vehicle,
-            pending: VecDeque::new(),
-            pushed: 0,
-            window: VecDeque::new(),
-            sum: [0.0; 3],
-            spare: Vec::new(),
-            max_pending: 0,
-        }
-    }
-
-    /// Takes a row in; emits every earlier row whose window it closes.
-    fn push(
-        &mut self,
-        row: Row,
-        record: &ByteRecord,
-        mut emit: impl FnMut(Ready<'_>) -> Result<()>,
-    ) -> Result<()> {
-        let h = self.h;
-        while let Some(front) = self.pending.front() {
-            if self.has_accel && row.t_s <= front.row.t_s + h {
-                break;
-            }
-            self.emit_front(&mut emit)?;
-        }
-        let mut copy = self.spare.pop().unwrap_or_default();
-        copy.clone_from(record);
-        let accel = row.accel.and_then(|a| {
-            let a = a.map(|v| v as f32);
-            a.iter().all(|v| v.is_finite()).then(|| a.map(f64::from))
-        });
-        self.pending.push_back(Pending {
-            row,
-            record: copy,
-            accel,
-        });
-        self.max_pending = self.max_pending.max(self.pending.len());
-        if !self.has_accel {
-            self.emit_front(&mut emit)?;
-        }
-        Ok(())
-    }
-
-    /// Emits the rows still waiting at the end of the input.
-    fn finish(&mut self, mut emit: impl FnMut(Ready<'_>) -> Result<()>) -> Result<()> {
-        while !self.pending.is_empty() {
-            self.emit_front(&mut emit)?;
-        }
-        Ok(())
-    }
-
-    fn emit_front(&mut self, emit: &mut impl FnMut(Ready<'_>) -> Result<()>) -> Result<()> {
-        let h = self.h;
-        let t_r = self.pending[0].row.t_s;
-        let mut gravity = None;
-        if self.has_accel {
-            while self.pushed < self.pending.len() && self.pending[self.pushed].row.t_s <= t_r + h {
-                let p = &self.pending[self.pushed];
-                if let Some(a) = p.accel {
-                    let m = self.motion.at(p.row.t_s);
-                    let m = match &self.sensor_to_vehicle {
-                        Some(r) => std::array::from_fn(|k| {
-                            r[0][k] * m[0] + r[1][k] * m[1] + r[2][k] * m[2]
-                        }),
-                        None => m,
-                    };
-                    let g = gravity_only(a, m);
-                    self.window.push_back((p.row.t_s, g));
-                    (0..3).for_each(|k| self.sum[k] += g[k]);
-                }
-                self.pushed += 1;
-            }
-            while let Some(&(t, g)) = self.window.front() {
-                if t >= t_r - h {
-                    break;
-                }
-                (0..3).for_each(|k| self.sum[k] -= g[k]);
-                self.window.pop_front();
-            }
-            if self.pending[0].accel.is_some() && !self.window.is_empty() {
-                let k = self.window.len() as f64;
-                gravity = Some(self.sum.map(|s| s / k));
-            }
-        }
-        let p = self.pending.pop_front().expect("a pending row");
-        self.pushed = self.pushed.saturating_sub(1);
-        emit(Ready {
-            row: &p.row,
-            record: &p.record,
-            gravity,
-        })?;
-        self.spare.push(p.record);
-        Ok(())
-    }
-}
-
 /// Pass 2's per-row work: the calibrated columns, the metrics, the write.
 struct Output<'w> {
     writer: &'w mut RecordWriter,
@@ -458,19 +325,18 @@ struct Output<'w> {
 }
 
 impl Output<'_> {
-    fn emit(&mut self, r: Ready<'_>) -> Result<()> {
-        let row = r.row;
+    fn emit(&mut self, row: &Row, record: &ByteRecord, gravity: Option<[f64; 3]>) -> Result<()> {
         let out = self.rows.push(&Sample {
             t_s: row.t_s,
             mag: row.mag,
-            gravity: r.gravity,
+            gravity,
             speed_mps: f64::from(row.speed_mps as f32),
             course_deg: f64::from(row.course_deg as f32),
             section: row.section,
         });
         self.extra.clear();
         out.extend_columns(&mut self.extra);
-        self.writer.write(r.record, &self.extra)?;
+        self.writer.write(record, &self.extra)?;
         self.written += 1;
         Ok(())
     }
@@ -520,119 +386,5 @@ impl RejectWriter {
         self.out
             .flush()
             .with_context(|| format!("{}: write failed", self.path))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use calib::motion::GravitySmoother;
-
-    /// A 50 Hz log with vibration, gaps in the accelerometer, and GPS speed
-    /// and course at 10 Hz with a 5 s outage: time, accelerometer (f32, as
-    /// the log stores it), speed, course.
-    type Synthetic = (Vec<f64>, Vec<Option<[f64; 3]>>, Vec<f32>, Vec<f32>);
-
-    fn synthetic(rows: usize) -> Synthetic {
-        synthetic_at(rows, 10.0)
-    }
-
-    /// As [`synthetic`], at `speed_mps` (0: a sensor at a fixed place).
-    fn synthetic_at(rows: usize, speed_mps: f32) -> Synthetic {
-        let t: Vec<f64> = (0..rows).map(|k| k as f64 * 0.02).collect();
-        let accel = (0..rows)
-            .map(|k| {
-                let x = (k as f64 * 0.37).sin();
-                (k % 97 != 5).then(|| [x as f32, (0.5 * x) as f32, (-9.8 + 0.1 * x) as f32])
-            })
-            .map(|a| a.map(|a| a.map(f64::from)))
-            .collect();
-        let gps = |k: usize| k.is_multiple_of(5) && !(1000..1250).contains(&k);
-        let speed = (0..rows)
-            .map(|k| {
-                if gps(k) {
-                    speed_mps * (1.0 + 0.1 * (k as f32 * 0.01).sin())
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect();
-        let course = (0..rows)
-            .map(|k| {
-                if gps(k) {
-                    (k as f32 * 0.05) % 360.0
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect();
-        (t, accel, speed, course)
-    }
-
-    fn row(t_s: f64, accel: Option<[f64; 3]>) -> Row {
-        Row {
-            line: 0,
-            record_index: 0,
-            t_s,
-            mag: [0.0; 3],
-            accel,
-            speed_mps: f64::NAN,
-            course_deg: f64::NAN,
-            gps: GpsCell::Absent,
-            section: 0,
-        }
-    }
-
-    /// Streams `rows` rows; returns each row's gravity and the buffer's bound.
-    fn streamed(
-        (t, accel, speed, course): &Synthetic,
-        rotation: Option<[[f64; 3]; 3]>,
-    ) -> (Vec<Option<[f64; 3]>>, usize) {
-        let motion = MotionTrack::from_gps(t, speed, course);
-        let mut look = Lookahead::new(true, &motion, rotation);
-        let mut out = Vec::new();
-        let record = ByteRecord::new();
-        for (k, &t_s) in t.iter().enumerate() {
-            look.push(row(t_s, accel[k]), &record, |r| {
-                out.push(r.gravity);
-                Ok(())
-            })
-            .unwrap();
-        }
-        look.finish(|r| {
-            out.push(r.gravity);
-            Ok(())
-        })
-        .unwrap();
-        (out, look.max_pending)
-    }
-
-    #[test]
-    fn the_stream_gives_the_smoothers_gravity_to_the_bit() {
-        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
-        let turned = Some([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]);
-        for (speed_mps, rotation) in [(10.0, None), (10.0, turned), (0.0, None)] {
-            let data = synthetic_at(5000, speed_mps);
-            let (t, accel, speed, course) = &data;
-            let motion = MotionTrack::from_gps(t, speed, course);
-            let want: Vec<_> = GravitySmoother::new(t, |r| accel[r], &motion, rotation).collect();
-            let (got, _) = streamed(&data, rotation);
-            assert_eq!(got.len(), want.len());
-            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
-                assert_eq!(g, w, "row {k}, rotation {rotation:?}");
-            }
-            assert!(got.iter().any(Option::is_none) && got.iter().any(Option::is_some));
-        }
-    }
-
-    #[test]
-    fn the_buffer_holds_half_a_window_of_rows_whatever_the_length() {
-        // Rows within half a window after the oldest waiting row, plus the
-        // row that closes it.
-        let bound = (0.5 * GRAVITY_WINDOW_S / 0.02).round() as usize + 2;
-        let (_, short) = streamed(&synthetic(2_000), None);
-        let (_, long) = streamed(&synthetic(20_000), None);
-        assert_eq!(short, long);
-        assert!(long <= bound, "{long} rows buffered, bound {bound}");
     }
 }
