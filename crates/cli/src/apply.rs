@@ -46,26 +46,10 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
             ReferenceSpec::Model(model, name)
         }
     };
-    let start_unix_s = match &io.start {
-        Some(s) => {
-            Some(geomag::parse_rfc3339_unix_seconds(s).with_context(|| format!("--start {s:?}"))?)
-        }
-        None => None,
-    };
-    let fixed_location = match io.lat {
-        Some(lat_deg) => Some(checked_location(logio::Position {
-            lat_deg,
-            lon_deg: io.lon.unwrap_or_default(),
-            height_m: io.height_m.unwrap_or_default(),
-        })?),
-        None => None,
-    };
     let options = StreamOptions {
         params,
         reference,
-        start_unix_s,
-        fixed_location,
-        skip_bad_rows: io.skip_bad_rows.clone(),
+        read: io.read_options()?,
     };
     let mut bar: Option<Progress> = None;
     let out = apply_streaming(&io.input, &io.output, &options, |done, total| {
@@ -107,20 +91,6 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         summary(&out, params).save(path)?;
     }
     Ok(0)
-}
-
-/// The fixed location's ranges, as the in-memory reader checks them.
-fn checked_location(p: logio::Position) -> Result<logio::Position> {
-    if !(p.lat_deg.is_finite() && p.lon_deg.is_finite() && p.height_m.is_finite()) {
-        bail!("fixed location: --lat, --lon and --height-m must be finite numbers");
-    }
-    if !(-90.0..=90.0).contains(&p.lat_deg) {
-        bail!("fixed location: --lat {} is outside -90 to 90", p.lat_deg);
-    }
-    if !(-180.0..=180.0).contains(&p.lon_deg) {
-        bail!("fixed location: --lon {} is outside -180 to 180", p.lon_deg);
-    }
-    Ok(p)
 }
 
 /// The summary file: that of a batch run with the saved parameters.

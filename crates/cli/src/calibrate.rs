@@ -77,25 +77,29 @@ fn parse_unit(s: &str) -> Result<MagUnit, String> {
 }
 
 impl InputArgs {
-    /// Reads the log with these options, printing what was assumed.
-    pub fn read(&self) -> Result<(Samples, SensorLogSource)> {
+    /// The read options of these flags.
+    pub fn read_options(&self) -> Result<ReadOptions> {
         let start_unix_s = match &self.start {
             Some(s) => Some(
                 geomag::parse_rfc3339_unix_seconds(s).with_context(|| format!("--start {s:?}"))?,
             ),
             None => None,
         };
-        let fixed_location = self.lat.map(|lat_deg| logio::Position {
-            lat_deg,
-            lon_deg: self.lon.unwrap_or_default(),
-            height_m: self.height_m.unwrap_or_default(),
-        });
-        let options = ReadOptions {
+        Ok(ReadOptions {
             mag_unit: self.mag_unit,
             start_unix_s,
-            fixed_location,
+            fixed_location: self.lat.map(|lat_deg| logio::Position {
+                lat_deg,
+                lon_deg: self.lon.unwrap_or_default(),
+                height_m: self.height_m.unwrap_or_default(),
+            }),
             skip_bad_rows: self.skip_bad_rows.clone(),
-        };
+        })
+    }
+
+    /// Reads the log with these options, printing what was assumed.
+    pub fn read(&self) -> Result<(Samples, SensorLogSource)> {
+        let options = self.read_options()?;
         let log = SensorLog::read(&self.input, &options)?;
         eprintln!(
             "magswarm: {}: {} rows; unit {} ({})",

@@ -31,8 +31,8 @@ mod writer;
 
 pub use error::{JsonFileError, LogError};
 pub use log::{
-    fix_bracket, position_at, Fix, FixBracket, FixCollector, LogCounts, Position, ReadOptions,
-    SensorLog, TimeBase,
+    fix_bracket, position_at, Fix, FixBracket, FixCollector, LogCounts, LogScan, Position,
+    ReadOptions, Scanned, SensorLog, TimeBase,
 };
 pub use params::{Params, Reference};
 pub use reader::{GpsCell, LogReader, Row};

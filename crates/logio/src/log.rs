@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::LogError;
-use crate::reader::{GpsCell, LogReader};
+use crate::reader::{GpsCell, LogReader, Row};
 use crate::source::SensorLogSource;
 use crate::unit::{infer_unit, MagUnit};
 
@@ -153,67 +153,33 @@ impl SensorLog {
         mut source: SensorLogSource,
         options: &ReadOptions,
     ) -> Result<SensorLog, LogError> {
-        if let Some(p) = options.fixed_location {
-            check_fixed_location(&p)?;
-        }
         let file = source.name().to_string();
         let len_bytes = source.len_bytes();
-        let mut reader = LogReader::new(&source, options.start_unix_s)?;
+        let mut scan = LogScan::new(&source, options)?;
+        let reader = scan.reader();
         let headers = reader.headers().to_vec();
-        let mut rejects = match &options.skip_bad_rows {
-            Some(path) => Some(RejectWriter::create(path, reader.header_record())?),
-            None => None,
-        };
-        let mut rejected: Vec<u64> = Vec::new();
-
-        let mut counts = LogCounts::default();
         let mut t_s = Vec::new();
         let mut mag = Vec::new();
         let mut accel = reader.has_accel().then(Vec::new);
         let mut speed = reader.has_speed().then(Vec::new);
         let mut course = reader.has_course().then(Vec::new);
         let mut section = reader.has_section().then(Vec::new);
-        let mut fixes = FixCollector::default();
-
-        loop {
-            let row = match reader.next_row() {
-                Ok(Some(row)) => row,
-                Ok(None) => break,
-                Err(e) if e.is_row_error() && rejects.is_some() => {
-                    let w = rejects.as_mut().expect("checked above");
-                    w.write(&e, reader.record())?;
-                    rejected.push(reader.current_record_index());
-                    counts.rejected_rows += 1;
-                    continue;
-                }
-                Err(e) => return Err(e),
-            };
-            let Ok(index) = u32::try_from(counts.rows) else {
-                return Err(LogError::TooManyRows {
-                    file,
-                    line: row.line,
-                });
-            };
-            if counts.rows == ROWS_BEFORE_RESERVE {
-                if let Some(total) = len_bytes {
-                    let per_row = (reader.byte_offset() as f64 / counts.rows as f64).max(1.0);
-                    let extra = ((total as f64 / per_row) * 1.02) as usize;
-                    t_s.reserve(extra);
-                    mag.reserve(extra);
-                    accel.iter_mut().for_each(|v| v.reserve(extra));
-                    speed.iter_mut().for_each(|v| v.reserve(extra));
-                    course.iter_mut().for_each(|v| v.reserve(extra));
-                    section.iter_mut().for_each(|v| v.reserve(extra));
-                }
+        while let Some(row) = scan.next_row()? {
+            let done = scan.counts().rows - 1;
+            if let (ROWS_BEFORE_RESERVE, Some(total)) = (done, len_bytes) {
+                let per_row = (scan.reader().byte_offset() as f64 / done as f64).max(1.0);
+                let extra = ((total as f64 / per_row) * 1.02) as usize;
+                t_s.reserve(extra);
+                mag.reserve(extra);
+                accel.iter_mut().for_each(|v| v.reserve(extra));
+                speed.iter_mut().for_each(|v| v.reserve(extra));
+                course.iter_mut().for_each(|v| v.reserve(extra));
+                section.iter_mut().for_each(|v| v.reserve(extra));
             }
-            counts.rows += 1;
             t_s.push(row.t_s);
             mag.push(row.mag);
             if let Some(v) = accel.as_mut() {
-                let a = row.accel.unwrap_or_else(|| {
-                    counts.accel_missing_rows += 1;
-                    [f64::NAN; 3]
-                });
+                let a = row.accel.unwrap_or([f64::NAN; 3]);
                 v.push([a[0] as f32, a[1] as f32, a[2] as f32]);
             }
             if let Some(v) = speed.as_mut() {
@@ -225,50 +191,8 @@ impl SensorLog {
             if let Some(v) = section.as_mut() {
                 v.push(row.section);
             }
-            match row.gps {
-                GpsCell::Absent => {}
-                GpsCell::Zero => counts.no_fix_zero_rows += 1,
-                GpsCell::Fix {
-                    lat_deg,
-                    lon_deg,
-                    height_m,
-                } => {
-                    counts.fix_rows += 1;
-                    fixes.push(Fix {
-                        row: index,
-                        t_s: row.t_s,
-                        line: row.line,
-                        lat_deg,
-                        lon_deg,
-                        height_m: height_m as f32,
-                    });
-                }
-            }
         }
-        let fixes = fixes.finish();
-        if let Some(w) = rejects {
-            w.finish()?;
-        }
-
-        let has_gps = reader.has_gps();
-        let has_height = reader.has_height();
-        let has_utc = reader.has_utc();
-        let header_unit = reader.header_unit();
-        let section_labels = reader.section_labels().to_vec();
-        let time_column = reader.time_column();
-        let unix_s0 = reader.unix_s0();
-        drop(reader);
-
-        if counts.rows == 0 {
-            return Err(if counts.rejected_rows > 0 {
-                LogError::NoRowsKept {
-                    file,
-                    rejected: counts.rejected_rows,
-                }
-            } else {
-                LogError::HeaderOnly { file }
-            });
-        }
+        let scanned = scan.finish()?;
         t_s.shrink_to_fit();
         mag.shrink_to_fit();
         accel.iter_mut().for_each(Vec::shrink_to_fit);
@@ -276,7 +200,7 @@ impl SensorLog {
         course.iter_mut().for_each(Vec::shrink_to_fit);
         section.iter_mut().for_each(Vec::shrink_to_fit);
 
-        let (unit, unit_note) = match (options.mag_unit, header_unit) {
+        let (unit, unit_note) = match (options.mag_unit, scanned.header_unit) {
             (Some(u), None) => (u, format!("unit {u} from --mag-unit")),
             (Some(u), Some(h)) if u == h => (u, format!("unit {u} from --mag-unit and the header")),
             (Some(u), Some(h)) => (
@@ -286,43 +210,8 @@ impl SensorLog {
             (None, Some(h)) => (h, format!("unit {h} from the header's column names")),
             (None, None) => infer_unit(&mag, &file)?,
         };
-
-        let mut notes = Vec::new();
-        let fixed_location = match options.fixed_location {
-            Some(_) if !fixes.is_empty() => {
-                return Err(LogError::FixedLocationWithGps {
-                    file,
-                    column: "lat_deg".into(),
-                })
-            }
-            Some(p) => {
-                if has_gps {
-                    notes.push(
-                        "the GPS columns hold no fix; using the fixed location given".to_string(),
-                    );
-                }
-                Some(p)
-            }
-            None => None,
-        };
-        if has_gps && !has_height && !fixes.is_empty() {
-            notes.push(
-                "no height_m column: GPS fixes are taken at 0 m above the WGS84 ellipsoid"
-                    .to_string(),
-            );
-        }
-        if counts.no_fix_zero_rows > 0 {
-            notes.push(format!(
-                "{} rows have GPS 0, 0 (no fix): not used as positions",
-                counts.no_fix_zero_rows
-            ));
-        }
-        if counts.accel_missing_rows > 0 {
-            notes.push(format!(
-                "{} rows have empty accelerometer cells",
-                counts.accel_missing_rows
-            ));
-        }
+        let mut notes = scanned.notes();
+        let counts = scanned.counts;
         if counts.rejected_rows > 0 {
             notes.push(format!(
                 "{} rows rejected and written to {}",
@@ -333,7 +222,7 @@ impl SensorLog {
                     .map_or(String::new(), |p| p.display().to_string())
             ));
         }
-        let time_note = match (options.start_unix_s, time_column, has_utc) {
+        let time_note = match (options.start_unix_s, scanned.time_column, scanned.has_utc) {
             (Some(_), _, true) => "the date from --start (the utc column is not used for it)",
             (Some(_), _, false) => "the date from --start",
             (None, "utc", _) => "times from the utc column; t_s counts from its first row",
@@ -342,7 +231,7 @@ impl SensorLog {
         }
         .to_string();
 
-        source.rejected = rejected;
+        source.rejected = scanned.rejected;
         source.kept = counts.rows;
         Ok(SensorLog {
             source,
@@ -350,8 +239,8 @@ impl SensorLog {
             unit,
             unit_note,
             time: TimeBase {
-                column: time_column,
-                unix_s0,
+                column: scanned.time_column,
+                unix_s0: scanned.unix_s0,
                 note: time_note,
             },
             t_s,
@@ -359,10 +248,10 @@ impl SensorLog {
             accel,
             speed_mps: speed,
             course_deg: course,
-            fixes,
-            fixed_location,
+            fixes: scanned.fixes,
+            fixed_location: scanned.fixed_location,
             section,
-            section_labels,
+            section_labels: scanned.section_labels,
             counts,
             notes,
         })
@@ -570,6 +459,221 @@ impl FixCollector {
         self.fixes.extend(self.pending.take());
         self.fixes.shrink_to_fit();
         self.fixes
+    }
+}
+
+/// One pass over a log: the kept rows one at a time, with what every
+/// reader of a log needs besides them (bad rows set aside and counted, GPS
+/// fixes collected, the fixed location checked). [`SensorLog`] keeps the
+/// rows' columns; a streaming reader keeps only what it needs.
+///
+/// ```
+/// let source = logio::SensorLogSource::from_bytes("log.csv", b"t_s,mx,my,mz,lat_deg,lon_deg\n0,1,2,3,45,7\n0.5,1,2,4,,\n".to_vec());
+/// let mut scan = logio::LogScan::new(&source, &logio::ReadOptions::default())?;
+/// while let Some(row) = scan.next_row()? {
+///     assert_eq!(row.mag[0], 1.0);
+/// }
+/// let scanned = scan.finish()?;
+/// assert_eq!((scanned.counts.rows, scanned.fixes.len()), (2, 1));
+/// # Ok::<(), logio::LogError>(())
+/// ```
+pub struct LogScan<'a> {
+    reader: LogReader<'a>,
+    file: String,
+    rejects: Option<RejectWriter>,
+    rejected: Vec<u64>,
+    counts: LogCounts,
+    fixes: FixCollector,
+    fixed_location: Option<Position>,
+    span_s: (f64, f64),
+}
+
+/// What a [`LogScan`] saw besides the rows.
+#[derive(Debug, Clone)]
+pub struct Scanned {
+    /// What the pass counted.
+    pub counts: LogCounts,
+    /// The GPS fixes (of a run of identical fixes, the first and last).
+    pub fixes: Vec<Fix>,
+    /// The fixed location, when given (the log then has no fixes).
+    pub fixed_location: Option<Position>,
+    /// Time of the first and the last kept row, seconds.
+    pub span_s: (f64, f64),
+    /// Unix seconds of `t_s = 0`, if known.
+    pub unix_s0: Option<f64>,
+    /// `"t_s"` or `"utc"`.
+    pub time_column: &'static str,
+    /// The unit the magnetometer headers name, if they do.
+    pub header_unit: Option<MagUnit>,
+    /// Section labels; index 0 is the empty label.
+    pub section_labels: Vec<String>,
+    /// Data-record indices set aside as bad rows.
+    pub rejected: Vec<u64>,
+    /// The log has GPS columns.
+    pub has_gps: bool,
+    /// The log has a `height_m` column.
+    pub has_height: bool,
+    /// The log has a `utc` column.
+    pub has_utc: bool,
+}
+
+impl<'a> LogScan<'a> {
+    /// Opens `source` with the read options (`mag_unit` is not used here).
+    pub fn new(
+        source: &'a SensorLogSource,
+        options: &ReadOptions,
+    ) -> Result<LogScan<'a>, LogError> {
+        if let Some(p) = options.fixed_location {
+            check_fixed_location(&p)?;
+        }
+        let reader = LogReader::new(source, options.start_unix_s)?;
+        let rejects = match &options.skip_bad_rows {
+            Some(path) => Some(RejectWriter::create(path, reader.header_record())?),
+            None => None,
+        };
+        Ok(LogScan {
+            reader,
+            file: source.name().to_string(),
+            rejects,
+            rejected: Vec::new(),
+            counts: LogCounts::default(),
+            fixes: FixCollector::default(),
+            fixed_location: options.fixed_location,
+            span_s: (f64::NAN, f64::NAN),
+        })
+    }
+
+    /// The reader (its header and columns).
+    pub fn reader(&self) -> &LogReader<'a> {
+        &self.reader
+    }
+
+    /// What has been counted so far.
+    pub fn counts(&self) -> LogCounts {
+        self.counts
+    }
+
+    /// The next kept row; bad rows go to the `skip_bad_rows` file when one
+    /// is given, else the first is the error.
+    pub fn next_row(&mut self) -> Result<Option<Row>, LogError> {
+        let row = loop {
+            match self.reader.next_row() {
+                Ok(Some(row)) => break row,
+                Ok(None) => return Ok(None),
+                Err(e) if e.is_row_error() && self.rejects.is_some() => {
+                    let w = self.rejects.as_mut().expect("checked above");
+                    w.write(&e, self.reader.record())?;
+                    self.rejected.push(self.reader.current_record_index());
+                    self.counts.rejected_rows += 1;
+                }
+                Err(e) => return Err(e),
+            }
+        };
+        let Ok(index) = u32::try_from(self.counts.rows) else {
+            return Err(LogError::TooManyRows {
+                file: self.file.clone(),
+                line: row.line,
+            });
+        };
+        if self.counts.rows == 0 {
+            self.span_s.0 = row.t_s;
+        }
+        self.span_s.1 = row.t_s;
+        self.counts.rows += 1;
+        if self.reader.has_accel() && row.accel.is_none() {
+            self.counts.accel_missing_rows += 1;
+        }
+        match row.gps {
+            GpsCell::Absent => {}
+            GpsCell::Zero => self.counts.no_fix_zero_rows += 1,
+            GpsCell::Fix {
+                lat_deg,
+                lon_deg,
+                height_m,
+            } => {
+                self.counts.fix_rows += 1;
+                self.fixes.push(Fix {
+                    row: index,
+                    t_s: row.t_s,
+                    line: row.line,
+                    lat_deg,
+                    lon_deg,
+                    height_m: height_m as f32,
+                });
+            }
+        }
+        Ok(Some(row))
+    }
+
+    /// The end of the pass: an error for a log without rows, or with both a
+    /// fixed location and GPS fixes.
+    pub fn finish(self) -> Result<Scanned, LogError> {
+        let file = self.file;
+        if let Some(w) = self.rejects {
+            w.finish()?;
+        }
+        let counts = self.counts;
+        if counts.rows == 0 {
+            return Err(if counts.rejected_rows > 0 {
+                LogError::NoRowsKept {
+                    file,
+                    rejected: counts.rejected_rows,
+                }
+            } else {
+                LogError::HeaderOnly { file }
+            });
+        }
+        let fixes = self.fixes.finish();
+        if self.fixed_location.is_some() && !fixes.is_empty() {
+            return Err(LogError::FixedLocationWithGps {
+                file,
+                column: "lat_deg".into(),
+            });
+        }
+        let r = &self.reader;
+        Ok(Scanned {
+            counts,
+            fixes,
+            fixed_location: self.fixed_location,
+            span_s: self.span_s,
+            unix_s0: r.unix_s0(),
+            time_column: r.time_column(),
+            header_unit: r.header_unit(),
+            section_labels: r.section_labels().to_vec(),
+            rejected: self.rejected,
+            has_gps: r.has_gps(),
+            has_height: r.has_height(),
+            has_utc: r.has_utc(),
+        })
+    }
+}
+
+impl Scanned {
+    /// The remarks for the user: assumptions made, rows not used.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.fixed_location.is_some() && self.has_gps {
+            notes.push("the GPS columns hold no fix; using the fixed location given".to_string());
+        }
+        if self.has_gps && !self.has_height && !self.fixes.is_empty() {
+            notes.push(
+                "no height_m column: GPS fixes are taken at 0 m above the WGS84 ellipsoid"
+                    .to_string(),
+            );
+        }
+        if self.counts.no_fix_zero_rows > 0 {
+            notes.push(format!(
+                "{} rows have GPS 0, 0 (no fix): not used as positions",
+                self.counts.no_fix_zero_rows
+            ));
+        }
+        if self.counts.accel_missing_rows > 0 {
+            notes.push(format!(
+                "{} rows have empty accelerometer cells",
+                self.counts.accel_missing_rows
+            ));
+        }
+        notes
     }
 }
 
