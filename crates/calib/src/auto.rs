@@ -32,24 +32,9 @@ use crate::batch::{self, fit_batch, BatchOptions, Fit, Model};
 use crate::vector::{self, fit_vector, VectorOptions};
 use crate::{CalibError, Inputs};
 
-/// A method [`fit_auto`] can pick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// [`crate::batch::fit_batch`].
-    Batch,
-    /// [`crate::vector::fit_vector`].
-    Vector,
-}
-
-impl Method {
-    /// The CLI spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Batch => "batch",
-            Method::Vector => "vector",
-        }
-    }
-}
+/// A method [`fit_auto`] can pick: [`Method::Batch`] or [`Method::Vector`]
+/// (the fits' own vocabulary, [`crate::batch::FitMethod`]).
+pub use crate::batch::FitMethod as Method;
 
 /// What `auto` chose, and why.
 #[derive(Debug, Clone, PartialEq)]

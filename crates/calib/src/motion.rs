@@ -519,7 +519,7 @@ mod tests {
                 .collect();
             for r in 0..t.len() {
                 let window: Vec<[f64; 3]> = (0..t.len())
-                    .filter(|&i| (t[i] - t[r]).abs() <= h + 1e-12)
+                    .filter(|&i| t[i] <= t[r] + h && t[i] >= t[r] - h)
                     .filter_map(|i| g[i])
                     .collect();
                 let want: Option<[f64; 3]> = accel[r].map(|_| {

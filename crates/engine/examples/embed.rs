@@ -47,7 +47,8 @@ pub fn calibrate_then_apply(a: &Arrays, seed: u64) -> Result<Vec<RowOut>, Engine
     .with_start_unix_s(a.start_unix_s)
     .with_positions(&a.lat_deg, &a.lon_deg, &a.height_m)?
     .with_accel(&a.accel_mps2)?
-    .with_speed_course(&a.speed_mps, &a.course_deg)?;
+    .with_speed_mps(&a.speed_mps)?
+    .with_course_deg(&a.course_deg)?;
     let igrf = ReferenceSpec::builtin("igrf14").expect("a built-in model");
     let options = Options::new(samples.unit()).with_seed(seed);
     let params = calibrate(&samples, &igrf, &options, |_, _| true)?.params(samples.unit())?;

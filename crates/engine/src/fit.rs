@@ -52,6 +52,17 @@ impl Method {
     }
 }
 
+impl From<batch::FitMethod> for Method {
+    /// The method that made a fit.
+    fn from(m: batch::FitMethod) -> Method {
+        match m {
+            batch::FitMethod::Batch => Method::Batch,
+            batch::FitMethod::Vector => Method::Vector,
+            batch::FitMethod::Window => Method::Window,
+        }
+    }
+}
+
 impl std::str::FromStr for Method {
     type Err = String;
 
@@ -349,10 +360,7 @@ pub fn fit(
             let (auto, fit) =
                 calib::auto::fit_auto(&inputs, options.seed).map_err(failed("automatic"))?;
             choice = Choice {
-                method: match auto.method {
-                    calib::auto::Method::Batch => Method::Batch,
-                    calib::auto::Method::Vector => Method::Vector,
-                },
+                method: auto.method.into(),
                 reason: auto.reason,
             };
             with_mounting(fit)

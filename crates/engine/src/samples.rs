@@ -209,14 +209,15 @@ impl Samples {
         Ok(self)
     }
 
-    /// GPS ground speed (m/s) and course over ground (degrees from true
-    /// north) per row; NaN where a row has none.
-    pub fn with_speed_course(
-        mut self,
-        speed_mps: &[f64],
-        course_deg: &[f64],
-    ) -> Result<Samples, EngineError> {
+    /// GPS ground speed per row, m/s; NaN where a row has none.
+    pub fn with_speed_mps(mut self, speed_mps: &[f64]) -> Result<Samples, EngineError> {
         self.speed_mps = Some(self.gps_column("speed_mps", speed_mps)?);
+        Ok(self)
+    }
+
+    /// GPS course over ground per row, degrees from true north; NaN where a
+    /// row has none.
+    pub fn with_course_deg(mut self, course_deg: &[f64]) -> Result<Samples, EngineError> {
         self.course_deg = Some(self.gps_column("course_deg", course_deg)?);
         Ok(self)
     }
