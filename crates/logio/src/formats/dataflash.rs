@@ -430,8 +430,11 @@ impl TimeCol {
         f.col("TimeMS").map(ms)
     }
 
-    fn us(self, rec: &[u8]) -> i64 {
-        self.col.i64(rec).saturating_mul(self.us_per_tick)
+    /// Microseconds since boot; None for a time no log has (negative, or
+    /// past 2^53 us, 285 years): the record is damaged.
+    fn us(self, rec: &[u8]) -> Option<i64> {
+        let t = self.col.i64(rec).checked_mul(self.us_per_tick)?;
+        (0..=1 << 53).contains(&t).then_some(t)
     }
 }
 
@@ -440,7 +443,7 @@ fn xyz(f: &Format, names: [&str; 3]) -> Option<[Col; 3]> {
 }
 
 /// What a record type is to us.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 enum Role {
     Ignore,
     Parm {
@@ -653,12 +656,13 @@ struct Reader {
     /// The compass correction in force (None: not yet built or none).
     correction: Option<Option<Correction>>,
     mag: Vec<TimedVec3>,
-    mag_name: Option<String>,
+    /// The record type of the magnetometer read.
+    mag_type: Option<u8>,
     mag_ms: bool,
     /// Samples whose raw field could not be made (no COMPASS_OFS* then).
     mag_not_raw: u64,
-    /// Message name -> instance -> samples.
-    seen_mag: BTreeMap<String, BTreeMap<i64, u64>>,
+    /// (Record type, instance) -> samples.
+    seen_mag: BTreeMap<(u8, i64), u64>,
     other_instances: u64,
     accel: Vec<TimedVec3>,
     gyro: Vec<TimedVec3>,
@@ -691,7 +695,7 @@ impl Reader {
             changed: BTreeSet::new(),
             correction: None,
             mag: Vec::new(),
-            mag_name: None,
+            mag_type: None,
             mag_ms: false,
             mag_not_raw: 0,
             seen_mag: BTreeMap::new(),
@@ -720,7 +724,7 @@ impl Reader {
             return self.take_fmt(rec);
         }
         self.seen_data = true;
-        match self.roles[usize::from(ty)].clone() {
+        match self.roles[usize::from(ty)] {
             Role::Ignore => {}
             Role::Parm { name, value } => {
                 let key = name.str(rec);
@@ -745,26 +749,23 @@ impl Reader {
                 v,
                 motor,
             } => {
-                let name = &self.formats[usize::from(ty)]
-                    .as_ref()
-                    .map(|f| f.name.clone());
-                let name = name.clone().unwrap_or_default();
                 let inst = instance.get(rec);
-                *self
-                    .seen_mag
-                    .entry(name.clone())
-                    .or_default()
-                    .entry(inst)
-                    .or_default() += 1;
+                let Some(us) = t.us(rec) else {
+                    return false;
+                };
+                let mut m = v.map(|c| c.f64(rec));
+                if !m.iter().all(|x| x.is_finite()) {
+                    return false;
+                }
+                *self.seen_mag.entry((ty, inst)).or_default() += 1;
                 if inst != i64::from(self.instance) {
                     self.other_instances += 1;
                     return true;
                 }
-                if self.mag_name.is_none() {
-                    self.mag_name = Some(name);
+                if self.mag_type.is_none() {
+                    self.mag_type = Some(ty);
                     self.mag_ms = t.ms;
                 }
-                let mut m = v.map(|c| c.f64(rec));
                 if self.raw_field {
                     if self.correction.is_none() {
                         self.correction =
@@ -778,7 +779,7 @@ impl Reader {
                         None => self.mag_not_raw += 1,
                     }
                 }
-                self.mag.push(TimedVec3 { t: t.us(rec), v: m });
+                self.mag.push(TimedVec3 { t: us, v: m });
             }
             Role::Gps {
                 instance,
@@ -796,7 +797,9 @@ impl Reader {
                 }
                 let status = status.map_or(3, |s| s.i64(rec));
                 let (lat, lon) = (lat.f64(rec), lng.f64(rec));
-                let t = t.us(rec);
+                let Some(t) = t.us(rec) else {
+                    return false;
+                };
                 if status < 2
                     || (lat == 0.0 && lon == 0.0)
                     || !(-90.0..=90.0).contains(&lat)
@@ -808,7 +811,8 @@ impl Reader {
                 let finite = |v: f64| v.is_finite().then_some(v);
                 let utc_us = week.and_then(|(w, ms)| {
                     let (w, ms) = (w.i64(rec), ms.i64(rec));
-                    (w > 0).then(|| gps_to_unix_us(w, ms))
+                    // Week 0 is "no time yet"; beyond 100000 is damage.
+                    (1..100_000).contains(&w).then(|| gps_to_unix_us(w, ms))
                 });
                 self.fixes.push(GpsFix {
                     t,
@@ -834,7 +838,7 @@ impl Reader {
                 let u = und.f64(rec);
                 // The GPA of a fix has the fix's time; 0 means "no undulation".
                 if let (Some(ft), Some(fix)) = (self.last_fix_t, self.fixes.last_mut()) {
-                    if ft == t.us(rec) && u != 0.0 && u.is_finite() {
+                    if Some(ft) == t.us(rec) && u != 0.0 && u.is_finite() {
                         if let Some(h) = fix.height_m.as_mut() {
                             *h -= u;
                             self.undulations += 1;
@@ -852,7 +856,9 @@ impl Reader {
                 if instance.get(rec) != 0 {
                     return true;
                 }
-                let t = t.us(rec);
+                let Some(t) = t.us(rec) else {
+                    return false;
+                };
                 self.accel.push(TimedVec3 {
                     t,
                     v: acc.map(|c| c.f64(rec)),
@@ -916,17 +922,22 @@ impl Reader {
         skipped_bytes: u64,
     ) -> Result<SourceLog, SourceError> {
         let mut notes = Vec::new();
+        let type_name = |ty: u8| {
+            self.formats[usize::from(ty)]
+                .as_ref()
+                .map_or(String::new(), |f| f.name.clone())
+        };
         if self.mag.is_empty() {
-            let there: Vec<String> = self
-                .seen_mag
+            let mut by_name: BTreeMap<String, Vec<String>> = BTreeMap::new();
+            for (&(ty, i), n) in &self.seen_mag {
+                by_name
+                    .entry(type_name(ty))
+                    .or_default()
+                    .push(format!("instance {i}: {n} samples"));
+            }
+            let there: Vec<String> = by_name
                 .iter()
-                .map(|(msg, inst)| {
-                    let list: Vec<String> = inst
-                        .iter()
-                        .map(|(i, n)| format!("instance {i}: {n} samples"))
-                        .collect();
-                    format!("{msg} ({})", list.join(", "))
-                })
+                .map(|(msg, list)| format!("{msg} ({})", list.join(", ")))
                 .collect();
             let defined = self
                 .formats
@@ -958,7 +969,7 @@ impl Reader {
         }
         counts.other_instance_samples = self.other_instances;
         counts.fixes_without_position = self.no_position;
-        let mag_name = self.mag_name.unwrap_or_default();
+        let mag_name = self.mag_type.map_or(String::new(), type_name);
         notes.push(format!(
             "magnetometer: {mag_name} instance {} ({}), milligauss, body frame",
             self.instance,

@@ -697,3 +697,42 @@ fn leap_seconds_follow_the_table() {
     assert_eq!(gps(1_432_562_400, 16), 1_432_562_400_000_000);
     assert_eq!(gps(1_735_689_600, 18), 1_735_689_600_000_000);
 }
+
+/// A small log of each schema, for the arbitrary-damage property.
+fn small_logs() -> &'static [Vec<u8>] {
+    static LOGS: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
+    LOGS.get_or_init(|| {
+        let mut sim = sim_route().clone();
+        sim.rows.truncate(120);
+        SCHEMAS.iter().map(|&s| write_log(&sim, s).out).collect()
+    })
+}
+
+proptest::proptest! {
+    /// Arbitrary damage (bytes overwritten, the file cut anywhere): a log
+    /// or an error, never a panic; what is read is never more than what was
+    /// written, and a cut alone keeps a prefix of the samples.
+    #[test]
+    fn arbitrary_damage_never_panics(
+        schema in 0usize..4,
+        hits in proptest::collection::vec((0usize..1 << 20, proptest::num::u8::ANY), 0..12),
+        cut in 0usize..1 << 20,
+        raw in proptest::bool::ANY,
+    ) {
+        let clean = &small_logs()[schema];
+        let whole = read(clean, &opts(0, raw)).unwrap();
+        let mut bytes = clean.clone();
+        for (at, b) in &hits {
+            let n = bytes.len();
+            bytes[at % n] = *b;
+        }
+        let cut = cut % (bytes.len() + 1);
+        if let Ok(log) = read(&bytes[..cut], &opts(0, raw)) {
+            let rows = log.to_rows();
+            proptest::prop_assert!(rows.rows.len() <= whole.mag.samples.len() + 3 * hits.len());
+            if hits.is_empty() {
+                proptest::prop_assert!(whole.mag.samples.starts_with(&log.mag.samples));
+            }
+        }
+    }
+}
