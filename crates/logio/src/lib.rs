@@ -17,6 +17,7 @@
 //! cells (accelerometer, speed, course) mean "absent" while an infinity is a
 //! bad row.
 
+pub mod autopilot;
 mod columns;
 mod error;
 pub mod formats;

@@ -1,6 +1,7 @@
 //! logio integration tests: one binary (tests/it), one module per concern.
 
 mod accepted;
+mod autopilot;
 mod bad_input;
 mod dataflash;
 mod fuzz;
