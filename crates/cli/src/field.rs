@@ -516,35 +516,78 @@ fn job(model: &Model, cols: &Columns, headers: &csv::StringRecord, slot: &mut Sl
         });
     }
     slot.out.clear();
+    let mut row = [0u8; 11 * (VALUE_ROOM + 1)];
     let mut echo_start = 0;
     for (b, &echo_end) in slot.fields[..rows].iter().zip(&slot.echo_ends) {
         slot.out.extend_from_slice(&slot.echo[echo_start..echo_end]);
         echo_start = echo_end;
-        push_row(&mut slot.out, b);
+        push_row(&mut slot.out, &mut row, b);
     }
     slot.rows = rows as u64;
     slot.newlines = memchr::memchr_iter(b'\n', chunk).count() as u64;
 }
 
-/// The eleven computed columns of a row and its line break.
-fn push_row(out: &mut Vec<u8>, b: &MagneticField) {
-    for v in [b.x_nt, b.y_nt, b.z_nt, b.f_nt, b.h_nt] {
-        push_fixed::<6>(out, v);
-        out.push(b',');
+/// Room for the eleven computed columns of a row.
+type RowBuffer = [u8; 11 * (VALUE_ROOM + 1)];
+
+/// The eleven computed columns of a row and its line break, written into
+/// `row` and appended in one copy.
+fn push_row(out: &mut Vec<u8>, row: &mut RowBuffer, b: &MagneticField) {
+    let values = [
+        (b.x_nt, 6),
+        (b.y_nt, 6),
+        (b.z_nt, 6),
+        (b.f_nt, 6),
+        (b.h_nt, 6),
+        (b.d_deg, 9),
+        (b.i_deg, 9),
+        (b.dx_nt_per_yr, 6),
+        (b.dy_nt_per_yr, 6),
+        (b.dz_nt_per_yr, 6),
+        (b.df_nt_per_yr, 6),
+    ];
+    let mut at = 0;
+    for (v, decimals) in values {
+        let dst = (&mut row[at..at + VALUE_ROOM])
+            .try_into()
+            .expect("room for a value");
+        let Some(len) = put_fixed_6_or_9(dst, v, decimals) else {
+            return push_row_with_std(out, &values);
+        };
+        at += len;
+        row[at] = b',';
+        at += 1;
     }
-    push_fixed::<9>(out, b.d_deg);
-    out.push(b',');
-    push_fixed::<9>(out, b.i_deg);
-    for v in [
-        b.dx_nt_per_yr,
-        b.dy_nt_per_yr,
-        b.dz_nt_per_yr,
-        b.df_nt_per_yr,
-    ] {
-        out.push(b',');
-        push_fixed::<6>(out, v);
+    row[at - 1] = b'\n';
+    out.extend_from_slice(&row[..at]);
+}
+
+/// A row with a value beyond the integer range (never a field value):
+/// the standard formatter for that value.
+#[cold]
+fn push_row_with_std(out: &mut Vec<u8>, values: &[(f64, u32); 11]) {
+    for (i, &(v, decimals)) in values.iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        let mut tmp = [0u8; VALUE_ROOM];
+        match put_fixed_6_or_9(&mut tmp, v, decimals) {
+            Some(len) => out.extend_from_slice(&tmp[..len]),
+            None => {
+                let _ = write!(out, "{v:.prec$}", prec = decimals as usize);
+            }
+        }
     }
     out.push(b'\n');
+}
+
+#[inline(always)]
+fn put_fixed_6_or_9(dst: &mut [u8; VALUE_ROOM], v: f64, decimals: u32) -> Option<usize> {
+    if decimals == 9 {
+        put_fixed::<9>(dst, v)
+    } else {
+        put_fixed::<6>(dst, v)
+    }
 }
 
 /// Reads the header on this thread, then hands chunks of records to the
@@ -645,22 +688,25 @@ fn stream(
     Ok(())
 }
 
-/// Appends `v` with exactly `DECIMALS` (at most 9) decimals, like
-/// `{v:.DECIMALS$}` but through integers: rounding `|v| 10^DECIMALS` to the
-/// nearest integer (half away from zero), which can differ from exact
-/// decimal rounding only by one unit in the last place at near-ties. A value
-/// that rounds to zero prints without a minus sign. The digits go two at a
-/// time from a table, as `itoa` does.
-#[inline]
-fn push_fixed<const DECIMALS: u32>(buf: &mut Vec<u8>, v: f64) {
+/// Bytes a value may take in [`put_fixed`]: sign, 10 integer digits,
+/// point, 9 decimals, with room to spare.
+const VALUE_ROOM: usize = 32;
+
+/// Writes `v` at the start of `dst` with exactly `DECIMALS` (at most 9)
+/// decimals and returns its length, like `{v:.DECIMALS$}` but through
+/// integers: rounding `|v| 10^DECIMALS` to the nearest integer (half away
+/// from zero), which can differ from exact decimal rounding only by one unit
+/// in the last place at near-ties. A value that rounds to zero prints
+/// without a minus sign. The digits go two at a time from a table, as
+/// `itoa` does. `None` for NaN and where `|v| 10^DECIMALS` reaches 9e15,
+/// beyond exact integers (never for field values).
+#[inline(always)]
+fn put_fixed<const DECIMALS: u32>(dst: &mut [u8; VALUE_ROOM], v: f64) -> Option<usize> {
     const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
     let d = DECIMALS as usize;
     let x = v.abs() * POW10[d];
-    // Exact integers only below 2^53; beyond that (never for field values)
-    // and for NaN, the standard formatter.
     if x.is_nan() || x >= 9.0e15 {
-        let _ = write!(buf, "{v:.d$}");
-        return;
+        return None;
     }
     // `x.round()` without the library call: below 2^53 the truncation and
     // the fraction `x - i` are exact.
@@ -668,21 +714,17 @@ fn push_fixed<const DECIMALS: u32>(buf: &mut Vec<u8>, v: f64) {
     let n = i + u64::from(x - i as f64 >= 0.5);
     let unit = 10u64.pow(DECIMALS);
     let (int, frac) = (n / unit, n % unit);
-    let mut tmp = [0u8; 32];
     let mut len = usize::from(v < 0.0 && n != 0);
-    tmp[0] = b'-';
+    dst[0] = b'-';
     let digits = int.checked_ilog10().map_or(1, |l| l as usize + 1);
-    put_digits(&mut tmp[len..len + digits], int);
+    put_digits(&mut dst[len..len + digits], int);
     len += digits;
     if d > 0 {
-        tmp[len] = b'.';
-        put_digits(&mut tmp[len + 1..len + 1 + d], frac);
+        dst[len] = b'.';
+        put_digits(&mut dst[len + 1..len + 1 + d], frac);
         len += 1 + d;
     }
-    // A fixed-size copy (no call to memmove), then the length.
-    let at = buf.len();
-    buf.extend_from_slice(&tmp);
-    buf.truncate(at + len);
+    Some(len)
 }
 
 /// Writes `v` as exactly `out.len()` decimal digits (zero-padded; the high
@@ -707,10 +749,10 @@ fn put_digits(out: &mut [u8], mut v: u64) {
 
 #[cfg(test)]
 mod tests {
-    use super::{push_fixed, record_boundary};
+    use super::{put_fixed, record_boundary, VALUE_ROOM};
     use proptest::prelude::*;
 
-    /// The rule `push_fixed` implements, written the slow and obvious way.
+    /// The rule `put_fixed` implements, written the slow and obvious way.
     fn reference(v: f64, decimals: u32) -> String {
         let scaled = (v.abs() * 10f64.powi(decimals as i32)).round();
         if scaled.is_nan() || scaled >= 9.0e15 {
@@ -727,21 +769,26 @@ mod tests {
         }
     }
 
+    /// `put_fixed` with the standard formatter beyond its range, as the
+    /// rows use it.
     fn fixed(v: f64, d: u32) -> String {
-        let mut b = Vec::new();
-        match d {
-            0 => push_fixed::<0>(&mut b, v),
-            1 => push_fixed::<1>(&mut b, v),
-            2 => push_fixed::<2>(&mut b, v),
-            3 => push_fixed::<3>(&mut b, v),
-            4 => push_fixed::<4>(&mut b, v),
-            5 => push_fixed::<5>(&mut b, v),
-            6 => push_fixed::<6>(&mut b, v),
-            7 => push_fixed::<7>(&mut b, v),
-            8 => push_fixed::<8>(&mut b, v),
-            _ => push_fixed::<9>(&mut b, v),
+        let mut b = [0u8; VALUE_ROOM];
+        let len = match d {
+            0 => put_fixed::<0>(&mut b, v),
+            1 => put_fixed::<1>(&mut b, v),
+            2 => put_fixed::<2>(&mut b, v),
+            3 => put_fixed::<3>(&mut b, v),
+            4 => put_fixed::<4>(&mut b, v),
+            5 => put_fixed::<5>(&mut b, v),
+            6 => put_fixed::<6>(&mut b, v),
+            7 => put_fixed::<7>(&mut b, v),
+            8 => put_fixed::<8>(&mut b, v),
+            _ => put_fixed::<9>(&mut b, v),
+        };
+        match len {
+            Some(len) => String::from_utf8(b[..len].to_vec()).unwrap(),
+            None => format!("{v:.prec$}", prec = d as usize),
         }
-        String::from_utf8(b).unwrap()
     }
 
     #[test]
