@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod apply;
 mod calibrate;
+mod convert;
 mod demo;
 mod field;
 mod pipeline;
@@ -32,6 +33,8 @@ enum Command {
     Calibrate(Box<calibrate::CalibrateArgs>),
     /// Apply saved parameters to a sensor log.
     Apply(apply::ApplyArgs),
+    /// Convert a PX4 ULog, an ArduPilot DataFlash log or a Sensor Logger export to the sensor-log CSV.
+    Convert(convert::ConvertArgs),
     /// Simulate the paper's route or rotation test, or the route as a phone in a holder records it, with known truth.
     Simulate(simulate::SimulateArgs),
     /// Run the paper's experiments on built-in simulated data: Table III, the method comparison, the report.
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
         Command::Field(args) => field::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Apply(args) => apply::run(&args),
+        Command::Convert(args) => convert::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Demo(args) => demo::run(&args),
     };

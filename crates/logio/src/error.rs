@@ -265,6 +265,9 @@ pub enum LogError {
         /// What the caller did wrong.
         detail: String,
     },
+    /// A vehicle or phone log (ULog, Sensor Logger) could not be read.
+    #[error(transparent)]
+    Source(#[from] crate::formats::SourceError),
 }
 
 impl From<magtypes::UnknownUnit> for LogError {

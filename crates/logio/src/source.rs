@@ -60,6 +60,12 @@ impl SensorLogSource {
         SensorLogSource::new(name.to_string(), Kind::Memory(bytes.into()))
     }
 
+    /// A log converted to the sensor-log CSV in a temporary file (deleted
+    /// when the source is dropped).
+    pub(crate) fn converted(name: String, spool: tempfile::NamedTempFile) -> SensorLogSource {
+        SensorLogSource::new(name, Kind::Spooled(spool))
+    }
+
     fn new(name: String, kind: Kind) -> SensorLogSource {
         SensorLogSource {
             name,

@@ -19,16 +19,14 @@
 //!
 //! | format | crate | why |
 //! |---|---|---|
-//! | PX4 ULog | see [the ULog reader](#px4-ulog) | |
+//! | PX4 ULog | `px4-ulog` 0.6 (PX4's own reader, MIT), fed one record at a time ([`ulog`]) | it knows the format definitions (nested types, arrays, padding), parameters and info; it streams; it stops at the first bad record, so we frame the records ourselves to skip a damaged one and read a cut file to its last whole record |
 //! | ArduPilot DataFlash | none: a reader driven by the file's own `FMT` records ([`dataflash`]) | the format describes itself (type, length, name, format characters, columns), so a few hundred lines read logs of every age (`TimeMS` 2013-2015 to `TimeUS` with the instance field `I`) and resynchronise on damage our way; `ardupilot-binlog` 0.2 (two releases) adds a dependency for what the file already specifies |
-//! | Sensor Logger | `csv` (already ours), `zip` for the zipped export | columns by name, the same reader for the folder and the zip |
-//!
-//! # PX4 ULog
-//!
-//! Decided with the ULog reader; see `formats::ulog`.
+//! | Sensor Logger | `csv` (already ours), `zip` 9 (deflate only, pure Rust) for the zipped export ([`sensor_logger`]) | columns by name; the same reader for the folder and the zip; `zip` is the maintained zip crate |
 
 mod assemble;
 pub mod dataflash;
+pub mod sensor_logger;
+pub mod ulog;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -184,10 +182,8 @@ impl SourceClock {
     /// ```
     pub fn seconds_between(self, from: i64, to: i64) -> f64 {
         let d = i128::from(to) - i128::from(from);
-        let tps = i128::from(self.ticks_per_s);
-        // Whole seconds and the remainder apart, so that 64-bit nanosecond
-        // differences keep their last digit.
-        (d.div_euclid(tps) as f64) + (d.rem_euclid(tps) as f64) / self.ticks_per_s as f64
+        // Exact below 2^53 ticks (104 days of nanoseconds): one rounding.
+        d as f64 / self.ticks_per_s as f64
     }
 
     /// Ticks to whole microseconds (rounded toward minus infinity).
@@ -324,7 +320,7 @@ pub struct SourceLog {
     pub gyro: Option<ImuSeries>,
     /// The GPS fixes (may be empty).
     pub fixes: Vec<GpsFix>,
-    /// The log's parameters (the last value where one changes), by name.
+    /// The log's parameters (their values at the start of the log), by name.
     pub params: BTreeMap<String, f64>,
     /// What the reader decided or noticed, one sentence each, for stderr.
     pub notes: Vec<String>,
@@ -402,8 +398,11 @@ pub enum SourceError {
         /// What is wrong.
         what: String,
     },
-    /// A format that this build does not read yet.
-    #[error("{file}: {format} logs are recognised but not read yet; convert it to the sensor-log CSV with another tool")]
+    /// Text, not a vehicle or phone log: the sensor-log CSV has its own
+    /// reader ([`crate::SensorLog::read`], or [`open_input`]).
+    #[error(
+        "{file}: this is text ({format}), not a PX4 ULog, ArduPilot DataFlash or Sensor Logger log"
+    )]
     NotSupported {
         /// The file.
         file: String,
@@ -433,10 +432,166 @@ impl SourceError {
 /// ```
 pub fn read_source(path: &Path, options: &SourceOptions) -> Result<SourceLog, SourceError> {
     match SourceFormat::detect(path)? {
+        SourceFormat::Ulog => ulog::read_ulog(path, options),
+        SourceFormat::SensorLogger => sensor_logger::read_sensor_logger(path, options),
         SourceFormat::DataFlash => dataflash::read_dataflash(path, options),
-        format => Err(SourceError::NotSupported {
+        format @ SourceFormat::Csv => Err(SourceError::NotSupported {
             file: path.display().to_string(),
             format,
         }),
+    }
+}
+
+/// An input ready for the sensor-log reader ([`crate::SensorLog::from_source`],
+/// [`crate::LogReader`]).
+#[derive(Debug)]
+pub struct Input {
+    /// The CSV itself, or the converted log in a temporary file.
+    pub source: crate::SensorLogSource,
+    /// The format of the file given.
+    pub format: SourceFormat,
+    /// What the conversion read and did, one line each (empty for a CSV).
+    pub notes: Vec<String>,
+}
+
+/// Open any input: a sensor-log CSV as it is; a PX4 ULog, ArduPilot
+/// DataFlash log or Sensor Logger export converted to the CSV (in a temporary file) so that `calibrate` and
+/// `apply` read one format. `-` is stdin, a CSV.
+///
+/// ```
+/// use logio::formats::{open_input, SourceFormat, SourceOptions};
+/// let dir = tempfile::tempdir().unwrap();
+/// std::fs::write(dir.path().join("MagnetometerUncalibrated.csv"), "time,x,y,z\n1000000,10,20,30\n").unwrap();
+/// let input = open_input(dir.path(), &SourceOptions::default()).unwrap();
+/// assert_eq!(input.format, SourceFormat::SensorLogger);
+/// let log = logio::SensorLog::from_source(input.source, &logio::ReadOptions::default()).unwrap();
+/// assert_eq!(log.len(), 1);
+/// ```
+pub fn open_input(path: &Path, options: &SourceOptions) -> Result<Input, crate::LogError> {
+    let format = SourceFormat::detect(path)?;
+    if format == SourceFormat::Csv {
+        return Ok(Input {
+            source: crate::SensorLogSource::open(path)?,
+            format,
+            notes: Vec::new(),
+        });
+    }
+    let log = read_source(path, options)?;
+    let rows = log.to_rows();
+    let notes = log.describe(&rows);
+    let name = format!("{} (as CSV)", log.file);
+    let mut spool = tempfile::NamedTempFile::new().map_err(|e| crate::LogError::io(&name, e))?;
+    {
+        let mut out = std::io::BufWriter::new(spool.as_file_mut());
+        write_rows_csv(&rows, rows.counts.fixes_placed > 0, &mut out)
+            .and_then(|()| std::io::Write::flush(&mut out))
+            .map_err(|e| crate::LogError::io(&name, e))?;
+    }
+    Ok(Input {
+        source: crate::SensorLogSource::converted(name, spool),
+        format,
+        notes,
+    })
+}
+
+impl SourceLog {
+    /// What was read, for stderr: the format, topics, instance, frames and
+    /// field, counts, the time span, and what is missing.
+    pub fn describe(&self, rows: &SensorRows) -> Vec<String> {
+        let c = &rows.counts;
+        let mut out = vec![format!("{}: {}", self.file, self.format)];
+        out.extend(self.notes.iter().map(|n| format!("  {n}")));
+        out.push(format!(
+            "  magnetometer: {} instance {}, {} samples, {} in {}; written in uT",
+            self.mag.topic,
+            self.mag.instance,
+            c.mag_samples,
+            self.mag.field.describe(),
+            self.mag.frame.describe()
+        ));
+        if c.repeated_time > 0 {
+            out.push(format!(
+                "  {} magnetometer samples repeat the time of the one before and are not written",
+                c.repeated_time
+            ));
+        }
+        if c.reordered {
+            out.push(
+                "  the magnetometer samples were not in time order and were sorted".to_string(),
+            );
+        }
+        if self.counts.other_instance_samples > 0 {
+            out.push(format!(
+                "  {} samples of other {} instances not used (--mag-instance picks one)",
+                self.counts.other_instance_samples, self.mag.topic
+            ));
+        }
+        out.push(format!(
+            "  time: the log's {}, {:.3} s from the first sample to the last{}",
+            self.clock.describe(),
+            rows.span_s,
+            match rows.utc0_us {
+                Some(_) => ", utc from the log's clock or the GPS",
+                None => ", no UTC in the log (give --start to calibrate)",
+            }
+        ));
+        match &self.accel {
+            Some(a) => out.push(format!(
+                "  accelerometer: {}, {} samples, the nearest in time on every row{}",
+                a.topic,
+                a.samples.len(),
+                if c.accel_far_rows > 0 {
+                    format!(
+                        "; {} rows have none within 1 s (left empty)",
+                        c.accel_far_rows
+                    )
+                } else {
+                    String::new()
+                }
+            )),
+            None => {
+                out.push("  accelerometer: none in the log (no tilt for the heading)".to_string())
+            }
+        }
+        if c.fixes == 0 {
+            out.push(
+                "  GPS: no fixes in the log; calibrate needs --lat/--lon or --reference sphere"
+                    .to_string(),
+            );
+        } else {
+            let mut gps = format!("  GPS: {} fixes, {} on rows", c.fixes, c.fixes_placed);
+            if c.fixes_shadowed > 0 {
+                gps.push_str(&format!(
+                    "; {} fell nearest to a row that took a fix nearer in time",
+                    c.fixes_shadowed
+                ));
+            }
+            if c.fixes_far > 0 {
+                gps.push_str(&format!("; {} more than 1 s from any row", c.fixes_far));
+            }
+            if !rows.has_height && c.fixes_placed > 0 {
+                gps.push_str("; no ellipsoidal height (height_m left out)");
+            }
+            out.push(gps);
+        }
+        if self.counts.fixes_without_position > 0 {
+            out.push(format!(
+                "  {} GPS records without a fix not used",
+                self.counts.fixes_without_position
+            ));
+        }
+        if self.counts.damaged_records > 0 {
+            out.push(format!(
+                "  warning: {} damaged records skipped",
+                self.counts.damaged_records
+            ));
+        }
+        if self.counts.truncated {
+            out.push(format!(
+                "  warning: the log is cut short (it ends inside a record after byte {}); read up to its last complete record",
+                self.counts.bytes
+            ));
+        }
+        out
     }
 }

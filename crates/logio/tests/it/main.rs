@@ -7,6 +7,8 @@ mod dataflash;
 mod fuzz;
 mod params_summary;
 mod realdata;
+mod sensor_logger;
+mod ulog;
 mod units;
 mod writer;
 
