@@ -11,6 +11,7 @@ mod sensor_logger;
 mod ulog;
 mod units;
 mod writer;
+mod writers;
 
 use logio::{LogError, MagUnit, ReadOptions, SensorLog, SensorLogSource};
 

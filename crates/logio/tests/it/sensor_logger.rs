@@ -2,112 +2,12 @@
 //! Android layout (a folder) and the iOS layout (a zip, gravity's sign, g
 //! units, -1 for invalid speed and bearing), read back row for row.
 
-use std::io::Write;
 use std::path::Path;
 
 use logio::formats::sensor_logger::read_sensor_logger;
 use logio::formats::{read_source, MagField, SourceError, SourceFormat, SourceOptions};
 
-const G0: f64 = 9.806_65;
-
-fn ns(unix_ms: i64) -> i64 {
-    unix_ms * 1_000_000
-}
-
-/// `time,seconds_elapsed,z,y,x`, the order Sensor Logger writes.
-fn sensor_csv(sim: &sim::Simulation, v: impl Fn(&sim::Row) -> [f64; 3]) -> String {
-    let t0 = sim.rows[0].unix_ms;
-    let mut s = String::from("time,seconds_elapsed,z,y,x\n");
-    for r in &sim.rows {
-        let [x, y, z] = v(r);
-        s.push_str(&format!(
-            "{},{},{z},{y},{x}\n",
-            ns(r.unix_ms),
-            (r.unix_ms - t0) as f64 / 1e3
-        ));
-    }
-    s
-}
-
-fn android(sim: &sim::Simulation, dir: &Path) {
-    let w = |name: &str, text: String| std::fs::write(dir.join(name), text).unwrap();
-    w(
-        "MagnetometerUncalibrated.csv",
-        sensor_csv(sim, |r| r.mag_gauss.map(|x| x * 100.0)),
-    );
-    w(
-        "Magnetometer.csv",
-        sensor_csv(sim, |r| r.true_mag_gauss.map(|x| x * 100.0)),
-    );
-    w(
-        "AccelerometerUncalibrated.csv",
-        sensor_csv(sim, |r| r.accel_mps2),
-    );
-    let mut loc = String::from("time,seconds_elapsed,bearingAccuracy,speedAccuracy,verticalAccuracy,horizontalAccuracy,altitude,longitude,latitude\n");
-    for r in &sim.rows {
-        if let Some(f) = &r.fix {
-            let p = f.position;
-            loc.push_str(&format!(
-                "{},0,0,0,3,5,{},{},{}\n",
-                ns(r.unix_ms),
-                p.height_m,
-                p.lon_deg,
-                p.lat_deg
-            ));
-        }
-    }
-    w("Location.csv", loc);
-    w(
-        "Metadata.csv",
-        "version,device name,platform,appVersion\n3,Pixel,android,1.0\n".to_string(),
-    );
-}
-
-fn ios_zip(sim: &sim::Simulation, path: &Path) {
-    let file = std::fs::File::create(path).unwrap();
-    let mut zip = zip::ZipWriter::new(file);
-    let opts = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated);
-    let mut put = |name: &str, text: String| {
-        zip.start_file(format!("2015-05-25_14-00-00/{name}"), opts)
-            .unwrap();
-        zip.write_all(text.as_bytes()).unwrap();
-    };
-    put(
-        "MagnetometerUncalibrated.csv",
-        sensor_csv(sim, |r| r.mag_gauss.map(|x| x * 100.0)),
-    );
-    put(
-        "Magnetometer.csv",
-        sensor_csv(sim, |r| r.true_mag_gauss.map(|x| x * 100.0)),
-    );
-    // Core Motion: gravity's direction, in g; the user acceleration apart.
-    put(
-        "Gravity.csv",
-        sensor_csv(sim, |r| r.accel_mps2.map(|a| -a / G0)),
-    );
-    put("Accelerometer.csv", sensor_csv(sim, |_| [0.0; 3]));
-    let mut loc = String::from("time,seconds_elapsed,altitude,speedAccuracy,bearingAccuracy,latitude,altitudeAboveMeanSeaLevel,bearing,horizontalAccuracy,verticalAccuracy,longitude,speed\n");
-    for r in &sim.rows {
-        if let Some(f) = &r.fix {
-            let p = f.position;
-            loc.push_str(&format!(
-                "{},0,{},-1,-1,{},{},-1,5,3,{},-1\n",
-                ns(r.unix_ms),
-                p.height_m,
-                p.lat_deg,
-                p.height_m - 30.0,
-                p.lon_deg
-            ));
-        }
-    }
-    put("Location.csv", loc);
-    put(
-        "Metadata.csv",
-        "platform,deviceName\nios,iPhone\n".to_string(),
-    );
-    zip.finish().unwrap();
-}
+use crate::writers::{android, ios_zip};
 
 fn check_rows(sim: &sim::Simulation, path: &Path, accel_tol: f64) {
     assert_eq!(
