@@ -4,7 +4,13 @@
 //! folder: a 60,000-sample ULog (sensor_mag, sensor_accel, sensor_gps), and
 //! the simulated phone drive as a Sensor Logger export and as the CSV.
 //!
-//! `cargo bench -p logio --bench readers -- --warm-up-time 1 --measurement-time 5`
+//! `cargo bench -p logio --bench readers -- --warm-up-time 1 --measurement-time 3`
+//!
+//! Measured 2026-12-15 on the shared 2-core machine under a load of about 15
+//! (other builds running), so noisy; criterion's central estimates in one run:
+//! CSV 128 MiB/s, 644k rows/s; ULog 120 MiB/s, 873k rows/s (0.73 of the CSV's
+//! time per row); Sensor Logger folder 155 MiB/s, 461k rows/s (1.4x the CSV's
+//! time per row: it reads the magnetometer twice, once for the sign check).
 
 #[path = "../tests/it/writers.rs"]
 mod writers;
@@ -19,6 +25,11 @@ use logio::{ReadOptions, SensorLog, SensorLogSource};
 
 fn readers(c: &mut Criterion) {
     let options = SourceOptions::default();
+    // The phone's hard iron is too large for the unit inference: say uT.
+    let csv_options = ReadOptions {
+        mag_unit: Some(logio::MagUnit::MicroTesla),
+        ..ReadOptions::default()
+    };
     let (ulog, _) = writers::modern_log(&writers::mags(60_000));
     let ulog_rows = 60_000u64;
 
@@ -53,9 +64,7 @@ fn readers(c: &mut Criterion) {
         g.bench_function("sensor-log CSV (phone drive)", |b| {
             b.iter(|| {
                 let source = SensorLogSource::from_bytes("phone.csv", csv.clone());
-                SensorLog::from_source(source, &ReadOptions::default())
-                    .unwrap()
-                    .len()
+                SensorLog::from_source(source, &csv_options).unwrap().len()
             })
         });
         g.throughput(ulog_t);
