@@ -10,7 +10,7 @@
 //! (other builds running), so noisy; criterion's central estimates in one run:
 //! CSV 128 MiB/s, 644k rows/s; ULog 120 MiB/s, 873k rows/s (0.73 of the CSV's
 //! time per row); Sensor Logger folder 155 MiB/s, 461k rows/s (1.4x the CSV's
-//! time per row: it reads the magnetometer twice, once for the sign check).
+//! time per row: it also reads the calibrated Magnetometer.csv for the sign check).
 
 #[path = "../tests/it/writers.rs"]
 mod writers;
