@@ -50,7 +50,8 @@ def read_log(
 
 class Params:
     """A calibration's parameters, the CLI's --save-params file:
-    m_cal = soft_iron @ (m - bias), in unit."""
+    m_cal = soft_iron @ (m - bias), in unit. As the base of a Calibration
+    whose method gives no single set (per-sample), each raises ValueError."""
 
     @property
     def bias(self) -> npt.NDArray[np.float64]:
@@ -76,3 +77,71 @@ class Params:
 
 def load_params(path: _Path) -> Params:
     """Reads and checks a params file, as `magswarm apply --params` does."""
+
+class Calibration(Params):
+    """What calibrate returns: the parameters (see Params), the per-row
+    columns of the CLI's calibrated log, the --summary JSON and the verdict."""
+
+    @property
+    def method(self) -> str:
+        """The method that ran (auto resolved: batch, vector, ...)."""
+    @property
+    def verdict(self) -> str:
+        """pass or fail, as the CLI's exit code 0 or 1."""
+    @property
+    def reasons(self) -> list[str]:
+        """One sentence per broken threshold of the verdict."""
+    @property
+    def summary(self) -> dict[str, object]:
+        """The --summary JSON."""
+    @property
+    def calibrated(self) -> npt.NDArray[np.float64]:
+        """(n, 3), the data unit: the CLI's mx_cal, my_cal, mz_cal."""
+    @property
+    def F_ref(self) -> npt.NDArray[np.float64]:
+        """(n,), the reference magnitude, data unit."""
+    @property
+    def err(self) -> npt.NDArray[np.float64]:
+        """(n,), |calibrated| - F_ref, data unit."""
+    @property
+    def heading_deg(self) -> npt.NDArray[np.float64]:
+        """(n,), magnetic heading, degrees in [0, 360); NaN where undefined."""
+    @property
+    def heading_true_deg(self) -> npt.NDArray[np.float64]:
+        """(n,), true heading: magnetic plus the model's declination."""
+
+def calibrate(
+    mag: npt.ArrayLike,
+    t_s: npt.ArrayLike,
+    start_utc: Union[str, np.datetime64, None] = None,
+    lat_deg: Optional[_Floats] = None,
+    lon_deg: Optional[_Floats] = None,
+    height_m: Optional[_Floats] = None,
+    accel: Optional[npt.ArrayLike] = None,
+    speed_mps: Optional[npt.ArrayLike] = None,
+    course_deg: Optional[npt.ArrayLike] = None,
+    section: Optional[npt.ArrayLike] = None,
+    unit: Optional[str] = "gauss",
+    method: str = "auto",
+    reference: _Path = "igrf14",
+    seed: int = 1,
+    model: Optional[str] = None,
+    pso: str = "improved",
+    name: str = "samples",
+) -> Calibration:
+    """Calibrates with the library the CLI uses: the same samples and seed
+    give the CLI's mx_cal, my_cal, mz_cal to the bit.
+
+    mag: (n, 3), sensor frame, in unit (gauss, mG, uT, nT; None: inferred
+    from the data as the CLI does). t_s: (n,) seconds, increasing.
+    start_utc: the UTC of t_s = 0 (RFC 3339 text or datetime64), needed by a
+    model reference. lat_deg, lon_deg, height_m: (n,) GPS fixes (WGS84,
+    metres above the ellipsoid; NaN: no fix in that row), or scalars for a
+    fixed place (--lat --lon --height-m). accel: (n, 3) m/s^2, sensor frame
+    (NaN row: none). speed_mps, course_deg: (n,) GPS ground speed and course
+    (NaN: none). section: (n,) labels; errors are also given per label.
+    method: auto, per-sample, batch, window, ellipsoid, vector. reference:
+    igrf14, wmm2025, a .shc / .COF file, or sphere (a fitted constant
+    radius). seed, model (bias, diag, sym) and pso (improved, standard) as
+    the CLI's flags. name: what messages call the samples.
+    """

@@ -16,6 +16,18 @@ pub(crate) fn flat_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>>
     Ok(flat.as_slice()?.to_vec())
 }
 
+/// A column of `n` float64 values (a 1-d array).
+pub(crate) fn column(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
+    let shape = shape_of(obj)?;
+    if shape != [n] {
+        return Err(bad(format!(
+            "{name}: expected {n} values (one per magnetometer row), got an array of shape {}",
+            shape_text(&shape)
+        )));
+    }
+    flat_f64(obj, name)
+}
+
 /// An (n, 3) array as rows; `n` None takes the array's own length.
 pub(crate) fn rows3(
     obj: &Bound<'_, PyAny>,

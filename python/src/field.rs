@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use geomag::{DecimalYear, Geodetic, GeomagError, MagneticField, Model};
+use geomag::{DecimalYear, FieldManyError, Geodetic, GeomagError, MagneticField, Model};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -120,23 +120,25 @@ pub(crate) fn field<'py>(
     );
     let dates = decimal_years(&date)?;
     let n = lat.len();
-    let mut out: Vec<Vec<f64>> = vec![Vec::with_capacity(n); COLUMNS.len()];
-    for i in 0..n {
-        let at = |e: GeomagError| {
-            if shape.is_empty() {
-                bad(e.to_string())
-            } else {
-                bad(format!("point {i}: {e}"))
-            }
-        };
-        let position = Geodetic::new(lat[i], lon[i], height[i]).map_err(at)?;
-        let b = model
-            .field(&position, dates[i].clone().map_err(at)?)
-            .map_err(at)?;
-        for (column, (_, get)) in out.iter_mut().zip(COLUMNS) {
-            column.push(get(&b));
+    let at = |i: usize, e: GeomagError| {
+        if shape.is_empty() {
+            bad(e.to_string())
+        } else {
+            bad(format!("point {i}: {e}"))
         }
+    };
+    let (mut positions, mut times) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for (i, date) in dates.into_iter().enumerate() {
+        positions.push(Geodetic::new(lat[i], lon[i], height[i]).map_err(|e| at(i, e))?);
+        times.push(date.map_err(|e| at(i, e))?);
     }
+    let mut fields = vec![MagneticField::default(); n];
+    py.detach(|| model.field_many(&positions, &times, &mut fields))
+        .map_err(|e| match e {
+            FieldManyError::Point { index, source } => at(index, source),
+            other => value_error(&other),
+        })?;
+    let out = COLUMNS.map(|(_, get)| fields.iter().map(get).collect::<Vec<f64>>());
     let dict = PyDict::new(py);
     for (values, (name, _)) in out.into_iter().zip(COLUMNS) {
         dict.set_item(name, to_numpy(py, values, &shape)?)?;

@@ -6,6 +6,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 mod arrays;
+mod calibrate;
 mod field;
 mod log;
 mod params;
@@ -35,6 +36,8 @@ fn magswarm_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(field::field, m)?)?;
     m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(params::load_params, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::calibrate, m)?)?;
     m.add_class::<params::Params>()?;
+    m.add_class::<calibrate::Calibration>()?;
     Ok(())
 }

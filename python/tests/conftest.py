@@ -1,9 +1,11 @@
 """Shared fixtures: the repository's paths and the magswarm binary to compare with."""
 
+import csv
 import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
@@ -25,7 +27,8 @@ def cli():
 
     def run(*args, expect=0):
         done = subprocess.run([str(path), *map(str, args)], capture_output=True, text=True)
-        assert done.returncode == expect, f"magswarm {args}: exit {done.returncode}\n{done.stderr}"
+        if expect is not None:
+            assert done.returncode == expect, f"magswarm {args}: exit {done.returncode}\n{done.stderr}"
         return done
 
     return run
@@ -37,3 +40,28 @@ def cli_error(done):
     lines = [l for l in done.stderr.splitlines() if l.startswith(prefix)]
     assert len(lines) == 1, done.stderr
     return lines[0][len(prefix):]
+
+
+TEXT_COLUMNS = ("utc", "section")
+
+
+def columns(path):
+    """A CSV as numpy columns parsed by Python itself: float64 (NaN for an
+    empty cell), the text columns as str."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {
+        name: np.array([r[name] for r in rows]) if name in TEXT_COLUMNS
+        else np.array([float(r[name]) if r[name] else np.nan for r in rows])
+        for name in rows[0]
+    }
+
+
+@pytest.fixture(scope="session")
+def route(tmp_path_factory, cli):
+    """The simulated route (seed 1) and the CLI's calibration of it."""
+    d = tmp_path_factory.mktemp("route")
+    cli("simulate", "route", "--seed", 1, "--output", d / "route.csv", "--truth", d / "truth.json")
+    cli("calibrate", "--input", d / "route.csv", "--output", d / "cal.csv", "--seed", 1,
+        "--summary", d / "summary.json", "--save-params", d / "params.json")
+    return d, columns(d / "route.csv"), columns(d / "cal.csv")
