@@ -1,5 +1,6 @@
-//! The level car: batch with the dip constraint and the vector method get
-//! the heading right outside the distorted section.
+//! The level car (the simulated route, with its two disturbed tunnel
+//! sections): batch with the dip constraint and the vector method get the
+//! heading right outside the disturbed sections.
 
 mod fits_common;
 use calib::batch::{fit_batch, BatchOptions, Model, Robust};
@@ -9,7 +10,6 @@ use calib::batch::{fit_batch, BatchOptions, Model, Robust};
 const HORIZONTAL: &[&str] = &["bx", "by", "w11", "w22"];
 use calib::vector::{fit_vector, vehicle_calibration, VectorOptions};
 use fits_common::*;
-use nalgebra::Matrix3;
 
 /// The bound on heading RMSE outside the distorted sections, deg.
 const HEADING_RMSE_MAX_DEG: f64 = 1.5;
@@ -17,33 +17,21 @@ const HEADING_RMSE_MAX_DEG: f64 = 1.5;
 const PARAM_SIGMAS: f64 = 3.0;
 /// Magnetometer noise, gauss (0.54 G field).
 const NOISE_G: f64 = 0.002;
-/// The distortion section: 0.2 G for 45 s.
-const DISTORTION_G: f64 = 0.2;
 
-fn car_log(sym: bool, mount: Matrix3<f64>) -> Sim {
-    car(
-        7,
-        lsm303_truth(sym),
-        mount,
-        NOISE_G,
-        600.0,
-        20.0,
-        DISTORTION_G,
-        (300.0, 345.0),
-    )
+fn car_log(sym: bool, mount: Option<sim::Mount>) -> Sim {
+    route(7, lsm303_truth(sym), mount, NOISE_G)
 }
 
 #[test]
-#[ignore = "known weakness: with the 0.2 G section the fit absorbs it along W33/bz (W33 0.59 vs 1.12, by 11 sigma off); without it all parameters are recovered; heading 0.70 deg either way"]
 fn batch_with_dip_gets_heading_and_parameters() {
-    let sim = car_log(false, Matrix3::identity());
+    let sim = car_log(false, None);
     let fit = fit_batch(&sim.inputs(), &BatchOptions::default()).unwrap();
-    let h = sim.heading_rmse_deg(&|_| fit.calibration, &Matrix3::identity());
+    let h = sim.heading_rmse_deg(&|_| fit.calibration);
     let (z, name) = worst_sigma_of(&fit, &sim.truth, HORIZONTAL);
     eprintln!("batch diag: heading rmse {h:.3} deg, worst param {name} at {z:.2} sigma, dip samples {}, params {:?} sigma {:?}", fit.dip_samples, fit.params, fit.param_sigma);
     assert!(h <= HEADING_RMSE_MAX_DEG, "heading rmse {h} deg");
     assert!(z <= PARAM_SIGMAS, "{name} is {z} sigma off");
-    // The distorted section is flagged, the rest mostly not.
+    // The disturbed sections are flagged, the rest mostly not.
     let flagged_in = (0..sim.mag.len())
         .filter(|&i| sim.distorted[i] && fit.flags[i] & calib::batch::FLAG_MAGNITUDE != 0)
         .count();
@@ -56,17 +44,16 @@ fn batch_with_dip_gets_heading_and_parameters() {
 
 #[test]
 fn batch_with_dip_heading_outside_distortion() {
-    let sim = car_log(false, Matrix3::identity());
+    let sim = car_log(false, None);
     let fit = fit_batch(&sim.inputs(), &BatchOptions::default()).unwrap();
-    let h = sim.heading_rmse_deg(&|_| fit.calibration, &Matrix3::identity());
+    let h = sim.heading_rmse_deg(&|_| fit.calibration);
     eprintln!("batch diag with dip: heading rmse {h:.3} deg");
     assert!(h <= HEADING_RMSE_MAX_DEG, "heading rmse {h} deg");
 }
 
 #[test]
-#[ignore = "known weakness: the 0.2 G section is absorbed along the level drive's free W33/bz direction (W33 0.59 vs 1.12) by robust and plain fits alike; heading unaffected (0.70 deg)"]
 fn robust_loss_keeps_the_distortion_from_dragging_the_fit() {
-    let sim = car_log(false, Matrix3::identity());
+    let sim = car_log(false, None);
     let robust = fit_batch(&sim.inputs(), &BatchOptions::default()).unwrap();
     let plain = fit_batch(
         &sim.inputs(),
@@ -87,8 +74,8 @@ fn robust_loss_keeps_the_distortion_from_dragging_the_fit() {
             .fold(0.0, f64::max)
     };
     let (hr, hp) = (
-        sim.heading_rmse_deg(&|_| robust.calibration, &Matrix3::identity()),
-        sim.heading_rmse_deg(&|_| plain.calibration, &Matrix3::identity()),
+        sim.heading_rmse_deg(&|_| robust.calibration),
+        sim.heading_rmse_deg(&|_| plain.calibration),
     );
     eprintln!(
         "bias error robust {:.5} G vs least squares {:.5} G; heading {hr:.2} vs {hp:.2} deg",
@@ -104,9 +91,9 @@ fn magnitude_only_fit_is_worse_than_with_dip() {
     // The reason for the dip constraint, shown: without it the level car's
     // vertical axis is free; the fit either fails the plausibility bounds or
     // gets a worse heading.
-    let sim = car_log(false, Matrix3::identity());
+    let sim = car_log(false, None);
     let with_dip = fit_batch(&sim.inputs(), &BatchOptions::default()).unwrap();
-    let h_dip = sim.heading_rmse_deg(&|_| with_dip.calibration, &Matrix3::identity());
+    let h_dip = sim.heading_rmse_deg(&|_| with_dip.calibration);
     match fit_batch(
         &sim.inputs(),
         &BatchOptions {
@@ -116,7 +103,7 @@ fn magnitude_only_fit_is_worse_than_with_dip() {
     ) {
         Err(e) => eprintln!("magnitude only: {e}"),
         Ok(fit) => {
-            let h = sim.heading_rmse_deg(&|_| fit.calibration, &Matrix3::identity());
+            let h = sim.heading_rmse_deg(&|_| fit.calibration);
             eprintln!("heading rmse: magnitude only {h:.2} deg, with dip {h_dip:.2} deg");
             assert!(h > h_dip);
         }
@@ -124,12 +111,12 @@ fn magnitude_only_fit_is_worse_than_with_dip() {
 }
 
 #[test]
-#[ignore = "known weakness: the vector fit's mounting tilt is not observable from a level drive and the distortion section drags it (heading 10.3 deg); 1.40 deg without distortion and mounting"]
+#[ignore = "known weakness: on the route the heading (0.70 deg) and the mount yaw (2.99 deg) are right, but by is 6.3 of its sigmas off: the sigma is too optimistic"]
 fn vector_method_recovers_mounting_and_heading() {
     // A yaw-only mounting: roll and pitch of the mounting are not observable
     // from a level drive (see the report).
     let mount = mounting(0.0, 0.0, 3.0);
-    let sim = car_log(false, mount);
+    let sim = car_log(false, Some(mount));
     let opts = VectorOptions {
         batch: BatchOptions {
             model: Model::Diag,
@@ -140,7 +127,7 @@ fn vector_method_recovers_mounting_and_heading() {
     let fit = fit_vector(&sim.inputs(), &opts).unwrap();
     let m = fit.mounting.unwrap();
     let vc = vehicle_calibration(&fit.calibration, &m);
-    let h = sim.heading_rmse_deg(&|_| vc, &Matrix3::identity());
+    let h = sim.heading_rmse_deg(&|_| vc);
     let (z, name) = worst_sigma_of(&fit, &sim.truth, HORIZONTAL);
     eprintln!("vector diag: heading rmse {h:.3} deg, mounting rpy {:?} deg, worst param {name} at {z:.2} sigma", m.roll_pitch_yaw_deg);
     assert!(h <= HEADING_RMSE_MAX_DEG, "heading rmse {h} deg");

@@ -11,7 +11,7 @@ const NOISE_G: f64 = 0.002;
 
 #[test]
 fn rotation_magnitude_rmse_at_the_noise_and_parameters_within_3_sigma() {
-    let sim = rotation(3, lsm303_truth(true), NOISE_G, 4000);
+    let sim = rotation(3, lsm303_truth(true), NOISE_G);
     let fit = fit_batch(
         &sim.inputs(),
         &BatchOptions {
@@ -38,7 +38,7 @@ proptest! {
     ) {
         let scale = [[s[0], c, 0.0], [c, s[1], -c], [0.0, -c, s[2]]];
         let truth = calib::Calibration::from_forward(scale, b).unwrap();
-        let sim = rotation(seed, truth, NOISE_G, 1500);
+        let sim = rotation(seed, truth, NOISE_G);
         let fit = fit_batch(&sim.inputs(), &BatchOptions { model: Model::Sym, seed, ..Default::default() }).unwrap();
         let (z, name) = worst_sigma(&fit, &truth);
         prop_assert!(z <= 4.0, "{} at {} sigma", name, z);

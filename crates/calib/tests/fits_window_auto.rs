@@ -5,40 +5,37 @@ use calib::auto::{choose, Method};
 use calib::batch::{Model, FLAG_MAGNITUDE};
 use calib::window::{fit_window, WindowOptions};
 use fits_common::*;
-use nalgebra::Matrix3;
 
-/// Share of the distorted section the detector must flag.
+/// Share of the distorted samples the detector must flag, of those whose
+/// magnitude the disturbance changes by more than `VISIBLE_NOISES` noise
+/// sigmas (a magnitude check cannot see a disturbance across the field).
 const RECALL_MIN: f64 = 0.8;
+const VISIBLE_NOISES: f64 = 10.0;
 /// Largest share of clean samples it may flag.
 const FALSE_FLAGS_MAX: f64 = 0.02;
+const NOISE_G: f64 = 0.002;
 
 #[test]
 fn window_flags_the_distortion_and_little_else() {
-    let sim = car(
-        11,
-        lsm303_truth(false),
-        Matrix3::identity(),
-        0.002,
-        600.0,
-        20.0,
-        0.2,
-        (300.0, 345.0),
-    );
+    let sim = route(11, lsm303_truth(false), None, NOISE_G);
     let fit = fit_window(&sim.inputs(), &WindowOptions::default()).unwrap();
     let track = fit.window.as_ref().unwrap();
-    let (mut hit, mut n_dist, mut false_flags) = (0usize, 0usize, 0usize);
+    let (mut hit, mut n_visible, mut n_clean, mut false_flags) = (0usize, 0usize, 0usize, 0usize);
     for i in 0..sim.mag.len() {
         let flagged = fit.flags[i] & FLAG_MAGNITUDE != 0;
-        if sim.distorted[i] {
-            n_dist += 1;
-            hit += usize::from(flagged);
-        } else {
+        if !sim.distorted[i] {
+            n_clean += 1;
             false_flags += usize::from(flagged);
+        } else if sim.magnitude_change_g[i].abs() > VISIBLE_NOISES * NOISE_G {
+            n_visible += 1;
+            hit += usize::from(flagged);
         }
     }
-    let recall = hit as f64 / n_dist as f64;
-    let false_rate = false_flags as f64 / (sim.mag.len() - n_dist) as f64;
-    let h = sim.heading_rmse_deg(&|i| fit.calibration_for(i), &Matrix3::identity());
+    let recall = hit as f64 / n_visible as f64;
+    let false_rate = false_flags as f64 / n_clean as f64;
+    let n_dist = sim.distorted.iter().filter(|d| **d).count();
+    eprintln!("window: {n_visible} of {n_dist} distorted samples visible in the magnitude");
+    let h = sim.heading_rmse_deg(&|i| fit.calibration_for(i));
     eprintln!("window: {} windows, recall {recall:.3}, false flags {false_rate:.4}, heading rmse {h:.2} deg", track.calibrations.len());
     assert_eq!(track.index.len(), sim.mag.len());
     assert!(recall >= RECALL_MIN, "recall {recall}");
@@ -47,16 +44,7 @@ fn window_flags_the_distortion_and_little_else() {
 
 #[test]
 fn auto_prefers_dip_then_vector_and_a_sphere_without_location() {
-    let sim = car(
-        5,
-        lsm303_truth(false),
-        Matrix3::identity(),
-        0.002,
-        300.0,
-        20.0,
-        0.0,
-        (0.0, 0.0),
-    );
+    let sim = route(5, lsm303_truth(false), None, NOISE_G);
     let c = choose(&sim.inputs());
     eprintln!("car: {} {} - {}", c.method.name(), c.model.name(), c.reason);
     assert_eq!(
@@ -73,7 +61,7 @@ fn auto_prefers_dip_then_vector_and_a_sphere_without_location() {
         c.reason
     );
     assert_eq!(c.method, Method::Vector);
-    let rot = rotation(2, lsm303_truth(true), 0.002, 2000);
+    let rot = rotation(2, lsm303_truth(true), NOISE_G);
     let mut sphere = rot.inputs();
     sphere.field_ned = None;
     let c = choose(&sphere);

@@ -95,6 +95,9 @@ pub enum SimError {
     /// A test name other than `route`, `rotation` or `phone`.
     #[error("unknown test {0:?}: use `route`, `rotation` or `phone`")]
     UnknownTest(String),
+    /// [`Options::errors`] with a singular or non-finite `W`.
+    #[error("the given sensor errors' soft-iron matrix W is singular or not finite")]
+    SingularErrors,
 }
 
 /// Which experiment.
@@ -161,6 +164,8 @@ pub struct Row {
     pub section: Option<&'static str>,
     /// The undistorted Earth field in the sensor frame, gauss, no sensor error.
     pub true_mag_gauss: [f64; 3],
+    /// The same field in the local NED frame, gauss (the model's vector).
+    pub true_field_ned_gauss: [f64; 3],
     /// The model's total intensity F here, gauss (`|true_mag_gauss|`).
     pub true_f_gauss: f64,
     /// The external disturbance in the sensor frame, gauss (zero outside sections).
@@ -262,32 +267,22 @@ pub struct Truth {
     pub accel_bias_mps2: Option<[f64; 3]>,
 }
 
-/// How a sensor sits in the vehicle: the rotation from the sensor frame to
-/// the vehicle frame (x forward, y right, z down).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Mount {
-    /// Row-major `C_vs`: `v_vehicle = C_vs v_sensor`.
-    pub sensor_to_vehicle: [[f64; 3]; 3],
-    /// The sensor's attitude in the vehicle frame as Z-Y-X Euler angles
-    /// (roll, pitch, yaw), degrees: `C_vs = Rz(yaw) Ry(pitch) Rx(roll)`.
-    pub roll_pitch_yaw_deg: [f64; 3],
-}
+/// How a sensor sits in the vehicle (the shared [`magtypes::Mounting`]).
+pub use magtypes::Mounting as Mount;
 
-impl Mount {
-    /// The mount of Z-Y-X Euler angles (roll, pitch, yaw), degrees.
-    ///
-    /// ```
-    /// // Turned 90 degrees right: the sensor's x axis is the vehicle's y.
-    /// let m = sim::Mount::from_roll_pitch_yaw_deg([0.0, 0.0, 90.0]);
-    /// assert!((m.sensor_to_vehicle[1][0] - 1.0).abs() < 1e-12);
-    /// ```
-    pub fn from_roll_pitch_yaw_deg(roll_pitch_yaw_deg: [f64; 3]) -> Mount {
-        let [r, p, y] = roll_pitch_yaw_deg.map(f64::to_radians);
-        Mount {
-            sensor_to_vehicle: linalg::body_to_ned(r, p, y),
-            roll_pitch_yaw_deg,
-        }
-    }
+/// What a simulation may change from the test's own sensor, for experiments
+/// and for the calibration crate's tests. `Options::default()` changes
+/// nothing: the same bytes as [`simulate`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Options {
+    /// The magnetometer's errors, as the calibration that undoes them
+    /// (`m = W^-1 me + b`, gauss), instead of the seed's draw. The truth
+    /// then reports no misalignment (it is part of the given `W`).
+    pub errors: Option<magtypes::Calibration>,
+    /// Magnetometer white noise per axis, gauss, instead of the sensor's.
+    pub noise_std_gauss: Option<f64>,
+    /// How the sensor sits in the vehicle, instead of the test's own.
+    pub mount: Option<Mount>,
 }
 
 impl Truth {
@@ -319,7 +314,7 @@ pub struct Simulation {
 /// # Ok::<(), sim::SimError>(())
 /// ```
 pub fn route(seed: u64) -> Result<Simulation, SimError> {
-    route::simulate(seed)
+    route::simulate(seed, &Options::default())
 }
 
 /// The hand rotation in Montreal on 2015-05-25 from 13:30:00Z: 3 s at rest,
@@ -334,7 +329,7 @@ pub fn route(seed: u64) -> Result<Simulation, SimError> {
 /// # Ok::<(), sim::SimError>(())
 /// ```
 pub fn rotation(seed: u64) -> Result<Simulation, SimError> {
-    rotation::simulate(seed)
+    rotation::simulate(seed, &Options::default())
 }
 
 /// The route's drive as a phone in a dashboard holder records it (see the
@@ -351,7 +346,7 @@ pub fn rotation(seed: u64) -> Result<Simulation, SimError> {
 /// # Ok::<(), sim::SimError>(())
 /// ```
 pub fn phone(seed: u64) -> Result<Simulation, SimError> {
-    phone::simulate(seed)
+    phone::simulate(seed, &Options::default())
 }
 
 /// Any test by name.
@@ -362,10 +357,22 @@ pub fn phone(seed: u64) -> Result<Simulation, SimError> {
 /// # Ok::<(), sim::SimError>(())
 /// ```
 pub fn simulate(test: Test, seed: u64) -> Result<Simulation, SimError> {
+    simulate_with(test, seed, &Options::default())
+}
+
+/// Any test with [`Options`].
+///
+/// ```
+/// let quiet = sim::Options { noise_std_gauss: Some(0.0), ..Default::default() };
+/// let sim = sim::simulate_with(sim::Test::Rotation, 1, &quiet)?;
+/// assert_eq!(sim.truth.sensor.noise_std_gauss, 0.0);
+/// # Ok::<(), sim::SimError>(())
+/// ```
+pub fn simulate_with(test: Test, seed: u64, options: &Options) -> Result<Simulation, SimError> {
     match test {
-        Test::Route => route(seed),
-        Test::Rotation => rotation(seed),
-        Test::Phone => phone(seed),
+        Test::Route => route::simulate(seed, options),
+        Test::Rotation => rotation::simulate(seed, options),
+        Test::Phone => phone::simulate(seed, options),
     }
 }
 
@@ -585,14 +592,23 @@ fn wrap_360(deg: f64) -> f64 {
 }
 
 /// Puts the sensor on a motion: field, errors, noise, ADC; then the truth.
-pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
+pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, SimError> {
     let Device {
-        spec,
-        errors,
+        mut spec,
+        mut errors,
         accel_bias_mps2,
-        mount,
+        mut mount,
         unit,
     } = sc.device;
+    if let Some(c) = &options.errors {
+        errors = SensorErrors::given(c).ok_or(SimError::SingularErrors)?;
+    }
+    if let Some(noise) = options.noise_std_gauss {
+        spec.noise_std_gauss = noise;
+    }
+    if options.mount.is_some() {
+        mount = options.mount;
+    }
     let dt_ms = (1000.0 / spec.rate_hz) as i64;
     let mut mag_rng = Rng::new(sc.seed, Stream::MagNoise);
     let mut acc_rng = Rng::new(sc.seed, Stream::AccelNoise);
@@ -637,6 +653,7 @@ pub(crate) fn assemble(sc: Scenario) -> Result<Simulation, SimError> {
             fix: st.fix,
             section: st.section,
             true_mag_gauss: true_b,
+            true_field_ned_gauss: *f_ned,
             true_f_gauss: f,
             disturbance_gauss: dist_b,
             true_heading_deg: wrap_360(yaw.to_degrees()),

@@ -15,7 +15,7 @@ use crate::linalg::Vec3;
 use crate::rng::{Rng, Stream};
 use crate::route::{self, GpsModel, SECTION_LABELS};
 use crate::sensor::{SensorErrors, PHONE};
-use crate::{assemble, Device, Mount, Scenario, SimError, Simulation, Test, Unit};
+use crate::{assemble, Device, Mount, Options, Scenario, SimError, Simulation, Test, Unit};
 
 /// The phone's receiver: 1 Hz; 2.5 m horizontal and 4 m vertical of slow,
 /// smooth error with 30 s correlation (the chipset's filter: it drifts by
@@ -46,26 +46,29 @@ fn draw_mount(rng: &mut Rng) -> (Mount, Vec3) {
     (Mount::from_roll_pitch_yaw_deg([roll, pitch, yaw]), bias)
 }
 
-pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
+pub(crate) fn simulate(seed: u64, options: &Options) -> Result<Simulation, SimError> {
     let drive = route::drive(seed, PHONE_GPS);
     let (mount, accel_bias_mps2) = draw_mount(&mut Rng::new(seed, Stream::Mount));
-    assemble(Scenario {
-        test: Test::Phone,
-        seed,
-        start_unix_ms: route::start_unix_ms(),
-        states: drive.states,
-        gps_rate_hz: PHONE.rate_hz / PHONE_GPS.every_rows as f64,
-        distance_m: drive.length_m,
-        location: drive.start,
-        labels: SECTION_LABELS.to_vec(),
-        device: Device {
-            spec: PHONE,
-            errors: SensorErrors::draw_phone(&mut Rng::new(seed, Stream::Sensor)),
-            accel_bias_mps2,
-            mount: Some(mount),
-            unit: Unit::Microtesla,
+    assemble(
+        Scenario {
+            test: Test::Phone,
+            seed,
+            start_unix_ms: route::start_unix_ms(),
+            states: drive.states,
+            gps_rate_hz: PHONE.rate_hz / PHONE_GPS.every_rows as f64,
+            distance_m: drive.length_m,
+            location: drive.start,
+            labels: SECTION_LABELS.to_vec(),
+            device: Device {
+                spec: PHONE,
+                errors: SensorErrors::draw_phone(&mut Rng::new(seed, Stream::Sensor)),
+                accel_bias_mps2,
+                mount: Some(mount),
+                unit: Unit::Microtesla,
+            },
         },
-    })
+        options,
+    )
 }
 
 #[cfg(test)]

@@ -16,7 +16,8 @@ use crate::rng::{Rng, Stream};
 use crate::route::ORIGIN;
 use crate::sensor::LSM303DLHC;
 use crate::{
-    assemble, time, Device, Fix, Scenario, SimError, Simulation, State, Test, STANDARD_GRAVITY_MPS2,
+    assemble, time, Device, Fix, Options, Scenario, SimError, Simulation, State, Test,
+    STANDARD_GRAVITY_MPS2,
 };
 
 const REST_START_S: f64 = 3.0;
@@ -90,7 +91,7 @@ impl Motion {
     }
 }
 
-pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
+pub(crate) fn simulate(seed: u64, options: &Options) -> Result<Simulation, SimError> {
     let spec = LSM303DLHC;
     let motion = Motion::draw(&mut Rng::new(seed, Stream::Motion));
     let total_s = REST_START_S + TURN_S + REST_MIDDLE_S + TUMBLE_S + REST_END_S;
@@ -120,17 +121,20 @@ pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
             }
         })
         .collect();
-    assemble(Scenario {
-        test: Test::Rotation,
-        seed,
-        start_unix_ms: time::unix_ms(2015, 5, 25, 13, 30, 0),
-        states,
-        gps_rate_hz: spec.rate_hz,
-        distance_m: 0.0,
-        location: ORIGIN,
-        labels: vec![FLAT_LABEL, TUMBLE_LABEL],
-        device: Device::lsm303dlhc(seed),
-    })
+    assemble(
+        Scenario {
+            test: Test::Rotation,
+            seed,
+            start_unix_ms: time::unix_ms(2015, 5, 25, 13, 30, 0),
+            states,
+            gps_rate_hz: spec.rate_hz,
+            distance_m: 0.0,
+            location: ORIGIN,
+            labels: vec![FLAT_LABEL, TUMBLE_LABEL],
+            device: Device::lsm303dlhc(seed),
+        },
+        options,
+    )
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@ use crate::linalg::{self, Vec3};
 use crate::rng::{Rng, Stream};
 use crate::sensor::LSM303DLHC;
 use crate::{
-    assemble, time, Device, Fix, Position, Scenario, SimError, Simulation, State, Test,
+    assemble, time, Device, Fix, Options, Position, Scenario, SimError, Simulation, State, Test,
     STANDARD_GRAVITY_MPS2,
 };
 
@@ -654,19 +654,22 @@ pub(crate) fn start_unix_ms() -> i64 {
     time::unix_ms(2015, 5, 25, 14, 0, 0)
 }
 
-pub(crate) fn simulate(seed: u64) -> Result<Simulation, SimError> {
+pub(crate) fn simulate(seed: u64, options: &Options) -> Result<Simulation, SimError> {
     let drive = drive(seed, ROUTE_GPS);
-    assemble(Scenario {
-        test: Test::Route,
-        seed,
-        start_unix_ms: start_unix_ms(),
-        states: drive.states,
-        gps_rate_hz: LSM303DLHC.rate_hz / GPS_EVERY_ROWS as f64,
-        distance_m: drive.length_m,
-        location: drive.start,
-        labels: SECTION_LABELS.to_vec(),
-        device: Device::lsm303dlhc(seed),
-    })
+    assemble(
+        Scenario {
+            test: Test::Route,
+            seed,
+            start_unix_ms: start_unix_ms(),
+            states: drive.states,
+            gps_rate_hz: LSM303DLHC.rate_hz / GPS_EVERY_ROWS as f64,
+            distance_m: drive.length_m,
+            location: drive.start,
+            labels: SECTION_LABELS.to_vec(),
+            device: Device::lsm303dlhc(seed),
+        },
+        options,
+    )
 }
 
 /// The tunnel must hold both sections at their longest, with lead and gap.

@@ -77,6 +77,17 @@ pub(crate) struct SensorErrors {
 }
 
 impl SensorErrors {
+    /// The errors a calibration undoes: `S = W^-1`, no misalignment of its
+    /// own; `None` when `W` is singular or not finite.
+    pub(crate) fn given(c: &magtypes::Calibration) -> Option<SensorErrors> {
+        Some(SensorErrors {
+            bias: c.bias,
+            s: c.forward_matrix()?,
+            w: c.soft_iron,
+            misalignment_deg: [0.0; 3],
+        })
+    }
+
     /// Draws the hard iron (each component in +-0.3 G), a symmetric soft-iron
     /// and scale matrix (diagonal 0.8..1.2, off-diagonal +-0.05) and a
     /// misalignment of up to 0.5 degree about each axis.

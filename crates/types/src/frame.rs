@@ -32,12 +32,40 @@ impl Frame {
 }
 
 /// How the sensor sits in the vehicle: the rotation from [`Frame::Sensor`]
-/// to [`Frame::Body`] (what the vector method finds).
+/// to [`Frame::Body`] (what the vector method finds, what a simulated phone
+/// holder sets).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Mounting {
-    /// Row-major rotation taking sensor-frame vectors to the vehicle frame
-    /// (x forward, y right, z down).
+    /// Row-major `C_vs` taking sensor-frame vectors to the vehicle frame
+    /// (x forward, y right, z down): `v_vehicle = C_vs v_sensor`.
     pub sensor_to_vehicle: [[f64; 3]; 3],
-    /// The same as ZYX Euler angles (roll, pitch, yaw), degrees.
+    /// The sensor's attitude in the vehicle frame as Z-Y-X Euler angles
+    /// (roll, pitch, yaw), degrees: `C_vs = Rz(yaw) Ry(pitch) Rx(roll)`.
     pub roll_pitch_yaw_deg: [f64; 3],
+}
+
+impl Mounting {
+    /// The mounting of Z-Y-X Euler angles (roll, pitch, yaw), degrees; with
+    /// `libm`'s sine and cosine, so that a simulation gives the same bytes
+    /// on every platform.
+    ///
+    /// ```
+    /// // Turned 90 degrees right: the sensor's x axis is the vehicle's y.
+    /// let m = magtypes::Mounting::from_roll_pitch_yaw_deg([0.0, 0.0, 90.0]);
+    /// assert!((m.sensor_to_vehicle[1][0] - 1.0).abs() < 1e-12);
+    /// ```
+    pub fn from_roll_pitch_yaw_deg(roll_pitch_yaw_deg: [f64; 3]) -> Mounting {
+        let [r, p, y] = roll_pitch_yaw_deg.map(f64::to_radians);
+        let (sf, cf) = libm::sincos(r);
+        let (st, ct) = libm::sincos(p);
+        let (sp, cp) = libm::sincos(y);
+        Mounting {
+            sensor_to_vehicle: [
+                [ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
+                [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
+                [-st, sf * ct, cf * ct],
+            ],
+            roll_pitch_yaw_deg,
+        }
+    }
 }
