@@ -24,8 +24,9 @@ pub struct Plausibility {
     /// (infinite by default).
     pub bias_max_f: f64,
     /// Largest allowed distance from the centre `b` to the samples' mean, in
-    /// data radii (`F` over the mean scale of `W`): a centre farther than one
-    /// radius from every sample has left the data.
+    /// data radii, measured after calibration (`|W (mean - b)| / F`): the
+    /// calibrated samples lie on a sphere of radius `F`, so their mean lies
+    /// within one radius of the centre unless the fit left the data.
     pub centre_max_radii: f64,
     /// The raw data's fitted radius (`F / mean scale of W`) over the reference
     /// must lie in `[1 / radius_ratio_max, radius_ratio_max]`.
@@ -105,16 +106,19 @@ pub(crate) fn check_plausible(
     if bn > bounds.bias_max_f * f_mean {
         return fail(format!("|b| = {bn:.4} is more than {} times the reference field {f_mean:.4} (the autopilot limits; the default has none)", bounds.bias_max_f));
     }
-    let scale = (w[0][0] + w[1][1] + w[2][2]) / 3.0;
-    let radius = f_mean / scale;
-    let off = (data.m_mean - nalgebra::Vector3::from(c.bias)).norm();
-    if off > bounds.centre_max_radii * radius {
+    // The samples' mean, seen through the calibration: calibrated samples
+    // lie on the sphere of radius F, so their mean lies within it. Judged in
+    // the calibrated space, not in raw units over W's mean scale, so that an
+    // axis that W stretches (a long ellipsoid) is measured by its own length.
+    let off = nalgebra::Vector3::from(c.apply(data.m_mean.into())).norm();
+    if off > bounds.centre_max_radii * f_mean {
         return fail(format!(
             "the centre is {:.1} data radii from the samples' mean (limit {}): the centre left the data",
-            off / radius,
+            off / f_mean,
             bounds.centre_max_radii
         ));
     }
+    let scale = (w[0][0] + w[1][1] + w[2][2]) / 3.0;
     let ratio = 1.0 / scale;
     if ratio > bounds.radius_ratio_max || ratio < 1.0 / bounds.radius_ratio_max {
         return fail(format!(
