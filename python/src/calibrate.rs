@@ -190,7 +190,7 @@ pub(crate) fn calibrate<'py>(
                 .0
         }
     };
-    let samples = build_samples(
+    let mut samples = build_samples(
         Samples::new(name, unit, t, rows).map_err(|e| value_error(&e))?,
         start_utc,
         [lat_deg, lon_deg, height_m],
@@ -198,6 +198,8 @@ pub(crate) fn calibrate<'py>(
         [speed_mps, course_deg],
         section,
     )?;
+    // As the CLI: speed and course from the fixes where they are not given.
+    samples.derive_motion();
     let options = options(unit, method, seed, model, pso)?;
     let spec = if reference.as_os_str() == "sphere" {
         ReferenceSpec::Sphere(None)

@@ -154,14 +154,9 @@ pub fn choose(inputs: &Inputs) -> Choice {
             ),
         };
     }
-    if statics >= 100 {
-        return Choice {
-            method: Method::Batch,
-            model: Model::Sym,
-            use_dip: true,
-            reason: format!("the accelerometer gives {statics} quasi-static samples whose dip angle pins the vertical axis; sym model, {cov_text}"),
-        };
-    }
+    // A moving vehicle: the GPS course on straight runs makes the whole
+    // field vector a reference and gives the sensor's mount, without which
+    // a phone in a holder reports the heading of its own frame.
     let straight = vector::straight_samples(inputs, &VectorOptions::default());
     let sectors = heading_sectors(inputs, &straight);
     if straight.len() >= 300 && sectors >= 4 {
@@ -171,10 +166,19 @@ pub fn choose(inputs: &Inputs) -> Choice {
             model,
             use_dip: statics >= 100,
             reason: format!(
-                "GPS course while moving straight ({} samples over {sectors} of 8 heading sectors) makes the model's whole vector a reference, which fixes the heading and the mounting; {} model",
+                "GPS course while moving straight ({} samples over {sectors} of 8 heading sectors) makes the model's whole vector a reference, which fixes the heading and the mount; {} model{}",
                 straight.len(),
-                model.name()
+                model.name(),
+                if statics >= 100 { ", with the dip of the quasi-static samples" } else { "" }
             ),
+        };
+    }
+    if statics >= 100 {
+        return Choice {
+            method: Method::Batch,
+            model: Model::Sym,
+            use_dip: true,
+            reason: format!("the accelerometer gives {statics} quasi-static samples whose dip angle pins the vertical axis; sym model, {cov_text}"),
         };
     }
     let model = if cov >= 0.45 {
@@ -244,6 +248,27 @@ pub fn fit_auto(inputs: &Inputs, seed: u64) -> Result<(Choice, Fit), CalibError>
         use_dip: choice.use_dip,
         ..bopts
     };
-    let fit = fit_batch(inputs, &opts)?;
-    Ok((choice, fit))
+    match fit_batch(inputs, &opts) {
+        Ok(fit) => Ok((choice, fit)),
+        // The last step never needs coverage: the centre alone, W at its
+        // prior (identity: a sphere reference's radius is already the
+        // data's). Only a log without enough finite samples ends here.
+        Err(e) if choice.model != Model::Bias => {
+            let fit = fit_batch(
+                inputs,
+                &BatchOptions {
+                    model: Model::Bias,
+                    iso_scale: Some(false),
+                    ..opts
+                },
+            )?;
+            choice.reason = format!(
+                "{}; that fit failed ({e}), so the centre alone was fitted and the soft iron stays at its prior (identity, the sphere's own radius): not observed",
+                choice.reason
+            );
+            choice.model = Model::Bias;
+            Ok((choice, fit))
+        }
+        Err(e) => Err(e),
+    }
 }

@@ -29,6 +29,9 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 use crate::batch::{self, BatchOptions, Data, Fit, Layout, Mounting, VecRef, G_MPS2};
 use crate::{CalibError, Calibration, Inputs};
 
+/// At most this many straight samples serve as vector observations.
+pub const MAX_VECTOR_OBSERVATIONS: usize = 6000;
+
 /// Options of [`fit_vector`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct VectorOptions {
@@ -120,13 +123,18 @@ fn references(
     for (k, &i) in data.idx.iter().enumerate() {
         pos[i] = k;
     }
-    let mut out = Vec::with_capacity(straight.len());
+    // The vehicle's tilt per sample from the accelerometer in the current
+    // vehicle frame. Only its changes are used (road grade and bank): its
+    // mean holds the mount's own roll and pitch error and the accelerometer's
+    // bias, which the magnetometer must find, from how the field's vertical
+    // part varies with heading.
+    let mut tilts = Vec::with_capacity(straight.len());
     for &i in straight {
         let k = pos[i];
         if k == usize::MAX {
             continue;
         }
-        let mut roll_pitch = (0.0, 0.0);
+        let mut roll_pitch = None;
         if let (Some(acc), Some((cr, sr))) = (inputs.accel, &rates) {
             let f_v = r * Vector3::from(acc[i]);
             let a_v = Vector3::new(
@@ -141,10 +149,23 @@ fn references(
             let g_v = a_v - f_v;
             if g_v.iter().all(|v| v.is_finite()) && (g_v.norm() - G_MPS2).abs() < 0.2 * G_MPS2 {
                 let d = g_v.normalize();
-                roll_pitch = (d.y.atan2(d.z), (-d.x).clamp(-1.0, 1.0).asin());
+                roll_pitch = Some((d.y.atan2(d.z), (-d.x).clamp(-1.0, 1.0).asin()));
             }
         }
-        let c_nv = Rotation3::from_euler_angles(roll_pitch.0, roll_pitch.1, course[i].to_radians());
+        tilts.push((i, k, roll_pitch));
+    }
+    let (mut sum, mut n) = ((0.0, 0.0), 0usize);
+    for (_, _, t) in &tilts {
+        if let Some((r, p)) = t {
+            sum = (sum.0 + r, sum.1 + p);
+            n += 1;
+        }
+    }
+    let mean = (sum.0 / n.max(1) as f64, sum.1 / n.max(1) as f64);
+    let mut out = Vec::with_capacity(tilts.len());
+    for (i, k, t) in tilts {
+        let (roll, pitch) = t.map_or((0.0, 0.0), |(r, p)| (r - mean.0, p - mean.1));
+        let c_nv = Rotation3::from_euler_angles(roll, pitch, course[i].to_radians());
         let v = c_nv.inverse() * Vector3::from(ned[i]);
         out.push(VecRef { k, v });
     }
@@ -197,11 +218,16 @@ pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibErr
             got: straight.len(),
         });
     }
+    // At 50 Hz neighbouring observations repeat each other: an even stride
+    // of at most `MAX_VECTOR_OBSERVATIONS` carries the same information at a
+    // fraction of the cost (route: 42,563 straight samples).
+    let stride = straight.len().div_ceil(MAX_VECTOR_OBSERVATIONS).max(1);
+    let straight: Vec<usize> = straight.into_iter().step_by(stride).collect();
     let base = batch::layout_for(&data, bopts.model, bopts.iso_scale);
     // Start from the diagonal magnitude (and dip) fit, the best-posed one
     // without the vector; if it is implausible on its own (a level log
     // without an accelerometer), the vector residuals fix it.
-    let start_layout = if base.model == batch::Model::Sym {
+    let mut start_layout = if base.model == batch::Model::Sym {
         Layout {
             model: batch::Model::Diag,
             ..base
@@ -209,18 +235,44 @@ pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibErr
     } else {
         base
     };
-    let x0 = batch::global_search(&data, start_layout, bopts)?;
-    let active: Vec<usize> = (0..data.m.len()).collect();
-    let start = batch::polish(
+    // The magnitude and dip residuals, of the start and of the vector
+    // polish, on an even stride of at most `MAX_VECTOR_OBSERVATIONS`
+    // samples: the vector observations carry the fit, and every 50 Hz row
+    // adds little.
+    let keep = data.m.len().div_ceil(MAX_VECTOR_OBSERVATIONS).max(1);
+    let thinned: Vec<usize> = (0..data.m.len()).step_by(keep).collect();
+    let start_from = |layout: Layout| -> Result<batch::Polished, CalibError> {
+        let x0 = batch::global_search(&data, layout, bopts)?;
+        batch::polish(
+            &data,
+            layout,
+            x0,
+            &thinned,
+            &[],
+            Matrix3::identity(),
+            None,
+            &bopts.robust,
+        )
+    };
+    let mut start = start_from(start_layout)?;
+    // A level drive cannot pin the scales from the magnitude alone: when
+    // they come out implausible, start from the centre with W at its prior
+    // (identity) and let the vector residuals find W.
+    let implausible = batch::check_plausible(
+        batch::FitMethod::Vector,
+        &start_layout.calibration(&start.x),
         &data,
-        start_layout,
-        x0,
-        &active,
-        &[],
-        Matrix3::identity(),
-        None,
-        &bopts.robust,
-    )?;
+        &bopts.bounds,
+    )
+    .is_err();
+    if implausible && start_layout.model != batch::Model::Bias {
+        start_layout = Layout {
+            model: batch::Model::Bias,
+            iso: false,
+            ..start_layout
+        };
+        start = start_from(start_layout)?;
+    }
     let mut x = base.encode(&start_layout.calibration(&start.x));
     if base.free_dip {
         x[base.n() - 1] = start.x[start_layout.n() - 1];
@@ -248,7 +300,7 @@ pub fn fit_vector(inputs: &Inputs, opts: &VectorOptions) -> Result<Fit, CalibErr
             &data,
             layout,
             x.clone(),
-            &active,
+            &thinned,
             &refs,
             r,
             None,

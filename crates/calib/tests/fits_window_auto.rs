@@ -43,13 +43,15 @@ fn window_flags_the_distortion_and_little_else() {
 }
 
 #[test]
-fn auto_prefers_dip_then_vector_and_a_sphere_without_location() {
+fn auto_prefers_vector_with_dip_for_a_moving_vehicle_and_a_sphere_without_location() {
     let sim = route(5, lsm303_truth(false), None, NOISE_G);
     let c = choose(&sim.inputs());
     eprintln!("car: {} {} - {}", c.method.name(), c.model.name(), c.reason);
+    // A moving vehicle: the vector method (which finds the mount), with the
+    // dip of the quasi-static samples.
     assert_eq!(
         (c.method, c.model, c.use_dip),
-        (Method::Batch, Model::Sym, true)
+        (Method::Vector, Model::Sym, true)
     );
     let mut no_accel = sim.inputs();
     no_accel.accel = None;

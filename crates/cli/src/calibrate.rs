@@ -97,7 +97,9 @@ impl InputArgs {
         })
     }
 
-    /// Reads the log with these options, printing what was assumed.
+    /// Reads the log with these options, printing what was assumed; speed
+    /// and course come from the smoothed fixes where the log lacks them
+    /// ([`Samples::derive_motion`]).
     pub fn read(&self) -> Result<(Samples, SensorLogSource)> {
         let options = self.read_options()?;
         let log = SensorLog::read(&self.input, &options)?;
@@ -121,7 +123,11 @@ impl InputArgs {
                     .display()
             );
         }
-        Ok(Samples::from_log(log))
+        let (mut samples, source) = Samples::from_log(log);
+        if let Some(derived) = samples.derive_motion() {
+            eprintln!("magswarm: {derived}");
+        }
+        Ok((samples, source))
     }
 
     /// The model named by `--field-model`.

@@ -363,3 +363,65 @@ fn real_rotation_held_out_magnitude_error_beats_the_best_baseline() {
     eprintln!("held-out magnitude RMSE {rmse:.3} uT");
     assert!(rmse <= BEST_BASELINE_RMSE_UT, "held-out RMSE {rmse} uT");
 }
+
+/// Issue 11: a phone in a dashboard holder (mount pitch -50 to -75 deg,
+/// hard iron of up to 20 G, position-only fixes once a second) gets the
+/// vehicle's heading from `calibrate --mag-unit uT` and otherwise defaults:
+/// an answer (never exit 2), every row, and `heading_true_deg` within
+/// 2 deg RMS of the true vehicle heading on undisturbed rows above 3 m/s,
+/// absolute (no offset removed). Measured: seeds 1-5 give 1.54-1.57 deg.
+#[test]
+fn a_phone_in_a_holder_gets_the_vehicle_heading() {
+    const HEADING_RMS_MAX_DEG: f64 = 2.0;
+    let dir = tempfile::tempdir().unwrap();
+    let (log, cal) = (dir.path().join("phone.csv"), dir.path().join("cal.csv"));
+    ok(&magswarm(&[
+        "simulate",
+        "phone",
+        "--seed",
+        "3",
+        "--output",
+        s(&log),
+    ]));
+    let out = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&log),
+        "--output",
+        s(&cal),
+        "--mag-unit",
+        "uT",
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (header, rows) = read_csv(&cal);
+    assert_eq!(rows.len(), sim::phone(3).unwrap().rows.len());
+    let c = |name: &str| column(&header, name);
+    let (h, truth, v) = (
+        c("heading_true_deg"),
+        c("true_heading_deg"),
+        c("true_speed_mps"),
+    );
+    let dist = [c("dist_mx"), c("dist_my"), c("dist_mz")];
+    let num = |row: &Vec<String>, k: usize| row[k].parse::<f64>().unwrap();
+    let (mut sq, mut n) = (0.0, 0usize);
+    for row in &rows {
+        if num(row, v) <= 3.0 || dist.iter().any(|&k| num(row, k) != 0.0) {
+            continue;
+        }
+        let e = (num(row, h) - num(row, truth) + 540.0).rem_euclid(360.0) - 180.0;
+        sq += e * e;
+        n += 1;
+    }
+    let rms = (sq / n as f64).sqrt();
+    eprintln!(
+        "heading_true_deg against the vehicle's true heading: {rms:.2} deg RMS over {n} rows"
+    );
+    assert!(
+        n > 40_000 && rms <= HEADING_RMS_MAX_DEG,
+        "{rms} deg over {n} rows"
+    );
+}

@@ -217,10 +217,13 @@ impl FitSet {
 }
 
 /// The vehicle's own acceleration from the samples' GPS speed and course
-/// (empty without them).
+/// (empty without them), its gravity window spanning at least
+/// [`calib::motion::GRAVITY_WINDOW_FIXES`] fix intervals.
 pub fn motion_track(s: &Samples) -> MotionTrack {
     match (s.speed_mps(), s.course_deg()) {
-        (Some(v), Some(c)) => MotionTrack::from_gps(s.t_s(), v, c),
+        (Some(v), Some(c)) => {
+            MotionTrack::from_gps(s.t_s(), v, c).with_fix_interval(s.positions().fix_interval_s())
+        }
         _ => MotionTrack::default(),
     }
 }

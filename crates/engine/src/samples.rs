@@ -32,6 +32,34 @@ impl Positions {
     pub fn at(&self, row: usize, t_s: f64) -> Option<Position> {
         logio::position_at(&self.fixes, row, t_s).or(self.fixed_location)
     }
+
+    /// The fixes, a fix repeated on the rows after it counted once, at its first row.
+    pub fn distinct_fixes(&self) -> Vec<&Fix> {
+        let mut fixes: Vec<&Fix> = Vec::with_capacity(self.fixes.len());
+        for f in &self.fixes {
+            if fixes.last().is_none_or(|p| {
+                (p.lat_deg, p.lon_deg, p.height_m) != (f.lat_deg, f.lon_deg, f.height_m)
+            }) {
+                fixes.push(f);
+            }
+        }
+        fixes
+    }
+
+    /// The median time between distinct fixes, seconds (infinite with fewer
+    /// than two): the sharpness of anything derived from positions.
+    pub fn fix_interval_s(&self) -> f64 {
+        let mut gaps: Vec<f64> = self
+            .distinct_fixes()
+            .windows(2)
+            .map(|w| w[1].t_s - w[0].t_s)
+            .collect();
+        if gaps.is_empty() {
+            return f64::INFINITY;
+        }
+        let mid = gaps.len() / 2;
+        *gaps.select_nth_unstable_by(mid, f64::total_cmp).1
+    }
 }
 
 /// The samples of one log, in time order.
@@ -264,6 +292,75 @@ impl Samples {
             counts: log.counts,
         };
         (samples, log.source)
+    }
+
+    /// Speed and course at every row from the smoothed fixes
+    /// ([`calib::kinematics::FixTrack`]), for samples of a moving vehicle
+    /// that have fixes but lack those columns (a phone's position export).
+    /// Columns given are kept. Returns what it did, for the user; None when
+    /// it did nothing (both columns given, fewer than 3 distinct fixes, or
+    /// fewer than a tenth of the rows moving above
+    /// [`calib::motion::MIN_TURN_SPEED_MPS`]).
+    ///
+    /// ```
+    /// // Driving north at 10 m/s, a fix a second on a 10 Hz log.
+    /// let t: Vec<f64> = (0..300).map(|k| k as f64 * 0.1).collect();
+    /// let fix = |k: usize, v: f64| if k % 10 == 0 { v } else { f64::NAN };
+    /// let lat: Vec<f64> = (0..300).map(|k| fix(k, 45.0 + t[k] * 10.0 / 111_132.0)).collect();
+    /// let lon: Vec<f64> = (0..300).map(|k| fix(k, -73.0)).collect();
+    /// let h: Vec<f64> = (0..300).map(|k| fix(k, 50.0)).collect();
+    /// let mut s = engine::Samples::new("drive", logio::MagUnit::MicroTesla, t, vec![[20.0, 0.0, 45.0]; 300])?
+    ///     .with_positions(&lat, &lon, &h)?;
+    /// assert!(s.derive_motion().is_some());
+    /// let (v, c) = (s.speed_mps().unwrap()[150], s.course_deg().unwrap()[150]);
+    /// assert!((v - 10.0).abs() < 0.1 && (c.rem_euclid(360.0) - 0.0).abs() < 1.0 || (c - 360.0).abs() < 1.0);
+    /// # Ok::<(), engine::EngineError>(())
+    /// ```
+    pub fn derive_motion(&mut self) -> Option<String> {
+        if self.speed_mps.is_some() && self.course_deg.is_some() {
+            return None;
+        }
+        let fixes = self.positions.distinct_fixes();
+        if fixes.len() < 3 {
+            return None;
+        }
+        let col = |g: fn(&Fix) -> f64| fixes.iter().map(|f| g(f)).collect::<Vec<f64>>();
+        let track = calib::kinematics::FixTrack::from_fixes(
+            &col(|f| f.t_s),
+            &col(|f| f.lat_deg),
+            &col(|f| f.lon_deg),
+            &col(|f| f64::from(f.height_m)),
+        );
+        let n_fixes = fixes.len();
+        let motion: Vec<Option<calib::kinematics::Kinematics>> =
+            self.t_s.iter().map(|&t| track.at(t)).collect();
+        let moving = motion
+            .iter()
+            .flatten()
+            .filter(|k| k.speed_mps > calib::motion::MIN_TURN_SPEED_MPS)
+            .count();
+        if moving * 10 < self.len() {
+            return None;
+        }
+        let pick = |g: fn(&calib::kinematics::Kinematics) -> f64| {
+            motion
+                .iter()
+                .map(|k| k.map_or(f32::NAN, |k| g(&k) as f32))
+                .collect::<Vec<f32>>()
+        };
+        let mut what = vec![];
+        if self.speed_mps.is_none() {
+            self.speed_mps = Some(pick(|k| k.speed_mps));
+            what.push("speed");
+        }
+        if self.course_deg.is_none() {
+            self.course_deg = Some(pick(|k| k.course_deg));
+            what.push("course");
+        }
+        Some(format!(
+            "{} at every row from the {n_fixes} fixes, smoothed",
+            what.join(" and ")
+        ))
     }
 
     fn gps_column(&self, column: &str, values: &[f64]) -> Result<Vec<f32>, EngineError> {
