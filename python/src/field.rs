@@ -33,16 +33,7 @@ const COLUMNS: [(&str, Getter); 14] = [
 
 /// A built-in model by name, else a coefficient file (as `--model`).
 pub(crate) fn load_model(spec: &PathBuf) -> PyResult<Model> {
-    if let Some(m) = spec.to_str().and_then(Model::builtin) {
-        return Ok(m);
-    }
-    if !spec.exists() {
-        return Err(bad(format!(
-            "--model {:?} is neither igrf14, wmm2025 nor an existing .shc or .COF file",
-            spec.display().to_string()
-        )));
-    }
-    Model::from_path(spec).map_err(|e| value_error(&e))
+    Model::load(spec).map_err(|e| value_error(&e))
 }
 
 /// Decimal years from numbers, datetime64 or date strings (as `--date`).

@@ -277,14 +277,7 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
     if args.save_params.is_some() && args.method == Method::PerSample {
         bail!("--save-params: the per-sample method has no single parameter set (its parameters are output columns)");
     }
-    let out = calibrate_log(
-        &samples,
-        &source,
-        &spec,
-        &options,
-        Some(&args.io.output),
-        |_| {},
-    )?;
+    let out = calibrate_log(&samples, &source, &spec, &options, &args.io.output)?;
     print_summary(&samples, &out);
     if let Some(path) = &args.save_params {
         out.params(samples.unit())

@@ -41,6 +41,9 @@ enum Command {
     Demo(demo::DemoArgs),
 }
 
+/// The binary and its version, as the reports name it.
+pub const TOOL_VERSION: &str = concat!("magswarm ", env!("CARGO_PKG_VERSION"));
+
 /// Exit code 1: the job ran but a quality check failed.
 pub const EXIT_QUALITY: u8 = 1;
 /// Exit code 2: bad usage or bad input.

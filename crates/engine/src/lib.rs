@@ -12,7 +12,8 @@
 //!    posed one for the columns given), giving [`Fitted`] and a [`Choice`].
 //! 4. [`calibrate_rows`]: every row through one [`RowCalibrator`], with
 //!    gravity smoothed from the accelerometer; the rows go to a callback a
-//!    chunk at a time, the scores and the verdict come back in [`Calibrated`].
+//!    chunk at a time, the scores and the verdict come back in [`Calibrated`];
+//!    [`calibrate_to_log`] also writes them beside the input's columns.
 //! 5. [`Calibrated::summary`] and [`Calibrated::params`]: the summary and
 //!    params files.
 //!
@@ -40,6 +41,7 @@
 
 mod error;
 mod fit;
+mod log_out;
 mod reference;
 mod row;
 mod run;
@@ -50,6 +52,7 @@ pub use fit::{
     fit, motion_track, units_per_gauss, Choice, Fitted, Method, Options, FIT_MAX_ROWS,
     GPS_FILL_MAX_GAP_S,
 };
+pub use log_out::calibrate_to_log;
 pub use reference::{RefAt, Reference, ReferenceSpec};
 pub use row::{
     output_columns, RowCalibrator, RowOut, Sample, Scores, DISTURBANCE_LIMIT_KEY, MOUNTING_KEY,

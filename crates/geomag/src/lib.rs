@@ -414,6 +414,15 @@ pub enum ModelFileError {
         /// Where and what.
         source: ParseModelError,
     },
+    /// Neither a built-in model's name nor an existing file ([`Model::load`]).
+    #[error(
+        "--model {:?} is neither igrf14, wmm2025 nor an existing .shc or .COF file",
+        path.display().to_string()
+    )]
+    NotFound {
+        /// What was given.
+        path: std::path::PathBuf,
+    },
 }
 
 impl Model {
@@ -688,5 +697,27 @@ impl Model {
             }
         }
         Ok(model)
+    }
+    /// A built-in model by name ([`Model::builtin`]), else the coefficient
+    /// file at that path ([`Model::from_path`]): what the binary's `--model`
+    /// and the Python package's `model=` take.
+    ///
+    /// ```
+    /// assert_eq!(geomag::Model::load("igrf14").unwrap().name(), "igrf14");
+    /// let e = geomag::Model::load("nosuch.cof").unwrap_err();
+    /// assert!(e.to_string().contains("neither igrf14, wmm2025 nor an existing"));
+    /// ```
+    #[cfg(feature = "std")]
+    pub fn load(spec: impl AsRef<std::path::Path>) -> Result<Model, ModelFileError> {
+        let path = spec.as_ref();
+        if let Some(m) = path.to_str().and_then(Model::builtin) {
+            return Ok(m);
+        }
+        if !path.exists() {
+            return Err(ModelFileError::NotFound {
+                path: path.to_path_buf(),
+            });
+        }
+        Model::from_path(path)
     }
 }

@@ -7,6 +7,9 @@
 //! same input, every input column preserved, new columns appended). `apply`
 //! can stream with [`LogReader`] and [`RecordWriter`] instead.
 //!
+//! [`field_table::stream`] is `magswarm field --input`: the model's field for
+//! every row of a CSV of points, streamed.
+//!
 //! Every error names the file, and where a row is at fault the line (the
 //! header is line 1) and the column.
 //!
@@ -20,6 +23,7 @@
 pub mod autopilot;
 mod columns;
 mod error;
+pub mod field_table;
 pub mod formats;
 mod lines;
 mod log;

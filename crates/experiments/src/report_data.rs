@@ -1,0 +1,223 @@
+//! The report's plain data ([`report::ReportData`]) from the engine's
+//! results: the drawn series, the metrics, the parameters, the verdict and
+//! the per-sample PSO's convergence.
+
+use calib::per_sample::{sample_seed, PerSampleOptions, SampleObjective};
+use engine::{Calibrated, Samples};
+use report::{Curve, MetricRow, ParamRow, ReportData, RunData};
+use swarm::{Bounds, Observer, Swarm, SwarmError};
+
+/// The report's run for one calibrated log: the drawn rows of `out.series`.
+pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
+    let s = &out.series;
+    let rows = &s.rows;
+    let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let section = match log.section() {
+        Some(sec) => rows
+            .iter()
+            .map(|&r| sec[r].checked_sub(1))
+            .collect::<Vec<_>>(),
+        None => Vec::new(),
+    };
+    let positions: Vec<_> = rows.iter().map(|&r| log.position(r)).collect();
+    let located = !log.positions().fixes.is_empty();
+    let heading = s
+        .heading_true_deg
+        .iter()
+        .zip(&s.heading_deg)
+        .map(|(t, m)| if t.is_finite() { *t } else { *m })
+        .collect();
+    let gps_course_deg = match (log.course_deg(), log.speed_mps()) {
+        (Some(c), Some(v)) => rows
+            .iter()
+            .map(|&r| {
+                let (c, v) = (f64::from(c[r]), f64::from(v[r]));
+                (c.is_finite() && v > calib::quality::MIN_COURSE_SPEED_MPS).then_some(c)
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    let mut metrics = Vec::new();
+    if let Some(o) = &out.scores.overall {
+        metrics.push(metric_row("all rows", o));
+    }
+    for (label, st) in &out.scores.sections {
+        metrics.push(metric_row(&format!("section {label}"), st));
+    }
+    RunData {
+        name: name.to_string(),
+        t_s: rows.iter().map(|&r| log.t_s()[r]).collect(),
+        model_ned: if s.ned.len() == rows.len() {
+            s.ned.clone()
+        } else {
+            Vec::new()
+        },
+        raw: s.raw.clone(),
+        calibrated: s.cal.clone(),
+        f_ref: s.f_ref.clone(),
+        err: s
+            .cal
+            .iter()
+            .zip(&s.f_ref)
+            .map(|(c, f)| norm(c) - f)
+            .collect(),
+        section,
+        section_labels: log.section_labels().iter().skip(1).cloned().collect(),
+        heading_deg: heading,
+        true_heading_deg: Vec::new(),
+        gps_course_deg,
+        lat_deg: if located {
+            positions
+                .iter()
+                .map(|p| p.map_or(f64::NAN, |p| p.lat_deg))
+                .collect()
+        } else {
+            Vec::new()
+        },
+        lon_deg: if located {
+            positions
+                .iter()
+                .map(|p| p.map_or(f64::NAN, |p| p.lon_deg))
+                .collect()
+        } else {
+            Vec::new()
+        },
+        truth: Vec::new(),
+        level_span: None,
+        convergence: Vec::new(),
+        metrics,
+        params: out
+            .calibration
+            .map(|c| param_rows(&c, None, log.unit().name()))
+            .unwrap_or_default(),
+        verdict: None,
+    }
+}
+
+fn metric_row(label: &str, s: &calib::metrics::ErrorStats) -> MetricRow {
+    MetricRow {
+        label: label.to_string(),
+        rmse: s.rmse,
+        std: s.std,
+        mean: s.mean,
+        n: s.n,
+    }
+}
+
+/// Parameter rows: bias and W, beside the truth when known.
+///
+/// ```
+/// let c = calib::Calibration::from_bias_scale([0.1, 0.0, 0.0], [1.0, 1.0, 1.0]);
+/// let rows = experiments::report_data::param_rows(&c, None, "G");
+/// assert_eq!(rows.len(), 12);
+/// assert_eq!((rows[0].name.as_str(), rows[0].estimate), ("bias x", 0.1));
+/// ```
+pub fn param_rows(
+    c: &calib::Calibration,
+    truth: Option<&calib::Calibration>,
+    unit: &str,
+) -> Vec<ParamRow> {
+    let mut rows = Vec::new();
+    for (j, axis) in ["x", "y", "z"].iter().enumerate() {
+        rows.push(ParamRow {
+            name: format!("bias {axis}"),
+            estimate: c.bias[j],
+            truth: truth.map(|t| t.bias[j]),
+            unit: unit.to_string(),
+        });
+    }
+    for i in 0..3 {
+        for j in 0..3 {
+            rows.push(ParamRow {
+                name: format!("W[{i}][{j}]"),
+                estimate: c.soft_iron[i][j],
+                truth: truth.map(|t| t.soft_iron[i][j]),
+                unit: String::new(),
+            });
+        }
+    }
+    rows
+}
+
+struct Recorder(Vec<f64>);
+
+impl<const D: usize> Observer<D> for Recorder {
+    fn observe(&mut self, _iteration: usize, best_fitness: f64, _best: &[f64; D]) {
+        self.0.push(best_fitness);
+    }
+}
+
+/// The per-sample PSO's convergence on sample `row` (raw field `m`), replayed
+/// with that sample's own seed (the same run the calibration made).
+///
+/// ```
+/// let options = engine::Options::new(logio::MagUnit::Gauss).per_sample;
+/// let curve = experiments::report_data::convergence([0.3, 0.2, 0.4], 0.55, 7, &options, "sample 7".into())?;
+/// assert_eq!(curve.best_fitness.len(), options.settings.max_iterations);
+/// assert!(curve.best_fitness.windows(2).all(|w| w[1] <= w[0]), "the best only improves");
+/// # Ok::<(), swarm::SwarmError>(())
+/// ```
+pub fn convergence(
+    m: [f64; 3],
+    f_ref: f64,
+    row: usize,
+    options: &PerSampleOptions,
+    label: String,
+) -> Result<Curve, SwarmError> {
+    let h = options.bias_half_width;
+    let (lo, hi) = options.scale_range;
+    let bounds = Bounds::new([-h, -h, -h, lo, lo, lo], [h, h, h, hi, hi, hi])?;
+    let mut swarm = Swarm::new(options.settings.clone(), bounds, options.seed)?;
+    swarm.reinitialize(sample_seed(options.seed, row as u64));
+    let mut rec = Recorder(Vec::new());
+    swarm.minimize_observed(&SampleObjective { m, f_ref }, &mut rec);
+    Ok(Curve {
+        label,
+        best_fitness: rec.0,
+    })
+}
+
+/// The verdict in the report's form.
+pub fn verdict(v: &calib::quality::Verdict) -> report::Verdict {
+    report::Verdict {
+        pass: v.pass,
+        reasons: v.reasons.clone(),
+    }
+}
+
+/// The report of one calibrated log (`calibrate --report`), made by
+/// `tool_version`.
+///
+/// ```
+/// use engine::{calibrate, Options, ReferenceSpec, Samples};
+/// let (t, mag): (Vec<f64>, Vec<[f64; 3]>) = (0..400).map(|k| {
+///     let (a, b) = (k as f64 * 0.1, k as f64 * 0.0131);
+///     (k as f64 * 0.1, [0.5 * a.cos() * b.sin() + 0.1, 0.5 * a.sin() * b.sin(), 0.5 * b.cos() - 0.05])
+/// }).unzip();
+/// let samples = Samples::new("turned", logio::MagUnit::Gauss, t, mag)?;
+/// let cal = calibrate(&samples, &ReferenceSpec::Sphere(None), &Options::new(samples.unit()), |_, _| true)?;
+/// let data = experiments::report_data::for_log(&samples, &cal, "my tool 1.0");
+/// assert_eq!(data.runs[0].t_s.len(), 400);
+/// assert!(data.runs[0].verdict.as_ref().unwrap().pass);
+/// assert!(report::render_html(&data).unwrap().contains("my tool 1.0"));
+/// # Ok::<(), engine::EngineError>(())
+/// ```
+pub fn for_log(log: &Samples, out: &Calibrated, tool_version: &str) -> ReportData {
+    let mut run = run_data(log.name(), log, out);
+    run.verdict = Some(verdict(&out.verdict));
+    ReportData {
+        title: "magswarm calibration report".into(),
+        meta: report::Meta {
+            tool_version: tool_version.to_string(),
+            input: log.name().to_string(),
+            method: format!("{} ({})", out.choice.method.name(), out.choice.reason),
+            reference: out.reference.clone(),
+            unit: log.unit().name().to_string(),
+            generated: String::new(),
+            extra: Vec::new(),
+        },
+        runs: vec![run],
+        comparison: Vec::new(),
+        notes: Vec::new(),
+    }
+}
