@@ -117,6 +117,29 @@ pub struct QualitySample {
     pub disturbed: bool,
 }
 
+impl QualitySample {
+    /// `heading - course`, wrapped to [-180, 180), when the sample counts in
+    /// the heading-against-course figure (moving above
+    /// [`MIN_COURSE_SPEED_MPS`], both finite); the report marks those rows.
+    ///
+    /// ```
+    /// use calib::quality::QualitySample;
+    /// let s = QualitySample { heading_deg: Some(355.0), course_deg: Some(5.0), speed_mps: Some(9.0), ..Default::default() };
+    /// assert_eq!(s.heading_difference_deg(), Some(-10.0));
+    /// assert_eq!(QualitySample { speed_mps: Some(1.0), ..s }.heading_difference_deg(), None);
+    /// ```
+    pub fn heading_difference_deg(&self) -> Option<f64> {
+        match (self.heading_deg, self.course_deg, self.speed_mps) {
+            (Some(h), Some(c), Some(v))
+                if h.is_finite() && c.is_finite() && v > MIN_COURSE_SPEED_MPS =>
+            {
+                Some(wrap_180(h - c))
+            }
+            _ => None,
+        }
+    }
+}
+
 /// One-pass accumulation of [`Quality`].
 #[derive(Debug, Clone, Default)]
 pub struct QualityAccumulator {
@@ -145,10 +168,8 @@ impl QualityAccumulator {
             self.f_sum += s.f_ref;
             self.f_n += 1;
         }
-        if let (Some(h), Some(c), Some(v)) = (s.heading_deg, s.course_deg, s.speed_mps) {
-            if h.is_finite() && c.is_finite() && v > MIN_COURSE_SPEED_MPS {
-                self.heading_diff_deg.push(wrap_180(h - c));
-            }
+        if let Some(d) = s.heading_difference_deg() {
+            self.heading_diff_deg.push(d);
         }
         if let (Some(a), Some(i_ref)) = (s.accel, s.inclination_deg) {
             if let Some(dip) = measured_dip_deg(s.m_cal, a) {

@@ -72,6 +72,11 @@ pub struct RowOut {
     pub flags: Option<u8>,
     /// The per-sample method's own parameters for the row.
     pub sample_fit: Option<PerSampleFit>,
+    /// Flagged as an external disturbance (|err| above the fit's outlier
+    /// limit) and scored apart.
+    pub disturbed: bool,
+    /// Counted in the verdict's heading-against-course figure.
+    pub heading_scored: bool,
 }
 
 /// The extra output columns after the input's own.
@@ -315,7 +320,7 @@ impl RowCalibrator {
             _ => f64::NAN,
         };
         self.sections.push(err, s.section);
-        self.quality.push(&QualitySample {
+        let quality = QualitySample {
             m_cal,
             f_ref: p.f,
             heading_deg: heading_true.is_finite().then_some(heading_true),
@@ -324,7 +329,8 @@ impl RowCalibrator {
             accel: s.gravity,
             inclination_deg: p.i_deg,
             disturbed: self.disturbance_limit.is_some_and(|l| err.abs() > l),
-        });
+        };
+        self.quality.push(&quality);
         RowOut {
             m_cal,
             reference: p,
@@ -333,6 +339,8 @@ impl RowCalibrator {
             heading_true_deg: heading_true,
             flags,
             sample_fit,
+            disturbed: quality.disturbed,
+            heading_scored: quality.heading_difference_deg().is_some(),
         }
     }
 

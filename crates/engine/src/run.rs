@@ -33,6 +33,17 @@ pub struct Series {
     pub heading_deg: Vec<f64>,
     /// True heading.
     pub heading_true_deg: Vec<f64>,
+    /// Gravity the row was levelled with (specific force, sensor frame,
+    /// m/s²; NaN without an accelerometer).
+    pub gravity: Vec<[f64; 3]>,
+    /// GPS ground speed the row was scored with, m/s (NaN where none).
+    pub speed_mps: Vec<f64>,
+    /// GPS course the row was scored with, degrees (NaN where none).
+    pub course_deg: Vec<f64>,
+    /// Scored apart as disturbed.
+    pub disturbed: Vec<bool>,
+    /// Counted in the heading-against-course figure.
+    pub heading_scored: Vec<bool>,
 }
 
 /// At most this many points per series are kept for drawing.
@@ -62,6 +73,8 @@ pub struct Calibrated {
     pub reference: String,
     /// True for a constant radius (its value is the quality's mean `F_ref`).
     pub sphere: bool,
+    /// The limits the verdict applied.
+    pub thresholds: Thresholds,
 }
 
 /// Calibrates `samples`: the reference, the fit, then every row through
@@ -161,6 +174,11 @@ pub fn calibrate_rows(
                 series.ned.extend(r.reference.ned);
                 series.heading_deg.push(r.heading_deg);
                 series.heading_true_deg.push(r.heading_true_deg);
+                series.gravity.push(s.gravity.unwrap_or([f64::NAN; 3]));
+                series.speed_mps.push(s.speed_mps);
+                series.course_deg.push(s.course_deg);
+                series.disturbed.push(r.disturbed);
+                series.heading_scored.push(r.heading_scored);
                 if let Some(f) = &r.sample_fit {
                     per_sample_params.push([
                         f.bias[0], f.bias[1], f.bias[2], f.scale[0], f.scale[1], f.scale[2],
@@ -190,8 +208,10 @@ pub fn calibrate_rows(
         }
         Method::PerSample | Method::Ellipsoid => false,
     };
+    let thresholds = thresholds(constrained);
     Ok(Calibrated {
-        verdict: verdict(&scores.quality, constrained),
+        verdict: calib::quality::verdict(&scores.quality, &thresholds),
+        thresholds,
         choice,
         scores,
         calibration,

@@ -27,16 +27,21 @@ pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
         .zip(&s.heading_deg)
         .map(|(t, m)| if t.is_finite() { *t } else { *m })
         .collect();
-    let gps_course_deg = match (log.course_deg(), log.speed_mps()) {
-        (Some(c), Some(v)) => rows
+    // The speed and course the rows were scored with (the log's, or derived).
+    let moving = s.speed_mps.iter().any(|v| v.is_finite());
+    let gps_course_deg = if moving && s.course_deg.iter().any(|c| c.is_finite()) {
+        s.course_deg
             .iter()
-            .map(|&r| {
-                let (c, v) = (f64::from(c[r]), f64::from(v[r]));
+            .zip(&s.speed_mps)
+            .map(|(&c, &v)| {
                 (c.is_finite() && v > calib::quality::MIN_COURSE_SPEED_MPS).then_some(c)
             })
-            .collect(),
-        _ => Vec::new(),
+            .collect()
+    } else {
+        Vec::new()
     };
+    let some = |v: &[bool]| v.iter().any(|&b| b);
+    let q = &out.scores.quality;
     let mut metrics = Vec::new();
     if let Some(o) = &out.scores.overall {
         metrics.push(metric_row("all rows", o));
@@ -91,7 +96,129 @@ pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
             .map(|c| param_rows(&c, None, log.unit().name()))
             .unwrap_or_default(),
         verdict: None,
+        gravity: if s.gravity.iter().any(|g| g[0].is_finite()) {
+            s.gravity.clone()
+        } else {
+            Vec::new()
+        },
+        speed_mps: if moving {
+            s.speed_mps.clone()
+        } else {
+            Vec::new()
+        },
+        disturbed: if some(&s.disturbed) {
+            s.disturbed.clone()
+        } else {
+            Vec::new()
+        },
+        heading_scored: if some(&s.heading_scored) {
+            s.heading_scored.clone()
+        } else {
+            Vec::new()
+        },
+        mount: out
+            .fit
+            .as_ref()
+            .and_then(|f| f.mounting.as_ref())
+            .map(|m| report::Mount {
+                sensor_to_vehicle: m.sensor_to_vehicle,
+                roll_pitch_yaw_deg: m.roll_pitch_yaw_deg,
+            }),
+        heading_check: q.heading.map(|h| report::HeadingCheck {
+            min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
+            offset_deg: h.offset_deg,
+            rms_deg: h.rms_deg,
+            n: h.n,
+        }),
+        fit_params: out
+            .fit
+            .as_ref()
+            .map_or_else(Vec::new, |f| fit_params(f, log.unit().name())),
+        checks: checks(q, &out.thresholds),
     }
+}
+
+/// The fit's parameters with their sigmas (the unit of the bias terms is
+/// the data's; the soft-iron terms are dimensionless).
+fn fit_params(fit: &calib::batch::Fit, unit: &str) -> Vec<report::FitParam> {
+    fit.param_names
+        .iter()
+        .zip(&fit.params)
+        .zip(&fit.param_sigma)
+        .map(|((name, &value), &sigma)| report::FitParam {
+            name: (*name).to_string(),
+            value,
+            sigma: sigma.is_finite().then_some(sigma),
+            prior_sigma: None,
+            estimated: None,
+            why: String::new(),
+            unit: if name.starts_with('b') {
+                unit.to_string()
+            } else {
+                String::new()
+            },
+        })
+        .collect()
+}
+
+/// Every verdict threshold beside the figure it was checked against.
+fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<report::Check> {
+    let check =
+        |name: &str, measured: Option<f64>, limit: Option<f64>, at_most: bool, unit: &str| {
+            report::Check {
+                name: name.to_string(),
+                measured,
+                limit,
+                at_most,
+                unit: unit.to_string(),
+            }
+        };
+    let scored = q.magnitude_undisturbed.or(q.magnitude);
+    let rows = q.magnitude.map(|m| (m.n + m.skipped).max(1));
+    vec![
+        check(
+            "magnitude RMSE / mean F (undisturbed rows)",
+            scored.zip(q.mean_f_ref).map(|(m, f)| 100.0 * m.rmse / f),
+            Some(100.0 * t.max_rmse_fraction),
+            true,
+            "%",
+        ),
+        check(
+            "rows flagged as disturbed",
+            rows.map(|n| 100.0 * q.disturbed_samples as f64 / n as f64),
+            Some(100.0 * t.max_disturbed_fraction),
+            true,
+            "%",
+        ),
+        check(
+            "cond(W)",
+            q.condition_number,
+            Some(t.max_condition_number),
+            true,
+            "",
+        ),
+        check(
+            "heading − GPS course, RMS after the offset",
+            q.heading.map(|h| h.rms_deg),
+            Some(t.max_heading_rms_deg),
+            true,
+            "deg",
+        ),
+        check(
+            "dip angle spread (quasi-static rows)",
+            q.dip.map(|d| d.std_deg),
+            Some(t.max_dip_std_deg),
+            true,
+            "deg",
+        ),
+        check(
+            "orientation coverage",
+            Some(100.0 * q.coverage.fraction),
+            t.min_coverage.map(|c| 100.0 * c),
+            false,
+            "%",
+        ),
+    ]
 }
 
 fn metric_row(label: &str, s: &calib::metrics::ErrorStats) -> MetricRow {

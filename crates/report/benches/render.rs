@@ -1,5 +1,7 @@
 //! Time to render the report of a long log (issue 6 asks under 2 s for
-//! 100,000 samples), beside a 10,000-sample peer to show how it scales.
+//! 100,000 samples, issue 13 under 1 s for a 1,000,000-row drive, whose
+//! page must stay under about 3 MB), beside a 10,000-sample peer to show
+//! how it scales.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use report::{render_html, sample::sample_data};
@@ -15,6 +17,13 @@ fn render(c: &mut Criterion) {
             b.iter(|| render_html(&data).expect("render"))
         });
     }
+    // One long drive (the route run alone: a drive has no rotation test).
+    let data = sample_data(1_000_000, 0);
+    let bytes = render_html(&data).expect("render").len();
+    eprintln!("1,000,000-row drive: {bytes} bytes of HTML");
+    g.bench_function("drive 1000000", |b| {
+        b.iter(|| render_html(&data).expect("render"))
+    });
     g.finish();
 }
 

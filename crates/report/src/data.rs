@@ -110,6 +110,108 @@ pub struct RunData {
     /// The quality check's outcome.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub verdict: Option<Verdict>,
+    /// Gravity as the accelerometer saw it at each sample (specific force,
+    /// sensor frame, m/s², the vehicle's own acceleration taken out; it
+    /// points up), for the levelled figure; a non-finite row has none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gravity: Vec<[f64; 3]>,
+    /// GPS ground speed, m/s (NaN where unknown).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub speed_mps: Vec<f64>,
+    /// Rows the fit flagged as an external disturbance and scored apart.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub disturbed: Vec<bool>,
+    /// Rows the verdict's heading-against-course figure is computed over
+    /// (moving fast enough, not disturbed); empty: those with a GPS course
+    /// above the check's speed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub heading_scored: Vec<bool>,
+    /// How the sensor sits in the vehicle, when it was estimated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount: Option<Mount>,
+    /// The verdict's heading-against-course figure, as the verdict computed it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading_check: Option<HeadingCheck>,
+    /// The fit's parameters with their uncertainty: what the data pinned.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fit_params: Vec<FitParam>,
+    /// Every verdict threshold beside the figure it was checked against.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub checks: Vec<Check>,
+}
+
+/// The sensor's attitude in the vehicle (x forward, y right, z down).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Mount {
+    /// Row-major rotation taking sensor-frame vectors to the vehicle frame.
+    pub sensor_to_vehicle: [[f64; 3]; 3],
+    /// The same as Z-Y-X Euler angles (roll, pitch, yaw), degrees.
+    pub roll_pitch_yaw_deg: [f64; 3],
+}
+
+/// The verdict's heading against GPS course.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct HeadingCheck {
+    /// Rows slower than this were not scored, m/s.
+    pub min_speed_mps: f64,
+    /// The circular mean of heading − course that was removed, degrees.
+    pub offset_deg: f64,
+    /// Circular RMS of the rest, degrees.
+    pub rms_deg: f64,
+    /// Rows scored (all rows of the log, not only the drawn ones).
+    pub n: usize,
+}
+
+/// One parameter of the fit and how well the data determined it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FitParam {
+    /// Name, e.g. "b_x", "W_xy".
+    pub name: String,
+    /// Fitted (or prior) value.
+    pub value: f64,
+    /// Posterior standard deviation; None where not finite (unconstrained).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma: Option<f64>,
+    /// Prior standard deviation, when the fit had a prior.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_sigma: Option<f64>,
+    /// Estimated from the data (true) or held at its prior (false); None: not said.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimated: Option<bool>,
+    /// Why, in a few words (e.g. "level drive: the vertical scale is not seen").
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub why: String,
+    /// Unit, "" for dimensionless.
+    #[serde(default)]
+    pub unit: String,
+}
+
+/// One verdict threshold and the figure measured against it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    /// What is checked, e.g. "magnitude RMSE / mean F".
+    pub name: String,
+    /// The measured figure; None: not measured (no column for it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measured: Option<f64>,
+    /// The limit; None: not checked for this method.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<f64>,
+    /// True: the figure must be at most the limit; false: at least.
+    pub at_most: bool,
+    /// Unit of both numbers, e.g. "deg", "%".
+    #[serde(default)]
+    pub unit: String,
+}
+
+impl Check {
+    /// Whether the figure meets the limit; None when either is absent.
+    pub fn pass(&self) -> Option<bool> {
+        match (self.measured, self.limit) {
+            (Some(m), Some(l)) => Some(if self.at_most { m <= l } else { m >= l }),
+            _ => None,
+        }
+    }
 }
 
 /// One PSO convergence curve.
@@ -207,6 +309,10 @@ impl RunData {
             ("lat_deg", self.lat_deg.len()),
             ("lon_deg", self.lon_deg.len()),
             ("truth", self.truth.len()),
+            ("gravity", self.gravity.len()),
+            ("speed_mps", self.speed_mps.len()),
+            ("disturbed", self.disturbed.len()),
+            ("heading_scored", self.heading_scored.len()),
         ];
         for (series, found) in lens {
             // `raw` is required; the others may be empty.

@@ -9,6 +9,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::data::RunData;
 use crate::decimate::{envelope, grid, padded_range};
+use crate::drive::Made;
+use crate::level::wrap180;
 use crate::ReportError;
 
 /// One figure of a run: drawn, or skipped with the reason.
@@ -35,10 +37,11 @@ pub enum FigureContent {
     Skipped(String),
 }
 
-type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+pub(crate) type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 /// A per-sample value, by sample index.
 type ValueAt<'d> = Box<dyn Fn(usize) -> f64 + 'd>;
-type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, Ticked>>;
+pub(crate) type Chart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, Ticked>>;
 
 /// A drawing failure, as text (plotters' error types are generic over the backend).
 pub(crate) struct Draw(String);
@@ -51,52 +54,69 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for Draw 
 
 const FONT: &str = "sans-serif";
 /// plotters' SVG backend writes `size / 1.24` as the font size: 14 px and 16 px.
-const LABEL_PT: f64 = 17.36;
+pub(crate) const LABEL_PT: f64 = 17.36;
 const TITLE_PT: f64 = 19.84;
 /// Width of the wide figures in SVG pixels; the page scales them to fit.
-const WIDE: u32 = 1200;
-const LEGEND_ROW: u32 = 26;
+pub(crate) const WIDE: u32 = 1200;
+pub(crate) const LEGEND_ROW: u32 = 26;
 /// Most section windows Fig. 6 and 7 draw (the page stays a page).
 const MAX_WINDOWS: usize = 8;
-const Y_LABEL_AREA: u32 = 84;
+pub(crate) const Y_LABEL_AREA: u32 = 84;
 
-const BLUE: RGBColor = RGBColor(0x1F, 0x77, 0xB4);
-const ORANGE: RGBColor = RGBColor(0xE8, 0x7A, 0x1B);
+pub(crate) const BLUE: RGBColor = RGBColor(0x1F, 0x77, 0xB4);
+pub(crate) const ORANGE: RGBColor = RGBColor(0xE8, 0x7A, 0x1B);
 const GREEN: RGBColor = RGBColor(0x2C, 0xA0, 0x2C);
-const RED: RGBColor = RGBColor(0xD6, 0x27, 0x28);
+pub(crate) const RED: RGBColor = RGBColor(0xD6, 0x27, 0x28);
 const PURPLE: RGBColor = RGBColor(0x94, 0x67, 0xBD);
-const INK: RGBColor = RGBColor(0x22, 0x22, 0x22);
-const GREY: RGBColor = RGBColor(0x99, 0x99, 0x99);
-const GRID_BOLD: RGBColor = RGBColor(0xDD, 0xDD, 0xDD);
-const BAND: RGBColor = RGBColor(0xFF, 0xE9, 0xA8);
+pub(crate) const INK: RGBColor = RGBColor(0x22, 0x22, 0x22);
+pub(crate) const GREY: RGBColor = RGBColor(0x99, 0x99, 0x99);
+pub(crate) const GRID_BOLD: RGBColor = RGBColor(0xDD, 0xDD, 0xDD);
+pub(crate) const BAND: RGBColor = RGBColor(0xFF, 0xE9, 0xA8);
 const COMPONENTS: [RGBColor; 3] = [BLUE, ORANGE, GREEN];
 const CYCLE: [RGBColor; 6] = [BLUE, ORANGE, GREEN, RED, PURPLE, GREY];
 
 /// All figures of one run, in page order. `unit` is the field unit label.
 pub fn figures(run: &RunData, unit: &str) -> Result<Vec<Figure>, ReportError> {
     run.validate()?;
-    type Maker = fn(&RunData, &str) -> Result<Result<String, String>, Draw>;
-    let table: [(&'static str, Option<&'static str>, Maker); 10] = [
-        ("model-field", Some("Fig. 4"), model_field),
-        ("raw-field", Some("Fig. 5"), raw_field),
-        ("section-magnitude", Some("Fig. 6"), section_magnitude),
-        ("section-error", Some("Fig. 7"), section_error),
-        ("xy-circle", Some("Fig. 8a"), xy_circle),
-        ("cloud", Some("Fig. 8b, 8c"), cloud),
-        ("heading", Some("Fig. 9"), heading),
-        ("track", None, track),
-        ("convergence", None, convergence),
-        ("truth-error", None, truth_error),
+    type Maker = fn(&RunData, &str) -> Made;
+    /// A figure whose caption is fixed (see `describe`).
+    macro_rules! fixed {
+        ($f:ident) => {
+            |r: &RunData, u: &str| -> Made { $f(r, u).map(|x| x.map(|svg| (svg, String::new()))) }
+        };
+    }
+    let table: [(&'static str, Option<&'static str>, Maker); 12] = [
+        ("model-field", Some("Fig. 4"), fixed!(model_field)),
+        ("raw-field", Some("Fig. 5"), fixed!(raw_field)),
+        (
+            "section-magnitude",
+            Some("Fig. 6"),
+            fixed!(section_magnitude),
+        ),
+        ("section-error", Some("Fig. 7"), fixed!(section_error)),
+        ("xy-circle", Some("Fig. 8a"), fixed!(xy_circle)),
+        ("level-circle", None, crate::drive::level_circle),
+        ("cloud", Some("Fig. 8b, 8c"), fixed!(cloud)),
+        ("heading", Some("Fig. 9"), fixed!(heading)),
+        ("heading-course", None, crate::drive::heading_course),
+        ("track", None, fixed!(track)),
+        ("convergence", None, fixed!(convergence)),
+        ("truth-error", None, fixed!(truth_error)),
     ];
     table
         .into_iter()
         .map(|(id, paper, make)| {
-            let (title, caption) = describe(id, run, unit);
+            let (title, mut caption) = describe(id, run, unit);
             let content = if run.is_empty() {
                 FigureContent::Skipped("the run has no samples".into())
             } else {
                 match make(run, unit) {
-                    Ok(Ok(svg)) => FigureContent::Svg(svg),
+                    Ok(Ok((svg, made_caption))) => {
+                        if !made_caption.is_empty() {
+                            caption = made_caption;
+                        }
+                        FigureContent::Svg(svg)
+                    }
                     Ok(Err(reason)) => FigureContent::Skipped(reason),
                     Err(Draw(message)) => {
                         return Err(ReportError::Draw {
@@ -136,15 +156,29 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
         "section-error" => ("Magnitude error per section", format!(
             "Signed error |m_cal| − F in {unit} over the same windows; the black line is 0. {}",
             "A small magnitude error alone does not prove the direction (and so the heading) is right: see the heading and truth figures.")),
-        "xy-circle" => ("Calibrated X against Y", match run.level_span {
+        "xy-circle" => ("Calibrated X against Y", format!("{}{}", match run.level_span {
             Some([a, b]) => format!("Samples {a} to {b} (sensor level, Z down). A calibrated level sensor turned about Z draws a circle centred on 0 of radius H, the horizontal intensity (black, when the model field is known); raw points in orange for contrast. Equal scales on both axes."),
             None => "All samples. A calibrated level sensor turned about Z draws a circle centred on 0 of radius H, the horizontal intensity (black, when the model field is known); raw points in orange. Equal scales on both axes.".to_string(),
-        }),
+        }, if run.gravity.is_empty() { "" } else {
+            " This sensor-frame view assumes the sensor's Z axis vertical; the levelled figure next uses the accelerometer instead, and is the one to judge a tilted sensor by."
+        })),
+        "level-circle" => ("Calibrated field, levelled", String::new()),
+        "heading-course" => ("Heading against GPS course", String::new()),
         "cloud" => ("3-D cloud before and after", format!(
             "The field vectors projected on the XY, XZ and YZ planes, raw (top) and calibrated (bottom). Calibrated points should lie on a sphere of radius F centred on 0, whose outline is drawn in black (mean F). Equal scales, in {unit}.")),
-        "heading" => ("Heading over time", "Heading from the calibrated field (degrees clockwise from north, as the caller computed it), beside the true heading and GPS course where known; the lower panel is the difference, wrapped to ±180°.".to_string()),
+        "heading" => ("Heading over time", format!("Heading from the calibrated field (degrees clockwise from north, as the caller computed it{}), beside the true heading and GPS course where known; {}",
+            match &run.mount {
+                Some(m) => format!("; the vehicle's heading, through the estimated mount: roll {:.1}°, pitch {:.1}°, yaw {:.1}°", m.roll_pitch_yaw_deg[0], m.roll_pitch_yaw_deg[1], m.roll_pitch_yaw_deg[2]),
+                None => String::new(),
+            },
+            if run.true_heading_deg.is_empty() && !run.gps_course_deg.is_empty() {
+                "the difference against the course is the next figure, unwrapped, over the rows the verdict scores."
+            } else {
+                "the lower panel is the difference, wrapped to ±180°."
+            })),
         "track" => ("Track coloured by error", format!(
-            "Latitude against longitude (equal ground scale), each point coloured by |error| in {unit}; the scale tops out at the 99th percentile so one spike does not wash out the rest. Grey: the path; the circle marks the start.")),
+            "Latitude against longitude (equal ground scale), each point coloured by |error| in {unit}; the scale tops out at the 99th percentile so one spike does not wash out the rest. Grey: the path; the circle marks the start.{}",
+            if run.disturbed.iter().any(|&d| d) { " Red rings: rows the fit flagged as disturbed and scored apart (they are left out of the magnitude and heading checks)." } else { "" })),
         "convergence" => ("PSO convergence", "Best fitness (| |m_cal| − F |, log scale) after each iteration, for a few samples or windows. A curve that flattens early has converged; one still falling at the last iteration wanted more iterations.".to_string()),
         "truth-error" => ("Component error against the truth", format!(
             "Calibrated minus true field, per sensor axis, in {unit} (simulation only). This is the error the magnitude cannot show: per-sample fitting can match |m| to F while the direction is off.")),
@@ -156,7 +190,7 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
 // ---------------------------------------------------------------- helpers
 
 /// Renders into a string, `width` by `height` SVG pixels.
-fn svg(
+pub(crate) fn svg(
     width: u32,
     height: u32,
     draw: impl FnOnce(&Area) -> Result<(), Draw>,
@@ -171,7 +205,7 @@ fn svg(
     Ok(buf)
 }
 
-fn label_font() -> TextStyle<'static> {
+pub(crate) fn label_font() -> TextStyle<'static> {
     (FONT, LABEL_PT).into_font().color(&INK)
 }
 
@@ -188,13 +222,13 @@ fn text_width(s: &str) -> u32 {
 }
 
 /// A legend item: label and colour; `dot` draws a marker instead of a line.
-struct Key {
+pub(crate) struct Key {
     label: String,
     color: RGBColor,
     dot: bool,
 }
 
-fn key(label: impl Into<String>, color: RGBColor) -> Key {
+pub(crate) fn key(label: impl Into<String>, color: RGBColor) -> Key {
     Key {
         label: label.into(),
         color,
@@ -202,7 +236,7 @@ fn key(label: impl Into<String>, color: RGBColor) -> Key {
     }
 }
 
-fn dot_key(label: impl Into<String>, color: RGBColor) -> Key {
+pub(crate) fn dot_key(label: impl Into<String>, color: RGBColor) -> Key {
     Key {
         label: label.into(),
         color,
@@ -211,7 +245,7 @@ fn dot_key(label: impl Into<String>, color: RGBColor) -> Key {
 }
 
 /// Rows a legend needs across `width` pixels.
-fn legend_rows(keys: &[Key], width: u32) -> u32 {
+pub(crate) fn legend_rows(keys: &[Key], width: u32) -> u32 {
     let mut rows = 1;
     let mut x = Y_LABEL_AREA;
     for k in keys {
@@ -227,7 +261,7 @@ fn legend_rows(keys: &[Key], width: u32) -> u32 {
 
 /// Draws a legend in its own strip (never over the data), left-aligned with
 /// the plot areas; returns the area below it.
-fn legend<'a>(area: &Area<'a>, keys: &[Key]) -> Result<Area<'a>, Draw> {
+pub(crate) fn legend<'a>(area: &Area<'a>, keys: &[Key]) -> Result<Area<'a>, Draw> {
     if keys.is_empty() {
         return Ok(area.clone());
     }
@@ -260,7 +294,7 @@ fn legend<'a>(area: &Area<'a>, keys: &[Key]) -> Result<Area<'a>, Draw> {
 }
 
 /// Panel title in a strip above the panel; returns the rest.
-fn titled<'a>(area: &Area<'a>, title: &str) -> Result<Area<'a>, Draw> {
+pub(crate) fn titled<'a>(area: &Area<'a>, title: &str) -> Result<Area<'a>, Draw> {
     let (strip, rest) = area.split_vertically(28);
     strip.draw(&Text::new(
         title.to_string(),
@@ -271,7 +305,7 @@ fn titled<'a>(area: &Area<'a>, title: &str) -> Result<Area<'a>, Draw> {
 }
 
 /// A Cartesian chart with the report's margins and mesh.
-fn chart<'a, 'b>(
+pub(crate) fn chart<'a, 'b>(
     area: &'a Area<'b>,
     x: (f64, f64),
     y: (f64, f64),
@@ -319,7 +353,7 @@ fn chart<'a, 'b>(
 
 /// A linear f64 axis with ticks where the caller wants them (e.g. every 90
 /// degrees of heading), which plotters' own 1-2-5 steps cannot give.
-struct Ticked {
+pub(crate) struct Ticked {
     inner: RangedCoordf64,
     keys: Vec<f64>,
 }
@@ -372,7 +406,7 @@ fn tick_format(keys: &[f64]) -> impl Fn(&f64) -> String {
 }
 
 /// Plot-area pixel size a chart on `area` will have (built once to measure).
-fn plot_dims(area: &Area, x_desc: bool) -> Result<(u32, u32), Draw> {
+pub(crate) fn plot_dims(area: &Area, x_desc: bool) -> Result<(u32, u32), Draw> {
     let c = ChartBuilder::on(area)
         .margin_top(6)
         .margin_right(34)
@@ -387,7 +421,7 @@ fn plot_dims(area: &Area, x_desc: bool) -> Result<(u32, u32), Draw> {
 /// Widens one of the ranges so that a unit is the same length on both axes;
 /// `x_scale` is the ground length of one x unit relative to a y unit
 /// (cos(latitude) for longitude against latitude, 1 otherwise).
-fn equal_aspect(
+pub(crate) fn equal_aspect(
     x: (f64, f64),
     y: (f64, f64),
     x_scale: f64,
@@ -407,13 +441,13 @@ fn equal_aspect(
 }
 
 /// A line of a time panel: the value of sample `i`.
-struct Line<'d> {
+pub(crate) struct Line<'d> {
     color: RGBColor,
     width: u32,
     y: ValueAt<'d>,
 }
 
-fn line<'d>(color: RGBColor, width: u32, y: impl Fn(usize) -> f64 + 'd) -> Line<'d> {
+pub(crate) fn line<'d>(color: RGBColor, width: u32, y: impl Fn(usize) -> f64 + 'd) -> Line<'d> {
     Line {
         color,
         width,
@@ -424,7 +458,7 @@ fn line<'d>(color: RGBColor, width: u32, y: impl Fn(usize) -> f64 + 'd) -> Line<
 /// Draws lines over samples `span` (half-open) against `t_s`, decimated to
 /// the panel's pixel columns, with shaded `bands` `(t_start, t_end, label)`.
 #[allow(clippy::too_many_arguments)]
-fn time_panel(
+pub(crate) fn time_panel(
     area: &Area,
     t: &[f64],
     span: (usize, usize),
@@ -484,7 +518,7 @@ fn norm(v: &[f64; 3]) -> f64 {
 }
 
 /// Shaded section bands in time, one per labelled section.
-fn bands(run: &RunData) -> Vec<(f64, f64, String)> {
+pub(crate) fn bands(run: &RunData) -> Vec<(f64, f64, String)> {
     run.section_spans()
         .into_iter()
         .map(|(label, a, b)| (run.t_s[a], run.t_s[b], label))
@@ -509,7 +543,7 @@ fn windows(run: &RunData) -> Vec<(String, usize, usize)> {
         .collect()
 }
 
-fn missing(what: &str) -> Result<Result<String, String>, Draw> {
+pub(crate) fn missing(what: &str) -> Result<Result<String, String>, Draw> {
     Ok(Err(what.to_string()))
 }
 
@@ -714,7 +748,7 @@ fn scatter_panel(
 }
 
 /// Symmetric range about 0 covering every component of `vs` and `extra`.
-fn symmetric(vs: &[[f64; 3]], extra: f64) -> (f64, f64) {
+pub(crate) fn symmetric(vs: &[[f64; 3]], extra: f64) -> (f64, f64) {
     let m = vs
         .iter()
         .flatten()
@@ -725,7 +759,7 @@ fn symmetric(vs: &[[f64; 3]], extra: f64) -> (f64, f64) {
     (-m, m)
 }
 
-fn mean(vs: impl Iterator<Item = f64>) -> f64 {
+pub(crate) fn mean(vs: impl Iterator<Item = f64>) -> f64 {
     let (s, n) = vs
         .filter(|v| v.is_finite())
         .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
@@ -840,11 +874,6 @@ fn cloud(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
     Ok(Ok(svg))
 }
 
-/// Wraps an angle difference to [-180, 180) degrees.
-fn wrap180(d: f64) -> f64 {
-    (d + 180.0).rem_euclid(360.0) - 180.0
-}
-
 fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
     if run.heading_deg.is_empty() {
         return missing("needs the heading from the calibrated field (heading_deg)");
@@ -860,13 +889,9 @@ fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
     if has_gps {
         keys.push(key("GPS course", ORANGE));
     }
+    // Against GPS course alone the difference is the heading-course figure.
     let reference: Option<(&str, ValueAt)> = if has_true {
         Some(("true heading", Box::new(|i| run.true_heading_deg[i])))
-    } else if has_gps {
-        Some((
-            "GPS course",
-            Box::new(|i| run.gps_course_deg[i].unwrap_or(f64::NAN)),
-        ))
     } else {
         None
     };
@@ -932,7 +957,7 @@ fn heading(run: &RunData, _unit: &str) -> Result<Result<String, String>, Draw> {
 }
 
 /// The `q` quantile (0..=1) of the finite values.
-fn quantile(vs: impl Iterator<Item = f64>, q: f64) -> f64 {
+pub(crate) fn quantile(vs: impl Iterator<Item = f64>, q: f64) -> f64 {
     let mut v: Vec<f64> = vs.filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return f64::NAN;
@@ -990,6 +1015,22 @@ fn track(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
             kept.into_iter()
                 .map(|p| Circle::new((p.0, p.1), 3, colour(p.2).filled())),
         )?;
+        if run.disturbed.iter().any(|&d| d) {
+            let flagged = grid(
+                (0..n)
+                    .filter(|&i| run.disturbed[i])
+                    .map(|i| (run.lon_deg[i], run.lat_deg[i], 0.0)),
+                x,
+                y,
+                dims,
+                6,
+            );
+            c.draw_series(
+                flagged
+                    .into_iter()
+                    .map(|p| Circle::new((p.0, p.1), 5, RED.stroke_width(1))),
+            )?;
+        }
         if let Some(i) = (0..n).find(|&i| run.lon_deg[i].is_finite() && run.lat_deg[i].is_finite())
         {
             let start = EmptyElement::at((run.lon_deg[i], run.lat_deg[i]))

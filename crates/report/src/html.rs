@@ -1,9 +1,10 @@
 //! The page around the figures: one self-contained HTML document (inline
-//! CSS, inline SVG, no scripts, no fonts, no external references).
+//! CSS, inline SVG, one small inline script for the turnable 3-D view, no
+//! fonts, no external references).
 
 use std::fmt::Write;
 
-use crate::data::{MetricRow, ParamRow, ReportData, RunData};
+use crate::data::{Check, FitParam, MetricRow, Mount, ParamRow, ReportData, RunData};
 use crate::figures::{figures, Figure, FigureContent};
 use crate::ReportError;
 
@@ -40,6 +41,8 @@ figure .plot svg text { font-family: system-ui, -apple-system, "Segoe UI", Robot
 figcaption { font-size: .95rem; color: #333; margin-top: .5em; max-width: 78ch; }
 figcaption b { color: var(--ink); }
 figure.skipped { background: transparent; border-style: dashed; color: var(--muted); }
+figure.turn canvas { display: block; width: 100%; max-width: 1200px; height: auto; cursor: grab; }
+td.pass { color: var(--pass); font-weight: 600; } td.fail { color: var(--fail); font-weight: 600; }
 .note { color: var(--muted); font-size: .92rem; }
 footer { color: var(--muted); font-size: .85rem; margin-top: 3em; border-top: 1px solid var(--rule); padding-top: .8em; }
 @media print { body { background: #fff; } figure { break-inside: avoid; } }
@@ -192,18 +195,31 @@ pub(crate) fn render(data: &ReportData) -> Result<String, ReportError> {
     }
 
     let mut number = 0;
+    let mut turnable = false;
     for (run, figs) in &runs {
-        run_section(&mut h, run, figs, &m.unit, &mut number);
+        turnable |= run_section(&mut h, run, figs, &m.unit, &mut number);
     }
     let _ = writeln!(
         h,
-        "<footer>Made by the magswarm report crate {}. One self-contained file: no scripts, fonts or links outside it.</footer>\n</main>\n</body>\n</html>",
+        "<footer>Made by the magswarm report crate {}. One self-contained file: one small inline script (the turnable 3-D view), no fonts or links outside it.</footer>\n</main>",
         env!("CARGO_PKG_VERSION")
     );
+    if turnable {
+        h.push_str(crate::turn::SCRIPT);
+    }
+    h.push_str("</body>\n</html>\n");
     Ok(h)
 }
 
-fn run_section(h: &mut String, run: &RunData, figs: &[Figure], unit: &str, number: &mut usize) {
+/// Writes one run's section; true when it holds a turnable 3-D view.
+fn run_section(
+    h: &mut String,
+    run: &RunData,
+    figs: &[Figure],
+    unit: &str,
+    number: &mut usize,
+) -> bool {
+    let mut turnable = false;
     let rs = slug(&run.name);
     let badge = match &run.verdict {
         Some(v) if v.pass => " <span class=\"badge pass\">PASS</span>",
@@ -239,7 +255,14 @@ fn run_section(h: &mut String, run: &RunData, figs: &[Figure], unit: &str, numbe
     h.push_str("<div class=\"tables\">\n");
     metrics_table(h, &run.metrics, unit);
     params_table(h, &run.params);
+    checks_table(h, &run.checks);
+    mount_table(
+        h,
+        run.mount.as_ref(),
+        run.heading_check.map(|c| c.offset_deg),
+    );
     h.push_str("</div>\n");
+    fit_params_table(h, &run.fit_params);
     for f in figs {
         let paper = f.paper.map_or(String::new(), |p| {
             format!(" <span class=\"note\">(paper {p})</span>")
@@ -271,8 +294,104 @@ fn run_section(h: &mut String, run: &RunData, figs: &[Figure], unit: &str, numbe
                 );
             }
         }
+        if f.id == "cloud" && matches!(f.content, FigureContent::Svg(_)) {
+            if let Some(t) = crate::turn::figure(run, &format!("turn-{rs}"), unit) {
+                h.push_str(&t);
+                turnable = true;
+            }
+        }
     }
     h.push_str("</section>\n");
+    turnable
+}
+
+fn checks_table(h: &mut String, rows: &[Check]) {
+    if rows.is_empty() {
+        return;
+    }
+    h.push_str("<div><h3>Verdict checks</h3>\n<table>\n<tr><th>check</th><th>measured</th><th>limit</th><th></th></tr>\n");
+    for c in rows {
+        let (class, word) = match c.pass() {
+            Some(true) => ("pass", "pass"),
+            Some(false) => ("fail", "fail"),
+            None if c.limit.is_none() => ("", "not checked"),
+            None => ("", "not measured"),
+        };
+        let unit = if c.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", escape(&c.unit))
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"{class}\">{word}</td></tr>",
+            escape(&c.name),
+            c.measured.map_or("—".to_string(), |m| format!("{}{unit}", num(m))),
+            c.limit.map_or("—".to_string(), |l| format!("{} {}{unit}", if c.at_most { "≤" } else { "≥" }, num(l))),
+        );
+    }
+    h.push_str("</table></div>\n");
+}
+
+fn mount_table(h: &mut String, mount: Option<&Mount>, offset_deg: Option<f64>) {
+    let Some(m) = mount else {
+        return;
+    };
+    h.push_str("<div><h3>Mount (sensor in the vehicle)</h3>\n<table>\n<tr><th>angle</th><th>degrees</th></tr>\n");
+    for (name, v) in ["roll", "pitch", "yaw"].iter().zip(m.roll_pitch_yaw_deg) {
+        let _ = writeln!(h, "<tr><td>{name}</td><td class=\"num\">{v:.2}</td></tr>");
+    }
+    if let Some(o) = offset_deg {
+        let _ = writeln!(
+            h,
+            "<tr><td>heading − course offset removed by the verdict</td><td class=\"num\">{o:.2}</td></tr>"
+        );
+    }
+    h.push_str("</table></div>\n");
+}
+
+fn fit_params_table(h: &mut String, rows: &[FitParam]) {
+    if rows.is_empty() {
+        return;
+    }
+    let priors = rows
+        .iter()
+        .any(|r| r.prior_sigma.is_some() || r.estimated.is_some());
+    h.push_str("<div><h3>What the data pinned: the fit's parameters</h3>\n<p class=\"note\">σ is the posterior standard deviation from the fit's final Jacobian");
+    h.push_str(if priors {
+        "; a parameter whose σ is not well below its prior's stays at the prior (not observed)."
+    } else {
+        "; a huge or missing σ is a direction the data left unconstrained."
+    });
+    h.push_str("</p>\n<table>\n<tr><th>parameter</th><th>value</th><th>σ</th>");
+    if priors {
+        h.push_str("<th>prior σ</th><th>status</th><th>why</th>");
+    }
+    h.push_str("<th>unit</th></tr>\n");
+    for r in rows {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td>",
+            escape(&r.name),
+            num(r.value),
+            r.sigma.map_or("—".to_string(), num)
+        );
+        if priors {
+            let _ = write!(
+                h,
+                "<td class=\"num\">{}</td><td>{}</td><td>{}</td>",
+                r.prior_sigma.map_or("—".to_string(), num),
+                match r.estimated {
+                    Some(true) => "estimated",
+                    Some(false) => "fixed at prior",
+                    None => "—",
+                },
+                escape(&r.why)
+            );
+        }
+        let _ = writeln!(h, "<td>{}</td></tr>", escape(&r.unit));
+    }
+    h.push_str("</table></div>\n");
 }
 
 fn metrics_table(h: &mut String, rows: &[MetricRow], unit: &str) {

@@ -1,7 +1,10 @@
 //! A calibration report a person would rather look at: one self-contained
-//! HTML page (inline CSS and SVG, no scripts, fonts or links) with the
-//! paper's figures, drawn by plotters' SVG backend, and the tables of
-//! metrics, parameters and the verdict.
+//! HTML page (inline CSS and SVG, no fonts or links) with the paper's
+//! figures, drawn by plotters' SVG backend, the figures of a real drive
+//! (the field levelled by gravity and the mount, heading against GPS
+//! course), the tables of metrics, parameters, the fit's uncertainties and
+//! the verdict's checks, and a 3-D cloud to turn, drawn on a canvas by one
+//! small inline script (the page reads the same without it).
 //!
 //! The report takes plain data ([`ReportData`], serialisable) and rendering
 //! is a pure function of it: no file I/O, no clock. Long logs are decimated
@@ -18,14 +21,23 @@
 
 mod data;
 mod decimate;
+mod drive;
 mod error;
 mod figures;
 mod html;
+mod level;
 pub mod sample;
+mod turn;
 
-pub use data::{ComparisonRow, Curve, Meta, MetricRow, ParamRow, ReportData, RunData, Verdict};
+pub use data::{
+    Check, ComparisonRow, Curve, FitParam, HeadingCheck, Meta, MetricRow, Mount, ParamRow,
+    ReportData, RunData, Verdict,
+};
 pub use error::ReportError;
 pub use figures::{figures, Figure, FigureContent};
+pub use level::{
+    fit_circle, heading_against_course, levelled, CircleFit, CourseDifference, Levelled,
+};
 
 /// Renders the whole report as one HTML document.
 ///

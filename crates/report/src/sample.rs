@@ -5,7 +5,10 @@
 
 use std::f64::consts::PI;
 
-use crate::data::{ComparisonRow, Curve, Meta, MetricRow, ParamRow, ReportData, RunData, Verdict};
+use crate::data::{
+    Check, ComparisonRow, Curve, FitParam, HeadingCheck, Meta, MetricRow, ParamRow, ReportData,
+    RunData, Verdict,
+};
 
 /// Sensor scale factors and bias of the simulated sensor (gauss).
 const SCALE: [f64; 3] = [1.08, 0.95, 1.02];
@@ -110,6 +113,21 @@ fn params() -> Vec<ParamRow> {
     bias.chain(scale).collect()
 }
 
+fn fit_params() -> Vec<FitParam> {
+    let axes = ["x", "y", "z"];
+    (0..3)
+        .map(|k| FitParam {
+            name: format!("b_{}", axes[k]),
+            value: BIAS_G[k] + 0.001 * noise(100 + k as u64),
+            sigma: Some(0.0004 * (k + 1) as f64),
+            prior_sigma: None,
+            estimated: None,
+            why: String::new(),
+            unit: "G".into(),
+        })
+        .collect()
+}
+
 fn comparison(
     test: &str,
     raw_err: &[f64],
@@ -194,7 +212,41 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
         run.lat_deg.push(lat);
         run.lon_deg.push(lon);
         run.truth.push(body);
+        run.gravity.push([0.0, 0.0, -9.81]);
+        run.speed_mps.push(if i < 5 { 0.0 } else { 12.0 });
     }
+    let limit = 0.01;
+    run.disturbed = run.err.iter().map(|e| e.abs() > limit).collect();
+    run.heading_check = crate::heading_against_course(&run).map(|d| HeadingCheck {
+        min_speed_mps: 5.0,
+        offset_deg: d.offset_deg,
+        rms_deg: d.rms_deg,
+        n: d.rows.len(),
+    });
+    run.fit_params = fit_params();
+    run.checks = vec![
+        Check {
+            name: "magnitude RMSE, undisturbed rows".into(),
+            measured: Some(0.004),
+            limit: Some(0.01),
+            at_most: true,
+            unit: "G".into(),
+        },
+        Check {
+            name: "heading − course RMS".into(),
+            measured: run.heading_check.map(|c| c.rms_deg),
+            limit: Some(5.0),
+            at_most: true,
+            unit: "deg".into(),
+        },
+        Check {
+            name: "orientation coverage".into(),
+            measured: Some(12.0),
+            limit: None,
+            at_most: false,
+            unit: "%".into(),
+        },
+    ];
     let sections_of = run.section.clone();
     let in_section = |k: u16| {
         let s = &sections_of;
@@ -313,6 +365,8 @@ fn rotation(n: usize) -> (RunData, Vec<ComparisonRow>) {
         run.err.push(norm(cal) - f);
         raw_err.push(norm(raw) - f);
         run.truth.push(body);
+        run.gravity
+            .push(ned_to_body([0.0, 0.0, -9.81], roll, pitch, yaw));
     }
     run.metrics = vec![
         metric("all", &run.err, |_| true),

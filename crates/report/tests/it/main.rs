@@ -9,14 +9,16 @@ const SVG_NS: &str = "http://www.w3.org/2000/svg";
 /// A 100,000-sample report must stay under this many bytes (issue 6).
 const MAX_BYTES_100K: usize = 5_000_000;
 /// Figure ids, in page order.
-const FIGURE_IDS: [&str; 10] = [
+const FIGURE_IDS: [&str; 12] = [
     "model-field",
     "raw-field",
     "section-magnitude",
     "section-error",
     "xy-circle",
+    "level-circle",
     "cloud",
     "heading",
+    "heading-course",
     "track",
     "convergence",
     "truth-error",
@@ -166,15 +168,16 @@ fn self_contained_no_external_reference() {
             );
         }
     }
-    for banned in [
-        "<script",
-        "<link",
-        "@import",
-        "url(",
-        "src=\"",
-        "@font-face",
-    ] {
-        assert!(!lower.contains(banned), "report contains {banned}");
+    // One inline script (the turnable 3-D view), nothing it could fetch.
+    assert_eq!(lower.matches("<script").count(), 1);
+    let script = &lower[lower.find("<script").unwrap()..];
+    let script = &script[..script.find("</script>").unwrap()];
+    for banned in ["src", "fetch(", "xmlhttprequest", "import", "//cdn"] {
+        assert!(!script.contains(banned), "the script contains {banned}");
+    }
+    let outside = lower.replace(script, "");
+    for banned in ["<link", "@import", "url(", "src=\"", "@font-face"] {
+        assert!(!outside.contains(banned), "report contains {banned}");
     }
 }
 
@@ -308,4 +311,86 @@ fn many_sections_draw_at_most_eight_windows() {
         .count();
     assert!(titles <= 8 * 2, "{titles} section titles drawn");
     assert!(!svg.contains("S19"), "window of section 19 drawn");
+}
+
+#[test]
+fn levelled_figure_names_its_frame_and_puts_a_good_fit_on_the_h_circle() {
+    let data = small();
+    for run in &data.runs {
+        let l = report::levelled(run).expect("the sample runs carry gravity");
+        let n = l.xy.len();
+        let mut dr: Vec<f64> = (0..n)
+            .filter(|&i| !run.disturbed.get(i).copied().unwrap_or(false))
+            .map(|i| (l.xy[i][0].hypot(l.xy[i][1]) - l.h[i]).abs() / l.h[i])
+            .collect();
+        dr.sort_by(f64::total_cmp);
+        assert!(
+            dr[dr.len() / 2] < 0.02,
+            "{}: median {}",
+            run.name,
+            dr[dr.len() / 2]
+        );
+        let figs = figures(run, "G").unwrap();
+        let f = figs.iter().find(|f| f.id == "level-circle").unwrap();
+        assert!(matches!(f.content, FigureContent::Svg(_)));
+        assert!(f.caption.contains("level frame"), "{}", f.caption);
+        assert!(f.caption.contains("median |radius − H|"), "{}", f.caption);
+    }
+    // Without gravity the sensor-frame view stays and the page says why.
+    let mut run = data.runs[0].clone();
+    run.gravity.clear();
+    let figs = figures(&run, "G").unwrap();
+    let f = figs.iter().find(|f| f.id == "level-circle").unwrap();
+    assert!(matches!(&f.content, FigureContent::Skipped(why) if why.contains("no accelerometer")));
+    assert!(figs
+        .iter()
+        .any(|f| f.id == "xy-circle" && matches!(f.content, FigureContent::Svg(_))));
+}
+
+#[test]
+fn heading_panel_shows_the_removed_offset_and_the_verdicts_rms() {
+    let data = small();
+    let run = &data.runs[0];
+    let check = run.heading_check.unwrap();
+    let d = report::heading_against_course(run).unwrap();
+    assert!(d.verdict_offset);
+    assert!((d.rms_deg - check.rms_deg).abs() < 1e-9);
+    let svg = svg_of(run, "heading-course");
+    assert!(svg.contains(&format!("removed offset {:.2}°", check.offset_deg)));
+    assert!(svg.contains(&format!(
+        "RMS {:.2}° (verdict {:.2}°)",
+        d.rms_deg, check.rms_deg
+    )));
+    // Slow rows are not scored.
+    let mut slow = run.clone();
+    slow.speed_mps.iter_mut().for_each(|v| *v = 1.0);
+    assert!(report::heading_against_course(&slow).is_none());
+}
+
+#[test]
+fn the_turnable_cloud_is_hidden_until_its_script_runs_and_its_size_is_bounded() {
+    let turn = |n: usize| {
+        let html = render_html(&sample_data(n, 0)).unwrap();
+        let at = html
+            .find("<figure class=\"turn\"")
+            .expect("turnable figure");
+        let end = html[at..].find("</figure>").unwrap() + at;
+        html[at..end].to_string()
+    };
+    let small = turn(20_000);
+    assert!(small.contains(" hidden>"));
+    assert!(small.contains("data-raw=\"") && small.contains("data-cal=\""));
+    // Thinned: the payload does not grow with the log.
+    let large = turn(60_000);
+    assert!(large.len() < 40_000, "{} bytes", large.len());
+    assert!(large.len() < small.len() + 1_000);
+}
+
+#[test]
+fn checks_fit_params_and_disturbed_rows_are_shown() {
+    let html = render_html(&small()).unwrap();
+    assert!(html.contains("<h3>Verdict checks</h3>"));
+    assert!(html.contains("not checked"));
+    assert!(html.contains("What the data pinned"));
+    assert!(html.contains("Red rings: rows the fit flagged as disturbed"));
 }
