@@ -11,7 +11,9 @@
 #
 # Without a report it builds the sample one. Installs Debian's chromium when
 # missing (needs root); SKIPS with exit 0 and a clear line when it cannot.
-# Screenshots go to out_dir (default target/browser-check): view_A.png, view_B.png.
+# Screenshots go to out_dir (default target/browser-check): view_A.png,
+# view_B.png, and one per figure id listed in FIGURES (e.g.
+# FIGURES="level-circle heading-course"), the first such figure of the page.
 set -euo pipefail
 
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -85,8 +87,8 @@ fi
 # paints nothing of a scrolled page, so a wrapper page shows the report in
 # an iframe moved up to the canvas (file pages may reach each other's DOM
 # with --allow-file-access-from-files).
-shot() { # view png
-  local wrapper="$out/.view.html"
+shot() { # view png [css selector]
+  local wrapper="$out/.view.html" sel="${3:-figure.turn}"
   cat >"$wrapper" <<HTML
 <!doctype html><html><head><meta charset="utf-8"><style>
 html,body{margin:0;overflow:hidden;background:#fff}
@@ -94,12 +96,12 @@ iframe{position:absolute;left:0;top:0;width:1300px;height:60000px;border:0}
 </style></head><body><iframe id="f" src="file://$report#view=$1"></iframe><script>
 var f = document.getElementById("f");
 f.onload = function () {
-  var e = f.contentDocument && f.contentDocument.querySelector("figure.turn");
+  var e = f.contentDocument && f.contentDocument.querySelector('$sel');
   if (e) f.style.top = (10 - e.getBoundingClientRect().top) + "px";
 };
 </script></body></html>
 HTML
-  timeout 120 "$browser" "${flags[@]}" --window-size=1300,760 --screenshot="$2" \
+  timeout 120 "$browser" "${flags[@]}" --window-size="1300,${HEIGHT:-760}" --screenshot="$2" \
     "file://$wrapper" >/dev/null 2>&1 || true
   rm -f "$wrapper"
 }
@@ -114,4 +116,8 @@ elif cmp -s "$out/view_A.png" "$out/view_B.png"; then
 else
   echo "ok   screenshots at two views differ: $out/view_A.png $out/view_B.png"
 fi
+for id in ${FIGURES:-}; do
+  HEIGHT=1150 shot 30,20 "$out/$id.png" "figure[data-figure=\"$id\"]"
+  echo "shot $out/$id.png"
+done
 exit "$fail"
