@@ -43,6 +43,18 @@ pub struct SimulateArgs {
     /// Write the true calibration parameters and the test's shape (JSON).
     #[arg(long)]
     pub truth: Option<PathBuf>,
+    /// A hard-iron jump at this `t_s`, seconds (with --jump; the truth records it).
+    #[arg(long, requires = "jump")]
+    pub jump_at_s: Option<f64>,
+    /// The jump's change of the bias, `x,y,z` in the log's unit (gauss; uT for `phone`).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 1,
+        requires = "jump_at_s",
+        allow_hyphen_values = true
+    )]
+    pub jump: Option<Vec<f64>>,
 }
 
 /// Opens `path` for writing; `-` is stdout.
@@ -75,7 +87,26 @@ pub fn write(simulation: &sim::Simulation, output: &Path, truth: Option<&Path>) 
 
 /// Runs `magswarm simulate`.
 pub fn run(args: &SimulateArgs) -> Result<u8> {
-    let simulation = sim::simulate(args.test.into(), args.seed)?;
+    let jump = match (args.jump_at_s, &args.jump) {
+        (Some(at_s), Some(d)) => {
+            let delta_bias: [f64; 3] = d.as_slice().try_into().map_err(|_| {
+                anyhow::anyhow!(
+                    "--jump takes three numbers x,y,z (got {}); e.g. --jump 0.1,0,0",
+                    d.len()
+                )
+            })?;
+            if !at_s.is_finite() || delta_bias.iter().any(|v| !v.is_finite()) {
+                anyhow::bail!("--jump-at-s and --jump must be finite numbers, e.g. --jump-at-s 300 --jump 0.1,0,0");
+            }
+            Some(sim::Jump { at_s, delta_bias })
+        }
+        _ => None,
+    };
+    let options = sim::Options {
+        jump,
+        ..Default::default()
+    };
+    let simulation = sim::simulate_with(args.test.into(), args.seed, &options)?;
     write(&simulation, &args.output, args.truth.as_deref())?;
     eprintln!(
         "magswarm: simulated {} (seed {}): {} rows, {:.0} s, {:.1} km",

@@ -42,6 +42,7 @@
 mod error;
 mod fit;
 mod log_out;
+pub mod live;
 mod reference;
 mod row;
 mod run;

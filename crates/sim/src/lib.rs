@@ -265,6 +265,10 @@ pub struct Truth {
     /// The accelerometer's bias, sensor frame, m/s^2 ([`phone`] only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accel_bias_mps2: Option<[f64; 3]>,
+    /// A hard-iron jump ([`Options::jump`]): `bias` holds before it, `bias +
+    /// delta_bias` from `at_s` on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jump: Option<Jump>,
 }
 
 /// How a sensor sits in the vehicle (the shared [`magtypes::Mounting`]).
@@ -283,6 +287,19 @@ pub struct Options {
     pub noise_std_gauss: Option<f64>,
     /// How the sensor sits in the vehicle, instead of the test's own.
     pub mount: Option<Mount>,
+    /// A hard-iron jump (a magnet clipped on, the phone moved in its
+    /// holder): the bias changes by this from this time on.
+    pub jump: Option<Jump>,
+}
+
+/// A step in the hard iron from `at_s` on (`simulate --jump-at-s --jump`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Jump {
+    /// `t_s` of the first row with the new bias, seconds.
+    pub at_s: f64,
+    /// The change of the bias, sensor frame, in the log's unit (gauss, or
+    /// microtesla for the phone).
+    pub delta_bias: [f64; 3],
 }
 
 impl Truth {
@@ -609,6 +626,15 @@ pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, Si
     if options.mount.is_some() {
         mount = options.mount;
     }
+    let (unit_name, units_per_gauss) = match unit {
+        Unit::Gauss => ("gauss", 1.0),
+        Unit::Microtesla => ("uT", 100.0),
+    };
+    let jumped = options.jump.map(|j| {
+        let mut e = errors;
+        e.bias = std::array::from_fn(|k| e.bias[k] + j.delta_bias[k] / units_per_gauss);
+        (j.at_s, e)
+    });
     let dt_ms = (1000.0 / spec.rate_hz) as i64;
     let mut mag_rng = Rng::new(sc.seed, Stream::MagNoise);
     let mut acc_rng = Rng::new(sc.seed, Stream::AccelNoise);
@@ -632,7 +658,13 @@ pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, Si
         };
         let true_b = linalg::mul_mtv(&c_nb, *f_ned);
         let dist_b = linalg::mul_mtv(&c_nb, st.disturbance_ned);
-        let (mag, clipped) = spec.magnetometer(&errors, linalg::add(true_b, dist_b), &mut mag_rng);
+        let t_s = i as f64 / spec.rate_hz;
+        let errors_now = match &jumped {
+            Some((at_s, e)) if t_s >= *at_s => e,
+            _ => &errors,
+        };
+        let (mag, clipped) =
+            spec.magnetometer(errors_now, linalg::add(true_b, dist_b), &mut mag_rng);
         let f_sensor = linalg::mul_mtv(&c_nb, st.specific_force_ned);
         let accel = spec.accelerometer(
             linalg::add(f_sensor, accel_bias_mps2),
@@ -646,7 +678,7 @@ pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, Si
         d_min = d_min.min(decl_deg);
         d_max = d_max.max(decl_deg);
         rows.push(Row {
-            t_s: i as f64 / spec.rate_hz,
+            t_s,
             unix_ms: unix[i],
             mag_gauss: mag,
             accel_mps2: accel,
@@ -688,10 +720,6 @@ pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, Si
         })
         .collect();
 
-    let (unit_name, units_per_gauss) = match unit {
-        Unit::Gauss => ("gauss", 1.0),
-        Unit::Microtesla => ("uT", 100.0),
-    };
     let frame = match mount {
         None => {
             "sensor frame = body frame: x forward, y right, z down; \
@@ -731,6 +759,7 @@ pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, Si
         clipped_samples: rows.iter().filter(|r| r.clipped).count(),
         mount,
         accel_bias_mps2: mount.map(|_| accel_bias_mps2),
+        jump: options.jump,
     };
     Ok(Simulation { rows, truth })
 }

@@ -40,6 +40,7 @@ fn simulate(
         errors: Some(truth),
         noise_std_gauss: Some(noise_g),
         mount,
+        jump: None,
     };
     let s = sim::simulate_with(test, seed, &options).unwrap();
     let rows = &s.rows;

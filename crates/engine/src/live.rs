@@ -1,0 +1,456 @@
+//! Live calibration on a stream of rows: the `no_std` estimator of the
+//! [`live`] crate with the field model evaluated at each GPS fix as it
+//! arrives (held until the next: causal), seeded from saved parameters, and
+//! the rows scored as [`RowCalibrator`](crate::RowCalibrator) scores them.
+//!
+//! ```
+//! use engine::live::{LiveCalibrator, LiveSample};
+//! let mut rows = LiveCalibrator::new(
+//!     "stream", &engine::ReferenceSpec::Sphere(Some(0.5)), logio::MagUnit::Gauss, None, None,
+//!     live::Config::new(live::Model::Bias), &live::Seed::COLD,
+//! )?;
+//! let out = rows.push(&LiveSample::new(0.0, [0.6, 0.0, 0.0]))?;
+//! assert!((out.row.reference.f - 0.5).abs() < 1e-12 && out.row.m_cal[0] > 0.5);
+//! # Ok::<(), engine::EngineError>(())
+//! ```
+
+use geomag::{DecimalYear, Geodetic};
+use logio::{MagUnit, Params, Position};
+use serde_json::json;
+
+use crate::reference::{RefAt, ReferenceSpec};
+use crate::row::{RowOut, MOUNTING_KEY};
+use crate::EngineError;
+
+/// One row in: units and frames as [`crate::Samples`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveSample {
+    /// Time, seconds, increasing.
+    pub t_s: f64,
+    /// Raw magnetometer, sensor frame, data unit.
+    pub mag: [f64; 3],
+    /// Accelerometer (specific force), sensor frame, m/s^2.
+    pub accel: Option<[f64; 3]>,
+    /// GPS ground speed on the rows that carry one, else NaN.
+    pub speed_mps: f64,
+    /// GPS course over ground on the rows that carry one, else NaN.
+    pub course_deg: f64,
+    /// The GPS fix on the rows that carry one.
+    pub fix: Option<Position>,
+}
+
+impl LiveSample {
+    /// A row with a time and a field only.
+    pub fn new(t_s: f64, mag: [f64; 3]) -> LiveSample {
+        LiveSample {
+            t_s,
+            mag,
+            accel: None,
+            speed_mps: f64::NAN,
+            course_deg: f64::NAN,
+            fix: None,
+        }
+    }
+}
+
+/// One row out: the calibrated log's columns and the estimator's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveRow {
+    /// The contract's columns (`flags` holds the estimator's `FLAG_*` bits).
+    pub row: RowOut,
+    /// The estimator's state after the row.
+    pub state: live::State,
+    /// A jump declared at this row.
+    pub jump: Option<live::Jump>,
+}
+
+/// The extra columns of a live row after [`crate::output_columns`]`(false, false)`:
+/// the state, the flags, the hard iron and every parameter's sigma.
+pub fn live_columns(config: &live::Config) -> Vec<String> {
+    let probe = live::Live::new(*config);
+    let mut c = vec!["cal_state".to_string(), "cal_flags".into()];
+    c.extend(["bx", "by", "bz"].map(String::from));
+    c.extend((0..probe.param_count()).map(|k| format!("sigma_{}", probe.param_name(k))));
+    c
+}
+
+/// The live estimator with its reference (see the module docs).
+#[derive(Debug, Clone)]
+pub struct LiveCalibrator {
+    core: live::Live,
+    name: String,
+    unit: MagUnit,
+    spec: ReferenceSpec,
+    unix_s0: Option<f64>,
+    fixed_location: Option<Position>,
+    field: FieldSource,
+    /// The field at the last fix, data unit, and its declination and inclination.
+    here: Option<([f64; 3], f64, f64)>,
+    rows: u64,
+    warmup: Option<Warmup>,
+    /// What the warm-up fit gave, once run: the method, or why it failed.
+    warmup_result: Option<Result<String, String>>,
+}
+
+/// The first seconds held for a batch fit that seeds the estimator.
+#[derive(Debug, Clone)]
+struct Warmup {
+    seconds: f64,
+    options: crate::Options,
+    held: Vec<LiveSample>,
+}
+
+#[derive(Debug, Clone)]
+enum FieldSource {
+    Model {
+        model: geomag::Model,
+        unix_s0: f64,
+        per_nt: f64,
+    },
+    Sphere(f64),
+}
+
+impl LiveCalibrator {
+    /// For samples named `name` in `unit`, against `spec` (a sphere needs its
+    /// radius), with `t_s = 0` at Unix time `unix_s0` (a model needs it) and
+    /// an optional fixed place (rows without fixes).
+    pub fn new(
+        name: &str,
+        spec: &ReferenceSpec,
+        unit: MagUnit,
+        unix_s0: Option<f64>,
+        fixed_location: Option<Position>,
+        config: live::Config,
+        seed: &live::Seed,
+    ) -> Result<LiveCalibrator, EngineError> {
+        let field = match spec {
+            ReferenceSpec::Sphere(Some(r)) => FieldSource::Sphere(*r),
+            ReferenceSpec::Sphere(None) => {
+                return Err(EngineError::NoParameterSet(
+                    "a live sphere reference needs its radius (give --params with one)",
+                ))
+            }
+            ReferenceSpec::Model(model, _) => FieldSource::Model {
+                model: model.clone(),
+                unix_s0: unix_s0.ok_or_else(|| logio::LogError::NoDate {
+                    file: name.to_string(),
+                })?,
+                per_nt: 1.0 / unit.nt_per_unit(),
+            },
+        };
+        let mut out = LiveCalibrator {
+            core: live::Live::seeded(config, seed),
+            name: name.to_string(),
+            unit,
+            spec: spec.clone(),
+            unix_s0,
+            fixed_location,
+            field,
+            here: None,
+            rows: 0,
+            warmup: None,
+            warmup_result: None,
+        };
+        if let Some(p) = fixed_location {
+            out.at_fix(&p, 0.0)
+                .map_err(|source| EngineError::BadFixedLocation { source })?;
+        }
+        Ok(out)
+    }
+
+    /// Holds the first `seconds` of rows (calibrated meanwhile from the
+    /// seed) and then seeds the estimator from a batch fit on them with
+    /// `options` (the rows are replayed through the new estimator, so that
+    /// it also learns from them). The only allocation of the live path: the
+    /// held rows, once.
+    pub fn with_warmup(mut self, seconds: f64, options: crate::Options) -> LiveCalibrator {
+        self.warmup = Some(Warmup {
+            seconds,
+            options,
+            held: Vec::new(),
+        });
+        self
+    }
+
+    /// The warm-up fit's outcome once run: the method it used, or why it failed
+    /// (the estimator then goes on from its seed).
+    pub fn warmup_result(&self) -> Option<&Result<String, String>> {
+        self.warmup_result.as_ref()
+    }
+
+    /// The estimator.
+    pub fn core(&self) -> &live::Live {
+        &self.core
+    }
+
+    /// The warm-up's batch fit on the held rows, as a seed.
+    fn warmup_seed(&self, w: &Warmup) -> Result<(live::Seed, String), EngineError> {
+        let h = &w.held;
+        let col = |f: &dyn Fn(&LiveSample) -> f64| h.iter().map(f).collect::<Vec<f64>>();
+        let fix = |f: &dyn Fn(&Position) -> f64| {
+            col(&|s: &LiveSample| s.fix.as_ref().map_or(f64::NAN, f))
+        };
+        let mut samples = crate::Samples::new(
+            self.name.clone(),
+            self.unit,
+            col(&|s| s.t_s),
+            h.iter().map(|s| s.mag).collect(),
+        )?
+        .with_speed_mps(&col(&|s| s.speed_mps))?
+        .with_course_deg(&col(&|s| s.course_deg))?;
+        if h.iter().any(|s| s.accel.is_some()) {
+            let accel: Vec<[f64; 3]> = h.iter().map(|s| s.accel.unwrap_or([f64::NAN; 3])).collect();
+            samples = samples.with_accel(&accel)?;
+        }
+        if let Some(u) = self.unix_s0 {
+            samples = samples.with_start_unix_s(u);
+        }
+        samples = samples.with_positions(
+            &fix(&|p| p.lat_deg),
+            &fix(&|p| p.lon_deg),
+            &fix(&|p| p.height_m),
+        )?;
+        if let Some(p) = self.fixed_location {
+            samples = samples.with_fixed_location(p)?;
+        }
+        let reference = crate::Reference::build(&samples, &self.spec)?;
+        let (fitted, choice) = crate::fit(&samples, &reference, &w.options)?;
+        let crate::Fitted::Set {
+            fit, calibration, ..
+        } = fitted
+        else {
+            return Err(EngineError::NoParameterSet(
+                "the warm-up method gave no single parameter set",
+            ));
+        };
+        let mut seed = live::Seed {
+            bias: calibration.bias,
+            soft_iron: calibration.soft_iron,
+            ..live::Seed::COLD
+        };
+        if let Some(f) = &fit {
+            if let Some(m) = &f.mounting {
+                seed.sensor_to_vehicle = m.sensor_to_vehicle;
+            }
+            let sigma = |name: &str| {
+                f.param_names
+                    .iter()
+                    .position(|n| *n == name)
+                    .map_or(f64::NAN, |k| f.param_sigma[k])
+            };
+            seed.bias_sigma = ["bx", "by", "bz"].map(sigma);
+            let w = ["w11", "w22", "w33"].map(sigma);
+            if w.iter().all(|v| v.is_finite()) {
+                seed.soft_iron_sigma = w.iter().cloned().fold(0.0, f64::max);
+            }
+        }
+        Ok((seed, choice.method.name().to_string()))
+    }
+
+    fn end_warmup(&mut self) {
+        let Some(w) = self.warmup.take() else { return };
+        match self.warmup_seed(&w) {
+            Ok((seed, method)) => {
+                self.core = live::Live::seeded(*self.core.config(), &seed);
+                for s in &w.held {
+                    // The rows went through once already: a fix the model refused then was an error.
+                    let _ = self.step(s);
+                }
+                self.warmup_result = Some(Ok(method));
+            }
+            Err(e) => {
+                let mut text = e.to_string();
+                let mut cause = std::error::Error::source(&e);
+                while let Some(c) = cause {
+                    text = format!("{text}: {c}");
+                    cause = c.source();
+                }
+                self.warmup_result = Some(Err(text));
+            }
+        }
+    }
+
+    fn at_fix(&mut self, p: &Position, t_s: f64) -> Result<(), geomag::GeomagError> {
+        if let FieldSource::Model {
+            model,
+            unix_s0,
+            per_nt,
+        } = &self.field
+        {
+            let position = Geodetic::new(p.lat_deg, p.lon_deg, p.height_m / 1000.0)?;
+            let b = model.field(&position, DecimalYear::from_unix_seconds(unix_s0 + t_s)?)?;
+            self.here = Some((b.ned_nt().map(|v| v * per_nt), b.d_deg, b.i_deg));
+        }
+        Ok(())
+    }
+
+    /// The next row. A fix the model refuses is an error naming the row.
+    pub fn push(&mut self, s: &LiveSample) -> Result<LiveRow, EngineError> {
+        self.rows += 1;
+        let out = self.step(s)?;
+        if let Some(w) = &mut self.warmup {
+            w.held.push(*s);
+            if s.t_s - w.held[0].t_s >= w.seconds {
+                self.end_warmup();
+            }
+        }
+        Ok(out)
+    }
+
+    fn step(&mut self, s: &LiveSample) -> Result<LiveRow, EngineError> {
+        if let Some(p) = &s.fix {
+            self.at_fix(p, s.t_s)
+                .map_err(|source| EngineError::BadFix {
+                    name: self.name.clone(),
+                    place: format!("row {}", self.rows),
+                    source,
+                })?;
+        }
+        let (reference, at) = match (&self.field, self.here) {
+            (FieldSource::Sphere(r), _) => (
+                live::Reference::Magnitude(*r),
+                RefAt {
+                    f: *r,
+                    ned: None,
+                    d_deg: None,
+                    i_deg: None,
+                },
+            ),
+            (FieldSource::Model { .. }, Some((ned, d, i))) => (
+                live::Reference::Vector(ned),
+                RefAt {
+                    f: ned.iter().map(|v| v * v).sum::<f64>().sqrt(),
+                    ned: Some(ned),
+                    d_deg: Some(d),
+                    i_deg: Some(i),
+                },
+            ),
+            (FieldSource::Model { .. }, None) => (
+                live::Reference::None,
+                RefAt {
+                    f: f64::NAN,
+                    ned: None,
+                    d_deg: None,
+                    i_deg: None,
+                },
+            ),
+        };
+        let out = self.core.push(&live::Input {
+            t_s: s.t_s,
+            mag: s.mag,
+            accel: s.accel,
+            speed_mps: s.speed_mps,
+            course_deg: s.course_deg,
+            reference,
+        });
+        let heading_true_deg = match at.d_deg {
+            Some(d) if out.heading_deg.is_finite() => {
+                calib::heading::true_heading_deg(out.heading_deg, d)
+            }
+            _ => f64::NAN,
+        };
+        Ok(LiveRow {
+            row: RowOut {
+                m_cal: out.m_cal,
+                reference: at,
+                err: out.err,
+                heading_deg: out.heading_deg,
+                heading_true_deg,
+                flags: Some(out.flags),
+                sample_fit: None,
+            },
+            state: out.state,
+            jump: out.jump,
+        })
+    }
+
+    /// Appends the values of [`live_columns`] for the current state.
+    pub fn extend_state_columns(&self, row: &LiveRow, out: &mut Vec<f64>) {
+        out.push(f64::from(row.state as u8));
+        out.push(f64::from(row.row.flags.unwrap_or(0)));
+        out.extend(self.core.bias());
+        out.extend((0..self.core.param_count()).map(|k| self.core.sigma(k)));
+    }
+
+    /// The latest calibration as a params file (`method` `online`), with the
+    /// model, the mounting, the parameters' sigmas and the jumps seen.
+    pub fn params(&self, unit: MagUnit, reference: logio::Reference) -> Params {
+        let c = &self.core;
+        let calibration = calib::Calibration {
+            bias: c.bias(),
+            soft_iron: c.soft_iron(),
+        };
+        let mut params = Params::new(calibration, unit, "online", reference);
+        let model = match c.config().model {
+            live::Model::Bias => "bias",
+            live::Model::Diag => "diag",
+            live::Model::Sym => "sym",
+        };
+        params.extra.insert("model".into(), json!(model));
+        let r = c.sensor_to_vehicle();
+        if r != [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
+            let m = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
+            let (roll, pitch, yaw) = nalgebra::Rotation3::from_matrix_unchecked(m).euler_angles();
+            let mounting = calib::batch::Mounting {
+                sensor_to_vehicle: r,
+                roll_pitch_yaw_deg: [roll, pitch, yaw].map(f64::to_degrees),
+            };
+            params.extra.insert(MOUNTING_KEY.into(), json!(mounting));
+        }
+        let sigma: serde_json::Map<String, serde_json::Value> = (0..c.param_count())
+            .map(|k| {
+                let s = c.sigma(k);
+                (
+                    c.param_name(k).to_string(),
+                    json!(s.is_finite().then_some(s)),
+                )
+            })
+            .collect();
+        params.extra.insert("param_sigma".into(), sigma.into());
+        params.extra.insert("online_rows".into(), json!(c.rows()));
+        params.extra.insert("online_jumps".into(), json!(c.jumps()));
+        params
+    }
+}
+
+/// The estimator's seed from saved parameters: their calibration, mounting
+/// and sigmas (`param_sigma`; a missing sigma gets the cold start's).
+///
+/// ```
+/// let params = logio::Params::new(calib::Calibration::IDENTITY, logio::MagUnit::Gauss, "batch", logio::Reference::Igrf14);
+/// let seed = engine::live::seed_from_params(&params)?;
+/// assert!(seed.bias_sigma[0].is_nan());
+/// # Ok::<(), engine::EngineError>(())
+/// ```
+pub fn seed_from_params(params: &Params) -> Result<live::Seed, EngineError> {
+    let mut seed = live::Seed {
+        bias: params.calibration.bias,
+        soft_iron: params.calibration.soft_iron,
+        ..live::Seed::COLD
+    };
+    if let Some(v) = params.extra.get(MOUNTING_KEY) {
+        let m: calib::batch::Mounting =
+            serde_json::from_value(v.clone()).map_err(|e| EngineError::BadParams {
+                key: MOUNTING_KEY,
+                what: e.to_string(),
+            })?;
+        seed.sensor_to_vehicle = m.sensor_to_vehicle;
+    }
+    if let Some(s) = params.extra.get("param_sigma").and_then(|v| v.as_object()) {
+        let get = |k: &str| {
+            s.get(k)
+                .and_then(serde_json::Value::as_f64)
+                .unwrap_or(f64::NAN)
+        };
+        seed.bias_sigma = ["bx", "by", "bz"].map(get);
+        let w: Vec<f64> = ["w11", "w22", "w33", "w12", "w13", "w23"]
+            .iter()
+            .map(|k| get(k))
+            .filter(|v| v.is_finite())
+            .collect();
+        if !w.is_empty() {
+            seed.soft_iron_sigma = w.iter().cloned().fold(0.0, f64::max);
+        }
+    }
+    Ok(seed)
+}

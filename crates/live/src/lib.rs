@@ -1,0 +1,987 @@
+//! Online magnetometer calibration, one sample at a time, for a vehicle or
+//! a device: `push(sample) -> calibrated row`. No allocation, constant
+//! memory (the whole state is [`Live`], a few kilobytes), `no_std` without an
+//! allocator (only `core` and `libm`), causal: a row's output uses that row
+//! and earlier ones only.
+//!
+//! # The estimator
+//! An extended Kalman filter on the parameters of `m_cal = W (m - b)` (the
+//! hard iron `b`; `W` diagonal or symmetric, [`Model`]; optionally a small
+//! correction of the sensor-to-vehicle mounting), each a random walk, so that
+//! old rows are forgotten at a known rate ([`Config::bias_walk`]). Each row
+//! is one to three scalar updates in O(n^2) (n <= [`MAX_PARAMS`]); a
+//! parameter that is held is a *consider* parameter (Schmidt-Kalman): it is
+//! not changed, but its covariance with the others is kept right.
+//!
+//! # References, and which parameters learn when
+//! - **Vector** (3 equations): moving straight (speed above
+//!   [`Config::min_speed_mps`], course rate below
+//!   [`Config::max_course_rate_dps`]) with gravity and the model's field
+//!   vector, the heading is the GPS course, so the model's NED vector turned
+//!   into the vehicle frame must equal `R W (m - b)`. The hard iron is
+//!   observable from this alone, even on a straight road.
+//! - **Magnitude** `|W (m - b)| = F`, and **dip** (the angle between the
+//!   field and gravity equals the model's inclination) on quasi-static rows:
+//!   where there is no vector (stopped, turning, in a tunnel). They inform
+//!   only the hard iron along the field, which the filter's covariance
+//!   accounts for.
+//! - The hard iron learns from every accepted row. The soft iron (and the
+//!   mounting, with the vector only) learns only while the field has been
+//!   seen from enough directions lately ([`Config::min_excitation`]: the
+//!   spread of the horizontal field direction over [`Config::excitation_tau_s`]);
+//!   on a long straight road it is held ([`FLAG_SOFT_IRON`] says which rows
+//!   taught it).
+//!
+//! # Transient against persistent
+//! A row whose innovation exceeds [`Config::gate_k`] predicted sigmas is
+//! *disturbed*: flagged, not learned from. A run of disturbed rows that
+//! ends within [`Config::jump_confirm_s`] (a passing truck, a tunnel's
+//! cables) is a transient. A run that lasts [`Config::jump_confirm_s`] with
+//! the vector reference and whose sensor-frame residual is the same vector
+//! throughout (within [`Config::jump_consistency`] of its size: a world-
+//! fixed disturbance turns with the vehicle, a hard-iron change does not)
+//! is a **jump**: the hard iron is moved by the residual, its uncertainty is
+//! widened ([`Config::jump_sigma`]) and it re-converges. Without the vector
+//! (magnitude and dip only), a jump is declared only after
+//! [`Config::jump_magnitude_only_s`] of disturbed rows, longer than a
+//! tunnel, and then with the hard iron widened to a cold start.
+//!
+//! ```
+//! use live::{Config, Input, Live, Model, Reference};
+//! let mut cal = Live::new(Config::new(Model::Bias));
+//! // A sensor turned by hand in a 0.5 G field, 0.1 G of hard iron on x.
+//! let mut out = None;
+//! for k in 0..3000 {
+//!     let (a, e) = (k as f64 * 0.05, (k as f64 * 0.013).sin());
+//!     let me = [0.5 * e.cos() * a.cos(), 0.5 * e.cos() * a.sin(), 0.5 * e.sin()];
+//!     let input = Input::new(k as f64 * 0.02, [me[0] + 0.1, me[1], me[2]], Reference::Magnitude(0.5));
+//!     out = Some(cal.push(&input));
+//! }
+//! let out = out.unwrap();
+//! assert!((cal.bias()[0] - 0.1).abs() < 2e-3, "{:?}", cal.bias());
+//! assert!(out.err.abs() < 2e-3);
+//! ```
+
+#![no_std]
+#![allow(clippy::needless_range_loop)]
+
+mod kin;
+
+use kin::{
+    dot, finite, heading_deg, inverse, mul, mul_t, ned_to_body, norm, roll_pitch, scale, sub,
+    DelayedGravity, Gravity, Motion, IDENTITY, M3, V3,
+};
+
+/// Standard gravity, m/s^2.
+pub const G_MPS2: f64 = 9.80665;
+/// The most parameters: hard iron 3, symmetric soft iron 6, mounting 3.
+pub const MAX_PARAMS: usize = 12;
+
+/// Row flag: the magnitude reference was used.
+pub const FLAG_MAGNITUDE: u8 = 1;
+/// Row flag: the dip reference was used.
+pub const FLAG_DIP: u8 = 2;
+/// Row flag: the vector (course-aided) reference was used.
+pub const FLAG_VECTOR: u8 = 4;
+/// Row flag: the soft iron learnt from this row.
+pub const FLAG_SOFT_IRON: u8 = 8;
+/// Row flag: the mounting learnt from this row.
+pub const FLAG_MOUNT: u8 = 16;
+/// Row flag: disturbed (an innovation beyond the gate); not learnt from.
+pub const FLAG_DISTURBED: u8 = 32;
+/// Row flag: a hard-iron jump was declared at this row.
+pub const FLAG_JUMP: u8 = 64;
+
+/// The soft-iron model: which entries of `W` are estimated (the others
+/// keep the seed's values).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Model {
+    /// The hard iron only.
+    Bias,
+    /// The hard iron and the diagonal of `W`.
+    Diag,
+    /// The hard iron and the symmetric part of `W`.
+    Sym,
+}
+
+impl Model {
+    /// The soft-iron entries `(row, column)` estimated, in the order of the
+    /// parameter vector (after `bx, by, bz`); an off-diagonal entry stands
+    /// for both `(i, j)` and `(j, i)`.
+    const fn entries(self) -> &'static [(usize, usize)] {
+        match self {
+            Model::Bias => &[],
+            Model::Diag => &[(0, 0), (1, 1), (2, 2)],
+            Model::Sym => &[(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)],
+        }
+    }
+}
+
+/// Tuning, dimensionless where it can be: field-like values are fractions
+/// of the reference magnitude F, so that one configuration serves gauss,
+/// microtesla or raw counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Config {
+    /// The soft-iron model.
+    pub model: Model,
+    /// Learn a small correction of the mounting (vector reference only).
+    pub learn_mount: bool,
+    /// Magnitude noise, fraction of F (sensor noise and model error).
+    pub sigma_magnitude: f64,
+    /// Dip noise, degrees (tilt from a causal gravity estimate).
+    pub sigma_dip_deg: f64,
+    /// Vector noise per axis, fraction of F (tilt and course errors).
+    pub sigma_vector: f64,
+    /// An innovation beyond this many predicted sigmas is a disturbance.
+    pub gate_k: f64,
+    /// The references' errors (tilt from the causal gravity, the course)
+    /// last about this long, seconds: rows closer than this are not
+    /// independent, so each row's noise is inflated by `correlation / dt`
+    /// in the update (not in the gate). Without it the filter believes 50
+    /// rows a second of the same tilt error and drifts along it.
+    pub noise_correlation_s: f64,
+    /// Random walk of the hard iron, fraction of F per sqrt(second).
+    pub bias_walk: f64,
+    /// Random walk of each estimated `W` entry, per sqrt(second).
+    pub soft_iron_walk: f64,
+    /// Random walk of the mounting correction, degrees per sqrt(second).
+    pub mount_walk_deg: f64,
+    /// Time constant of the gravity low-pass, seconds.
+    pub gravity_tau_s: f64,
+    /// The vector reference needs at least this GPS speed, m/s.
+    pub min_speed_mps: f64,
+    /// The vector reference needs at most this course rate, deg/s.
+    pub max_course_rate_dps: f64,
+    /// Memory of the excitation measure, seconds.
+    pub excitation_tau_s: f64,
+    /// A soft-iron entry `(i, j)` learns while the direction of the field
+    /// has varied along both axes `i` and `j` lately: the variance of each
+    /// component of the unit field over [`Config::excitation_tau_s`] at
+    /// least this (a full turn at 70 degrees of dip gives 0.058 on x and y;
+    /// a car's z stays below 0.001, so its row of `W` is held).
+    pub min_excitation: f64,
+    /// A disturbed run this long with a constant sensor-frame residual is a jump, seconds.
+    pub jump_confirm_s: f64,
+    /// A disturbed run ends after this long without a disturbed row, seconds.
+    pub jump_quiet_s: f64,
+    /// The residual's spread over the run must be at most this fraction of its mean.
+    pub jump_consistency: f64,
+    /// Without the vector reference, a disturbed run this long is a jump, seconds.
+    pub jump_magnitude_only_s: f64,
+    /// After a jump, each hard-iron sigma is this fraction of the jump (at
+    /// least [`Config::converged_sigma`] times 3).
+    pub jump_sigma: f64,
+    /// The hard iron is converged when each of its sigmas is below this, fraction of F.
+    pub converged_sigma: f64,
+    /// Cold-start hard-iron sigma, fraction of F.
+    pub cold_bias_sigma: f64,
+    /// Cold-start soft-iron sigma per entry.
+    pub cold_soft_iron_sigma: f64,
+    /// Cold-start mounting sigma, degrees.
+    pub cold_mount_sigma_deg: f64,
+}
+
+impl Config {
+    /// The defaults for `model` (measured on `simulate route`; see the crate tests).
+    pub const fn new(model: Model) -> Config {
+        Config {
+            model,
+            learn_mount: false,
+            sigma_magnitude: 0.01,
+            sigma_dip_deg: 1.5,
+            sigma_vector: 0.02,
+            gate_k: 5.0,
+            noise_correlation_s: 1.0,
+            bias_walk: 2e-4,
+            soft_iron_walk: 2e-5,
+            mount_walk_deg: 0.002,
+            gravity_tau_s: 0.5,
+            min_speed_mps: 5.0,
+            max_course_rate_dps: 3.0,
+            excitation_tau_s: 120.0,
+            min_excitation: 0.01,
+            jump_confirm_s: 2.0,
+            jump_quiet_s: 1.0,
+            jump_consistency: 0.35,
+            jump_magnitude_only_s: 120.0,
+            jump_sigma: 0.2,
+            converged_sigma: 0.02,
+            cold_bias_sigma: 0.5,
+            cold_soft_iron_sigma: 0.2,
+            cold_mount_sigma_deg: 3.0,
+        }
+    }
+}
+
+/// Where the row's reference comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reference {
+    /// None (no fix yet): the row is calibrated, nothing is learnt.
+    None,
+    /// A magnitude only (a fitted sphere), data unit.
+    Magnitude(f64),
+    /// The model's field vector here, NED, data unit.
+    Vector(V3),
+}
+
+/// One row in. Units: the magnetometer's own, m/s^2, m/s, degrees, seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Input {
+    /// Time, seconds, increasing.
+    pub t_s: f64,
+    /// Raw magnetometer, sensor frame.
+    pub mag: V3,
+    /// Accelerometer (specific force), sensor frame; None where absent.
+    pub accel: Option<V3>,
+    /// GPS ground speed on rows that carry one, else NaN.
+    pub speed_mps: f64,
+    /// GPS course over ground on rows that carry one, else NaN.
+    pub course_deg: f64,
+    /// The reference at this row.
+    pub reference: Reference,
+}
+
+impl Input {
+    /// A row with a time, a field and a reference only.
+    pub const fn new(t_s: f64, mag: V3, reference: Reference) -> Input {
+        Input {
+            t_s,
+            mag,
+            accel: None,
+            speed_mps: f64::NAN,
+            course_deg: f64::NAN,
+            reference,
+        }
+    }
+}
+
+/// What the estimator is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum State {
+    /// Learning from a cold or loose start: the hard iron's sigma is above
+    /// [`Config::converged_sigma`].
+    Converging = 0,
+    /// Converged and following.
+    Tracking = 1,
+    /// This row is disturbed (not learnt from); no persistent change yet.
+    Disturbed = 2,
+    /// Disturbed for longer than a blip: checking for a jump.
+    Suspect = 3,
+    /// A hard-iron jump was declared at this row.
+    Jump = 4,
+    /// Re-converging after a jump.
+    Reconverging = 5,
+}
+
+impl State {
+    /// The state's name, for logs.
+    pub const fn name(self) -> &'static str {
+        match self {
+            State::Converging => "converging",
+            State::Tracking => "tracking",
+            State::Disturbed => "disturbed",
+            State::Suspect => "suspect",
+            State::Jump => "jump",
+            State::Reconverging => "reconverging",
+        }
+    }
+}
+
+/// A declared hard-iron jump.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Jump {
+    /// When the persistent change began (the first disturbed row), seconds.
+    pub start_t_s: f64,
+    /// When it was declared, seconds.
+    pub declared_t_s: f64,
+    /// The change of the hard iron, sensor frame, data unit (zero when only
+    /// the magnitude saw it: its direction is then learnt afresh).
+    pub delta_bias: V3,
+}
+
+/// One row out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Output {
+    /// Calibrated field `W (m - b)`, sensor frame, data unit.
+    pub m_cal: V3,
+    /// `|m_cal| - F`, data unit; NaN without a reference.
+    pub err: f64,
+    /// Magnetic heading of the vehicle, degrees `[0, 360)`, tilt-compensated
+    /// with the causal gravity; NaN where undefined.
+    pub heading_deg: f64,
+    /// The estimator's state after this row.
+    pub state: State,
+    /// `FLAG_*` bits.
+    pub flags: u8,
+    /// The jump declared at this row, if any.
+    pub jump: Option<Jump>,
+}
+
+/// A starting point: saved parameters and how sure they are.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seed {
+    /// Hard iron, data unit.
+    pub bias: V3,
+    /// Row-major `W`.
+    pub soft_iron: M3,
+    /// Row-major sensor-to-vehicle rotation (the identity when the sensor
+    /// frame is the vehicle's).
+    pub sensor_to_vehicle: M3,
+    /// Sigma of each hard-iron component, data unit; NaN: the cold start's.
+    pub bias_sigma: V3,
+    /// Sigma of each estimated `W` entry; NaN: the cold start's.
+    pub soft_iron_sigma: f64,
+}
+
+impl Seed {
+    /// No correction, with the cold start's uncertainty.
+    pub const COLD: Seed = Seed {
+        bias: [0.0; 3],
+        soft_iron: IDENTITY,
+        sensor_to_vehicle: IDENTITY,
+        bias_sigma: [f64::NAN; 3],
+        soft_iron_sigma: f64::NAN,
+    };
+}
+
+/// A run of disturbed rows under watch.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    start_t_s: f64,
+    last_disturbed_t_s: f64,
+    rows: u32,
+    disturbed: u32,
+    vector_rows: u32,
+    sum: V3,
+    sum_sq: f64,
+}
+
+/// The online calibrator (see the crate docs).
+#[derive(Debug, Clone)]
+pub struct Live {
+    config: Config,
+    n: usize,
+    x: [f64; MAX_PARAMS],
+    p: [[f64; MAX_PARAMS]; MAX_PARAMS],
+    /// `W` with the estimated entries taken out (the seed's others).
+    w_fixed: M3,
+    r0: M3,
+    seed_sigma: Option<(V3, f64)>,
+    started: bool,
+    t_prev: f64,
+    dt_row: f64,
+    f_last: f64,
+    motion: Motion,
+    gravity: DelayedGravity,
+    excitation_mean: V3,
+    excitation_sq: V3,
+    excitation_t: f64,
+    run: Option<Run>,
+    jumps: u32,
+    last_jump: Option<Jump>,
+    jumped: bool,
+    rows: u64,
+}
+
+/// Jacobian rows of one update: up to three equations.
+struct Rows {
+    h: [[f64; MAX_PARAMS]; 3],
+    y: [f64; 3],
+    r: [f64; 3],
+    k: usize,
+}
+
+impl Live {
+    /// A cold start: no hard iron, `W = I`, the sensor frame the vehicle's.
+    pub fn new(config: Config) -> Live {
+        Live::seeded(config, &Seed::COLD)
+    }
+
+    /// From saved parameters.
+    ///
+    /// ```
+    /// use live::{Config, Live, Model, Seed};
+    /// let seed = Seed { bias: [0.1, 0.0, 0.0], bias_sigma: [0.01; 3], ..Seed::COLD };
+    /// let cal = Live::seeded(Config::new(Model::Diag), &seed);
+    /// assert_eq!(cal.bias(), [0.1, 0.0, 0.0]);
+    /// ```
+    pub fn seeded(config: Config, seed: &Seed) -> Live {
+        let entries = config.model.entries();
+        let n = 3 + entries.len() + if config.learn_mount { 3 } else { 0 };
+        let mut x = [0.0; MAX_PARAMS];
+        x[..3].copy_from_slice(&seed.bias);
+        let mut w_fixed = seed.soft_iron;
+        for (k, &(i, j)) in entries.iter().enumerate() {
+            x[3 + k] = if i == j {
+                seed.soft_iron[i][i]
+            } else {
+                0.5 * (seed.soft_iron[i][j] + seed.soft_iron[j][i])
+            };
+            // Keep the antisymmetric part (a misalignment) fixed.
+            let anti = 0.5 * (seed.soft_iron[i][j] - seed.soft_iron[j][i]);
+            w_fixed[i][j] = if i == j { 0.0 } else { anti };
+            w_fixed[j][i] = if i == j { 0.0 } else { -anti };
+        }
+        let given = seed.bias_sigma.iter().all(|s| s.is_finite());
+        Live {
+            config,
+            n,
+            x,
+            p: [[0.0; MAX_PARAMS]; MAX_PARAMS],
+            w_fixed,
+            r0: seed.sensor_to_vehicle,
+            seed_sigma: given.then_some((seed.bias_sigma, seed.soft_iron_sigma)),
+            started: false,
+            t_prev: 0.0,
+            dt_row: f64::NAN,
+            f_last: f64::NAN,
+            motion: Motion::new(),
+            gravity: DelayedGravity::new(config.gravity_tau_s),
+            excitation_mean: [0.0; 3],
+            excitation_sq: [0.0; 3],
+            excitation_t: f64::NAN,
+            run: None,
+            jumps: 0,
+            last_jump: None,
+            jumped: false,
+            rows: 0,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// Number of estimated parameters.
+    pub fn param_count(&self) -> usize {
+        self.n
+    }
+
+    /// The name of parameter `k` (`bx`, `w11`, `w12`, `rot_x`, ...).
+    pub fn param_name(&self, k: usize) -> &'static str {
+        const W: [&str; 6] = ["w11", "w22", "w33", "w12", "w13", "w23"];
+        const B: [&str; 3] = ["bx", "by", "bz"];
+        const R: [&str; 3] = ["rot_x", "rot_y", "rot_z"];
+        let nw = self.config.model.entries().len();
+        match k {
+            0..=2 => B[k],
+            k if k < 3 + nw => W[k - 3],
+            k => R[(k - 3 - nw).min(2)],
+        }
+    }
+
+    /// Sigma of parameter `k` (data unit for the hard iron, radians for the
+    /// mounting); NaN before the first reference.
+    pub fn sigma(&self, k: usize) -> f64 {
+        if self.started {
+            libm::sqrt(self.p[k][k].max(0.0))
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// The hard iron, data unit.
+    pub fn bias(&self) -> V3 {
+        [self.x[0], self.x[1], self.x[2]]
+    }
+
+    /// `W`, row-major.
+    pub fn soft_iron(&self) -> M3 {
+        let mut w = self.w_fixed;
+        for (k, &(i, j)) in self.config.model.entries().iter().enumerate() {
+            w[i][j] += self.x[3 + k];
+            if i != j {
+                w[j][i] += self.x[3 + k];
+            }
+        }
+        w
+    }
+
+    /// The sensor-to-vehicle rotation in use, row-major.
+    pub fn sensor_to_vehicle(&self) -> M3 {
+        self.r0
+    }
+
+    /// Jumps declared so far.
+    pub fn jumps(&self) -> u32 {
+        self.jumps
+    }
+
+    /// The last jump declared.
+    pub fn last_jump(&self) -> Option<Jump> {
+        self.last_jump
+    }
+
+    /// Rows pushed.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The hard iron is converged: each of its sigmas below
+    /// [`Config::converged_sigma`] of the last F.
+    pub fn converged(&self) -> bool {
+        let limit = self.config.converged_sigma * self.f_last;
+        self.started && (0..3).all(|k| self.sigma(k) <= limit)
+    }
+
+    fn start(&mut self, f: f64) {
+        let c = &self.config;
+        let (bias_sigma, w_sigma) = self
+            .seed_sigma
+            .unwrap_or(([c.cold_bias_sigma * f; 3], c.cold_soft_iron_sigma));
+        let w_sigma = if w_sigma.is_finite() {
+            w_sigma
+        } else {
+            c.cold_soft_iron_sigma
+        };
+        let nw = c.model.entries().len();
+        for k in 0..self.n {
+            let s = match k {
+                0..=2 => bias_sigma[k],
+                k if k < 3 + nw => w_sigma,
+                _ => c.cold_mount_sigma_deg.to_radians(),
+            };
+            self.p[k][k] = s * s;
+        }
+        self.started = true;
+    }
+
+    fn predict(&mut self, dt: f64) {
+        let c = &self.config;
+        let f = self.f_last;
+        let nw = c.model.entries().len();
+        for k in 0..self.n {
+            let q = match k {
+                0..=2 => (c.bias_walk * f) * (c.bias_walk * f),
+                k if k < 3 + nw => c.soft_iron_walk * c.soft_iron_walk,
+                _ => {
+                    let r = c.mount_walk_deg.to_radians();
+                    r * r
+                }
+            };
+            self.p[k][k] += q * dt;
+        }
+    }
+
+    /// `u = W d` and its Jacobian (3 x n; mounting columns zero).
+    fn jacobian_u(&self, d: V3, w: &M3) -> [[f64; MAX_PARAMS]; 3] {
+        let mut j = [[0.0; MAX_PARAMS]; 3];
+        for r in 0..3 {
+            for c in 0..3 {
+                j[r][c] = -w[r][c];
+            }
+        }
+        for (k, &(a, b)) in self.config.model.entries().iter().enumerate() {
+            j[a][3 + k] += d[b];
+            if a != b {
+                j[b][3 + k] += d[a];
+            }
+        }
+        j
+    }
+
+    /// The next row (see the crate docs).
+    pub fn push(&mut self, input: &Input) -> Output {
+        self.rows += 1;
+        let t = input.t_s;
+        let f_ref = match input.reference {
+            Reference::None => f64::NAN,
+            Reference::Magnitude(f) => f,
+            Reference::Vector(v) => norm(v),
+        };
+        let has_ref = f_ref.is_finite() && f_ref > 0.0;
+        if has_ref {
+            self.f_last = f_ref;
+            if !self.started {
+                self.start(f_ref);
+                self.t_prev = t;
+            }
+        }
+        if self.started {
+            let dt = t - self.t_prev;
+            if dt > 0.0 && dt.is_finite() {
+                self.predict(dt.min(60.0));
+                self.dt_row = dt;
+            }
+            self.t_prev = t;
+        }
+
+        // Motion and gravity, causal.
+        self.motion.push(t, input.speed_mps, input.course_deg);
+        let (a_vehicle, motion_known) = self.motion.accel_at(t);
+        let gravity = input
+            .accel
+            .filter(|a| finite(*a))
+            .and_then(|f| self.gravity.push(t, f, &self.motion, &self.r0));
+        let tilt = gravity.filter(|g| Gravity::plausible(*g));
+
+        let mut flags = 0;
+        let mut jump = None;
+        let mag_ok = finite(input.mag);
+        let mut disturbed = false;
+        if has_ref && mag_ok {
+            let w = self.soft_iron();
+            let d = sub(input.mag, self.bias());
+            let u = mul(&w, d);
+            let ju = self.jacobian_u(d, &w);
+            let mut rows = Rows {
+                h: [[0.0; MAX_PARAMS]; 3],
+                y: [0.0; 3],
+                r: [0.0; 3],
+                k: 0,
+            };
+            let mut residual_sensor = None;
+            let excited = self.excitation(t, u);
+            match (input.reference, tilt, self.course_now(t, motion_known)) {
+                (Reference::Vector(ned), Some(g), Some(course)) => {
+                    flags |= FLAG_VECTOR;
+                    let gv = mul(&self.r0, g);
+                    let (roll, pitch) = roll_pitch(gv);
+                    let pred = ned_to_body(roll, pitch, course.to_radians(), ned);
+                    let v = mul(&self.r0, u);
+                    let sv = self.config.sigma_vector * f_ref;
+                    for a in 0..3 {
+                        for k in 0..self.n {
+                            rows.h[a][k] = (0..3).map(|b| self.r0[a][b] * ju[b][k]).sum();
+                        }
+                        rows.y[a] = pred[a] - v[a];
+                        rows.r[a] = sv * sv;
+                    }
+                    if self.config.learn_mount {
+                        // d(exp([e]x) v)/de = -[v]x
+                        let m = 3 + self.config.model.entries().len();
+                        let skew = [[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]];
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                rows.h[a][m + b] = -skew[a][b];
+                            }
+                        }
+                    }
+                    rows.k = 3;
+                    residual_sensor = Some(sub(u, mul_t(&self.r0, pred)));
+                }
+                (reference, _, _) => {
+                    let un = norm(u);
+                    if un > 0.0 {
+                        flags |= FLAG_MAGNITUDE;
+                        let uh = scale(u, 1.0 / un);
+                        let sm = self.config.sigma_magnitude * f_ref;
+                        self.scalar_row(&mut rows, &ju, uh, f_ref - un, sm * sm);
+                        let dip = match (reference, gravity) {
+                            (Reference::Vector(ned), Some(g))
+                                if self.quasi_static(g, a_vehicle, motion_known) =>
+                            {
+                                Some((ned, g))
+                            }
+                            _ => None,
+                        };
+                        if let Some((ned, g)) = dip {
+                            flags |= FLAG_DIP;
+                            let down = scale(g, -1.0 / norm(g));
+                            let sin_i = ned[2] / f_ref;
+                            let c = dot(uh, down);
+                            let grad = scale(sub(down, scale(uh, c)), 1.0 / un);
+                            let cos_i = libm::sqrt((1.0 - sin_i * sin_i).max(0.0));
+                            let sd = self.config.sigma_dip_deg.to_radians() * cos_i.max(0.1);
+                            self.scalar_row(&mut rows, &ju, grad, sin_i - c, sd * sd);
+                        }
+                    }
+                }
+            }
+            // The gate, on the prior.
+            let mut s = [0.0; 3];
+            for a in 0..rows.k {
+                let ph = self.p_times(&rows.h[a]);
+                s[a] = dot_n(&rows.h[a], &ph, self.n) + rows.r[a];
+                if rows.y[a] * rows.y[a] > self.config.gate_k * self.config.gate_k * s[a] {
+                    disturbed = true;
+                }
+            }
+            if disturbed {
+                flags |= FLAG_DISTURBED;
+            } else if rows.k > 0 {
+                let vector = flags & FLAG_VECTOR != 0;
+                let mut learns = [false; MAX_PARAMS];
+                learns[..3].fill(true);
+                let entries = self.config.model.entries();
+                for (k, &(i, j)) in entries.iter().enumerate() {
+                    learns[3 + k] = excited[i] && excited[j];
+                    if learns[3 + k] {
+                        flags |= FLAG_SOFT_IRON;
+                    }
+                }
+                if self.config.learn_mount && vector && (excited[0] || excited[1]) {
+                    learns[3 + entries.len()..self.n].fill(true);
+                    flags |= FLAG_MOUNT;
+                }
+                self.update(&rows, &learns);
+            }
+            jump = self.watch(t, disturbed, residual_sensor);
+            if jump.is_some() {
+                flags |= FLAG_JUMP;
+            }
+        }
+
+        let w = self.soft_iron();
+        let m_cal = mul(&w, sub(input.mag, self.bias()));
+        let err = if has_ref {
+            norm(m_cal) - f_ref
+        } else {
+            f64::NAN
+        };
+        let heading = heading_deg(mul(&self.r0, m_cal), gravity.map(|g| mul(&self.r0, g)));
+        let state = if jump.is_some() {
+            State::Jump
+        } else if disturbed {
+            match self.run {
+                Some(r) if t - r.start_t_s >= self.config.jump_quiet_s => State::Suspect,
+                _ => State::Disturbed,
+            }
+        } else if !self.converged() {
+            if self.jumped {
+                State::Reconverging
+            } else {
+                State::Converging
+            }
+        } else {
+            State::Tracking
+        };
+        Output {
+            m_cal,
+            err,
+            heading_deg: heading,
+            state,
+            flags,
+            jump,
+        }
+    }
+
+    /// The course now (degrees) if the vector reference holds: moving
+    /// straight with a recent course.
+    fn course_now(&self, t: f64, motion_known: bool) -> Option<f64> {
+        let (t_fix, v, c) = self.motion.last()?;
+        let rate = self.motion.course_rate_dps;
+        let ok = motion_known
+            && t - t_fix <= 1.0
+            && v >= self.config.min_speed_mps
+            && c.is_finite()
+            && rate.abs() <= self.config.max_course_rate_dps;
+        ok.then_some(c + rate * (t - t_fix))
+    }
+
+    /// Quasi-static: gravity is 1 g, the vehicle's own acceleration (when
+    /// known) and the vibration are small.
+    fn quasi_static(&self, g: V3, a_vehicle: V3, known: bool) -> bool {
+        Gravity::plausible(g)
+            && (norm(g) - G_MPS2).abs() <= 0.3
+            && (!known || norm(a_vehicle) <= 0.3)
+            && self.gravity.gravity.vibration <= 1.0
+    }
+
+    /// Which axes are excited: the variance of each component of the unit
+    /// calibrated field over the last [`Config::excitation_tau_s`] at least
+    /// [`Config::min_excitation`].
+    fn excitation(&mut self, t: f64, u: V3) -> [bool; 3] {
+        let un = norm(u);
+        if un > 0.0 {
+            let uh = scale(u, 1.0 / un);
+            let a = if self.excitation_t.is_finite() && t > self.excitation_t {
+                1.0 - libm::exp(-(t - self.excitation_t) / self.config.excitation_tau_s)
+            } else if self.excitation_t.is_finite() {
+                0.0
+            } else {
+                1.0
+            };
+            for k in 0..3 {
+                self.excitation_mean[k] += a * (uh[k] - self.excitation_mean[k]);
+                self.excitation_sq[k] += a * (uh[k] * uh[k] - self.excitation_sq[k]);
+            }
+            self.excitation_t = t;
+        }
+        let m = self.excitation_mean;
+        let q = self.excitation_sq;
+        [0, 1, 2].map(|k| q[k] - m[k] * m[k] >= self.config.min_excitation)
+    }
+
+    fn scalar_row(&self, rows: &mut Rows, ju: &[[f64; MAX_PARAMS]; 3], grad: V3, y: f64, r: f64) {
+        let a = rows.k;
+        for k in 0..self.n {
+            rows.h[a][k] = (0..3).map(|b| grad[b] * ju[b][k]).sum();
+        }
+        rows.y[a] = y;
+        rows.r[a] = r;
+        rows.k += 1;
+    }
+
+    fn p_times(&self, h: &[f64; MAX_PARAMS]) -> [f64; MAX_PARAMS] {
+        let mut out = [0.0; MAX_PARAMS];
+        for i in 0..self.n {
+            out[i] = dot_n(&self.p[i], h, self.n);
+        }
+        out
+    }
+
+    /// Sequential scalar updates linearised at the prior; held parameters
+    /// are considered (Schmidt), not changed.
+    fn update(&mut self, rows: &Rows, learns: &[bool; MAX_PARAMS]) {
+        let nw = self.config.model.entries().len();
+        let learns = |k: usize| learns[k];
+        let x0 = self.x;
+        let inflate = match self.dt_row {
+            dt if dt > 0.0 => (self.config.noise_correlation_s / dt).max(1.0),
+            _ => 1.0,
+        };
+        for a in 0..rows.k {
+            let h = &rows.h[a];
+            let ph = self.p_times(h);
+            let s = dot_n(h, &ph, self.n) + rows.r[a] * inflate;
+            if !(s > 0.0 && s.is_finite()) {
+                continue;
+            }
+            let mut y = rows.y[a];
+            for k in 0..self.n {
+                y -= h[k] * (self.x[k] - x0[k]);
+            }
+            for i in 0..self.n {
+                if learns(i) {
+                    self.x[i] += ph[i] * y / s;
+                }
+                for j in 0..self.n {
+                    if learns(i) || learns(j) {
+                        self.p[i][j] -= ph[i] * ph[j] / s;
+                    }
+                }
+            }
+        }
+        if self.config.learn_mount {
+            let m = 3 + nw;
+            let e = [self.x[m], self.x[m + 1], self.x[m + 2]];
+            self.r0 = mul_mm(&rotation(e), &self.r0);
+            self.x[m..m + 3].fill(0.0);
+        }
+        for i in 0..self.n {
+            self.p[i][i] = self.p[i][i].max(0.0);
+        }
+    }
+
+    /// Watches runs of disturbed rows for a jump; declares it.
+    fn watch(&mut self, t: f64, disturbed: bool, residual: Option<V3>) -> Option<Jump> {
+        let c = self.config;
+        if !disturbed {
+            if let Some(r) = &mut self.run {
+                r.rows += 1;
+                if t - r.last_disturbed_t_s > c.jump_quiet_s {
+                    self.run = None;
+                }
+            }
+            return None;
+        }
+        let run = self.run.get_or_insert(Run {
+            start_t_s: t,
+            last_disturbed_t_s: t,
+            rows: 0,
+            disturbed: 0,
+            vector_rows: 0,
+            sum: [0.0; 3],
+            sum_sq: 0.0,
+        });
+        run.rows += 1;
+        run.disturbed += 1;
+        run.last_disturbed_t_s = t;
+        if let Some(r) = residual {
+            run.vector_rows += 1;
+            for k in 0..3 {
+                run.sum[k] += r[k];
+            }
+            run.sum_sq += dot(r, r);
+        }
+        let run = *run;
+        let duration = t - run.start_t_s;
+        let mostly = |k: u32| 5 * k >= 3 * run.rows;
+        let mut delta_u = None;
+        if duration >= c.jump_confirm_s && mostly(run.disturbed) && mostly(run.vector_rows) {
+            let n = f64::from(run.vector_rows);
+            let mean = scale(run.sum, 1.0 / n);
+            let spread = libm::sqrt((run.sum_sq / n - dot(mean, mean)).max(0.0));
+            if spread <= c.jump_consistency * norm(mean) {
+                delta_u = Some(mean);
+            }
+        } else if duration >= c.jump_magnitude_only_s && mostly(run.disturbed) {
+            delta_u = Some([0.0; 3]);
+        }
+        let delta_u = delta_u?;
+        let w = self.soft_iron();
+        let delta_b = inverse(&w).map_or([0.0; 3], |wi| mul(&wi, delta_u));
+        let size = norm(delta_b);
+        let sigma = if size > 0.0 {
+            (c.jump_sigma * size).max(3.0 * c.converged_sigma * self.f_last)
+        } else {
+            c.cold_bias_sigma * self.f_last
+        };
+        for k in 0..3 {
+            self.x[k] += delta_b[k];
+            for j in 0..self.n {
+                self.p[k][j] = 0.0;
+                self.p[j][k] = 0.0;
+            }
+            self.p[k][k] = sigma * sigma;
+        }
+        let jump = Jump {
+            start_t_s: run.start_t_s,
+            declared_t_s: t,
+            delta_bias: delta_b,
+        };
+        self.run = None;
+        self.jumps += 1;
+        self.jumped = true;
+        self.last_jump = Some(jump);
+        Some(jump)
+    }
+}
+
+fn dot_n(a: &[f64; MAX_PARAMS], b: &[f64; MAX_PARAMS], n: usize) -> f64 {
+    let mut s = 0.0;
+    for k in 0..n {
+        s += a[k] * b[k];
+    }
+    s
+}
+
+fn mul_mm(a: &M3, b: &M3) -> M3 {
+    let mut out = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            out[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+        }
+    }
+    out
+}
+
+/// The rotation `exp([e]x)` of a rotation vector (Rodrigues).
+fn rotation(e: V3) -> M3 {
+    let th = norm(e);
+    if th < 1e-12 {
+        return IDENTITY;
+    }
+    let k = scale(e, 1.0 / th);
+    let (s, c) = libm::sincos(th);
+    let v = 1.0 - c;
+    [
+        [
+            c + k[0] * k[0] * v,
+            k[0] * k[1] * v - k[2] * s,
+            k[0] * k[2] * v + k[1] * s,
+        ],
+        [
+            k[1] * k[0] * v + k[2] * s,
+            c + k[1] * k[1] * v,
+            k[1] * k[2] * v - k[0] * s,
+        ],
+        [
+            k[2] * k[0] * v - k[1] * s,
+            k[2] * k[1] * v + k[0] * s,
+            c + k[2] * k[2] * v,
+        ],
+    ]
+}
