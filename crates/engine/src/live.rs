@@ -358,6 +358,8 @@ impl LiveCalibrator {
                 heading_true_deg,
                 flags: Some(out.flags),
                 sample_fit: None,
+                disturbed: out.flags & live::FLAG_DISTURBED != 0,
+                heading_scored: false,
             },
             state: out.state,
             jump: out.jump,
