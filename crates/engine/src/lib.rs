@@ -41,8 +41,8 @@
 
 mod error;
 mod fit;
-mod log_out;
 pub mod live;
+mod log_out;
 mod reference;
 mod row;
 mod run;
