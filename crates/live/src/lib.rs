@@ -898,7 +898,7 @@ impl Live {
         }
         let run = *run;
         let duration = t - run.start_t_s;
-        let mostly = |k: u32| 5 * k >= 3 * run.rows;
+        let mostly = |k: u32| 2 * k >= run.rows;
         let mut delta_u = None;
         if duration >= c.jump_confirm_s && mostly(run.disturbed) && mostly(run.vector_rows) {
             let n = f64::from(run.vector_rows);
