@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use engine::{ReferenceSpec, RunInfo};
-use logio::{Params, Reference as ParamsReference};
+use logio::{MagUnit, Params, Reference as ParamsReference};
 
 use crate::calibrate::InputArgs;
 use crate::progress::Progress;
@@ -51,8 +51,18 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         reference,
         read: io.read_options()?,
     };
+    let (source, format) = io.open()?;
+    let unit = options.params.unit;
+    if format != logio::formats::SourceFormat::Csv && unit != MagUnit::MicroTesla {
+        bail!(
+            "{}: the parameters in {} are in {}, and a {format} log is read in uT; apply parameters that calibrate saved from a log of this kind (they are in uT), or calibrate this log",
+            io.input.display(),
+            args.params.display(),
+            unit.name()
+        );
+    }
     let mut bar: Option<Progress> = None;
-    let out = apply_streaming(&io.input, &io.output, &options, |done, total| {
+    let out = apply_streaming(&source, &io.output, &options, |done, total| {
         bar.get_or_insert_with(|| Progress::new(total, "applying"))
             .set(done)
     })?;

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use calib::per_sample::{Init, PerSampleOptions, PAPER_SCALE_RANGE};
 use engine::{units_per_gauss, Calibrated, Method, Options, ReferenceSpec, Samples};
+use logio::formats::{self, SourceFormat};
 use logio::{MagUnit, ReadOptions, SensorLog, SensorLogSource};
 
 use crate::pipeline::calibrate_log;
@@ -43,7 +44,8 @@ pub enum ReferenceKind {
 /// How the log is read: shared by `calibrate` and `apply`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct InputArgs {
-    /// The sensor log (CSV; `-` for stdin).
+    /// The sensor log: the CSV (`-` for stdin), a PX4 .ulg, an ArduPilot .bin, or a Sensor
+    /// Logger export (folder or .zip); recognised by content.
     #[arg(long, short)]
     pub input: PathBuf,
     /// The calibrated log (CSV; `-` for stdout).
@@ -70,6 +72,14 @@ pub struct InputArgs {
     /// Geomagnetic model: igrf14, wmm2025, or a .shc / .COF file.
     #[arg(long, default_value = "igrf14")]
     pub field_model: String,
+    #[command(flatten)]
+    /// Which magnetometer of a vehicle or phone log.
+    pub source: crate::convert::SourceArgs,
+    /// Of a vehicle log, take the magnetometer as the log holds it (ULog `sensor_mag` in its
+    /// driver frame, DataFlash `MagX..Z` with the autopilot's calibration in it) instead of
+    /// the raw field in the body frame (the default).
+    #[arg(long)]
+    pub logged_field: bool,
 }
 
 fn parse_unit(s: &str) -> Result<MagUnit, String> {
@@ -97,12 +107,60 @@ impl InputArgs {
         })
     }
 
+    /// Opens the input: a sensor-log CSV as it is; a vehicle or phone log
+    /// converted to it, in uT (on the raw field unless `--logged-field`),
+    /// saying on stderr what was read: the format, topic, instance, field
+    /// and frame.
+    pub fn open(&self) -> Result<(SensorLogSource, SourceFormat)> {
+        if let (Ok(a), Ok(b)) = (
+            std::fs::canonicalize(&self.output),
+            std::fs::canonicalize(&self.input),
+        ) {
+            if a == b {
+                bail!(
+                    "{}: the output is the input file; write the calibrated log to another file",
+                    self.input.display()
+                );
+            }
+        }
+        let options = self.source.options(!self.logged_field);
+        let input = formats::open_input(&self.input, &options)?;
+        if let Some(u) = self
+            .mag_unit
+            .filter(|u| input.format != SourceFormat::Csv && *u != MagUnit::MicroTesla)
+        {
+            bail!(
+                "--mag-unit {}: a {} log is read in its own unit and converted to uT; leave --mag-unit out",
+                u.name(),
+                input.format
+            );
+        }
+        for line in &input.notes {
+            eprintln!("magswarm: {line}");
+        }
+        if let Some(m) = &input.mag {
+            let how = match (m.field, self.logged_field) {
+                (formats::MagField::Raw, _) => "(--logged-field for the field as the log holds it)",
+                (formats::MagField::Corrected, true) => "(--logged-field)",
+                (formats::MagField::Corrected, false) => "(the log holds no raw field)",
+            };
+            eprintln!(
+                "magswarm: calibrating {} instance {}: {}, in {} {how}",
+                m.topic,
+                m.instance,
+                m.field.describe(),
+                m.frame.describe()
+            );
+        }
+        Ok((input.source, input.format))
+    }
+
     /// Reads the log with these options, printing what was assumed; speed
     /// and course come from the smoothed fixes where the log lacks them
     /// ([`Samples::derive_motion`]).
     pub fn read(&self) -> Result<(Samples, SensorLogSource)> {
         let options = self.read_options()?;
-        let log = SensorLog::read(&self.input, &options)?;
+        let log = SensorLog::from_source(self.open()?.0, &options)?;
         eprintln!(
             "magswarm: {}: {} rows; unit {} ({})",
             log.source.name(),

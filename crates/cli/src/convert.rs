@@ -39,7 +39,8 @@ pub struct SourceArgs {
 }
 
 impl SourceArgs {
-    fn options(&self, raw_field: bool) -> SourceOptions {
+    /// The reader's options, the raw field or the field as logged.
+    pub fn options(&self, raw_field: bool) -> SourceOptions {
         SourceOptions {
             mag_instance: self.mag_instance,
             mag_topic: self.mag_topic.clone(),

@@ -52,16 +52,15 @@ pub struct Streamed {
     pub notes: Vec<String>,
 }
 
-/// Reads the log at `input` twice and writes the calibrated log to `output`
+/// Reads the log of `source` twice and writes the calibrated log to `output`
 /// (`-` for stdout); `progress` is told the rows done in pass 2 out of the
 /// first value it is given (the kept rows).
 pub fn apply_streaming(
-    input: &Path,
+    source: &logio::SensorLogSource,
     output: &Path,
     options: &StreamOptions,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<Streamed> {
-    let source = logio::SensorLogSource::open(input)?;
     if source.is_same_file(output) {
         return Err(LogError::OutputIsInput {
             file: source.name().to_string(),
@@ -71,7 +70,7 @@ pub fn apply_streaming(
     let file = source.name().to_string();
 
     // Pass 1. The motion track only corrects gravity: not needed without an accelerometer.
-    let mut scan = LogScan::new(&source, &options.read)?;
+    let mut scan = LogScan::new(source, &options.read)?;
     let r = scan.reader();
     let (has_accel, want_motion) = (
         r.has_accel(),
@@ -111,7 +110,7 @@ pub fn apply_streaming(
     progress(0, total);
 
     // Pass 2: each row waits (with a copy of its record) until its gravity window closes.
-    let mut reader = LogReader::new(&source, options.read.start_unix_s)?;
+    let mut reader = LogReader::new(source, options.read.start_unix_s)?;
     let mut writer = RecordWriter::create(
         output,
         &file,

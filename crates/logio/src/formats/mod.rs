@@ -452,6 +452,22 @@ pub struct Input {
     pub format: SourceFormat,
     /// What the conversion read and did, one line each (empty for a CSV).
     pub notes: Vec<String>,
+    /// The magnetometer the conversion took (None for a CSV).
+    pub mag: Option<MagChoice>,
+}
+
+/// Which magnetometer a conversion took, and in what state: for the line
+/// that says what a calibration works on.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MagChoice {
+    /// The topic or message, e.g. `sensor_mag` or `MAG`.
+    pub topic: String,
+    /// The instance.
+    pub instance: u8,
+    /// The axes of the values.
+    pub frame: MagFrame,
+    /// Raw or corrected.
+    pub field: MagField,
 }
 
 /// Open any input: a sensor-log CSV as it is; a PX4 ULog, ArduPilot
@@ -474,6 +490,7 @@ pub fn open_input(path: &Path, options: &SourceOptions) -> Result<Input, crate::
             source: crate::SensorLogSource::open(path)?,
             format,
             notes: Vec::new(),
+            mag: None,
         });
     }
     let log = read_source(path, options)?;
@@ -491,6 +508,12 @@ pub fn open_input(path: &Path, options: &SourceOptions) -> Result<Input, crate::
         source: crate::SensorLogSource::converted(name, spool),
         format,
         notes,
+        mag: Some(MagChoice {
+            topic: log.mag.topic,
+            instance: log.mag.instance,
+            frame: log.mag.frame,
+            field: log.mag.field,
+        }),
     })
 }
 

@@ -90,7 +90,11 @@ pub fn read_ulog_from<R: Read>(
         .mag_topic
         .clone()
         .unwrap_or_else(|| DEFAULT_MAG_TOPIC.to_string());
-    let mut data = Collector::new(mag_topic.clone(), options.mag_instance);
+    let mut data = Collector::new(
+        mag_topic.clone(),
+        options.mag_instance,
+        options.mag_topic.is_none(),
+    );
     let mut params = BTreeMap::new();
     let mut changed_params = BTreeSet::new();
     let mut version: Option<u32> = None;
@@ -585,6 +589,7 @@ enum Slot {
     Unseen,
     Ignore,
     Mag(VecDec),
+    AltMag(VecDec),
     SensorAccel(VecDec),
     SensorGyro(VecDec),
     Combined(Option<VecDec>, Option<VecDec>),
@@ -598,7 +603,10 @@ struct Collector {
     slots: Vec<Slot>,
     mag: Vec<TimedVec3>,
     mag_device: Option<i64>,
-    other_instances: u64,
+    /// vehicle_magnetometer of the same instance, kept when the topic is the
+    /// default: a log from before PX4 v1.12 has no raw field, and may log
+    /// sensor_mag far more sparsely.
+    alt_mag: Option<Vec<TimedVec3>>,
     sensor_accel: Vec<TimedVec3>,
     accel_device: Option<i64>,
     sensor_gyro: Vec<TimedVec3>,
@@ -613,14 +621,14 @@ struct Collector {
 }
 
 impl Collector {
-    fn new(mag_topic: String, instance: u8) -> Collector {
+    fn new(mag_topic: String, instance: u8, default_topic: bool) -> Collector {
         Collector {
             mag_topic,
             instance,
             slots: Vec::new(),
             mag: Vec::new(),
             mag_device: None,
-            other_instances: 0,
+            alt_mag: default_topic.then(Vec::new),
             sensor_accel: Vec::new(),
             accel_device: None,
             sensor_gyro: Vec::new(),
@@ -641,6 +649,8 @@ impl Collector {
             VecDec::xyz(f)
                 .or_else(|| VecDec::array(f, "magnetometer_ga", None))
                 .map(Slot::Mag)
+        } else if name == VEHICLE_MAG_TOPIC && self.alt_mag.is_some() {
+            VecDec::array(f, "magnetometer_ga", None).map(Slot::AltMag)
         } else if name == "sensor_accel" && multi == 0 {
             VecDec::xyz(f).map(Slot::SensorAccel)
         } else if name == "sensor_gyro" && multi == 0 {
@@ -683,16 +693,21 @@ impl Collector {
         let data = m.data;
         match self.slots[id] {
             Slot::Unseen | Slot::Ignore => {}
-            Slot::Mag(d) => {
-                if multi != self.instance {
-                    self.other_instances += 1;
-                } else if let Some(s) = d.read(data) {
+            // Other instances are only counted (in `seen`).
+            Slot::Mag(d) if multi == self.instance => {
+                if let Some(s) = d.read(data) {
                     self.mag.push(s);
                     if self.mag_device.is_none() {
                         self.mag_device = d.device_id.and_then(|n| n.i64(data));
                     }
                 }
             }
+            Slot::AltMag(d) if multi == self.instance => {
+                if let (Some(alt), Some(s)) = (self.alt_mag.as_mut(), d.read(data)) {
+                    alt.push(s);
+                }
+            }
+            Slot::Mag(_) | Slot::AltMag(_) => {}
             Slot::SensorAccel(d) => {
                 if let Some(s) = d.read(data) {
                     self.sensor_accel.push(s);
@@ -733,7 +748,21 @@ impl Collector {
         mut counts: SourceCounts,
     ) -> Result<SourceLog, SourceError> {
         let mut notes = Vec::new();
-        if self.mag.is_empty() {
+        let legacy = version.is_some_and(|v| {
+            let (major, minor) = (v >> 24, (v >> 16) & 0xff);
+            major == 1 && minor < 12 || major == 0
+        });
+        let (mut mag_topic, mut mag) = (self.mag_topic, self.mag);
+        if let Some(alt) = self.alt_mag.filter(|a| legacy && a.len() > mag.len()) {
+            notes.push(format!(
+                "{VEHICLE_MAG_TOPIC} instance {} is used: it has {} samples, {mag_topic} {}, and a log from before PX4 v1.12 holds no raw field in either (--mag-topic {mag_topic} to use it all the same)",
+                self.instance,
+                alt.len(),
+                mag.len()
+            ));
+            (mag_topic, mag) = (VEHICLE_MAG_TOPIC.to_string(), alt);
+        }
+        if mag.is_empty() {
             let there: Vec<String> = self
                 .seen
                 .iter()
@@ -748,12 +777,12 @@ impl Collector {
             let what = if there.is_empty() {
                 format!(
                     "the log has no {} samples and no other magnetometer topic (sensor_mag, vehicle_magnetometer); log sensor_mag (it is in PX4's default logging profile)",
-                    self.mag_topic
+                    mag_topic
                 )
             } else {
                 format!(
                     "no {} instance {} samples; the log has {}; pick one with --mag-topic NAME and --mag-instance N",
-                    self.mag_topic,
+                    mag_topic,
                     self.instance,
                     there.join("; ")
                 )
@@ -763,12 +792,13 @@ impl Collector {
                 what,
             });
         }
-        counts.other_instance_samples = self.other_instances;
-
-        let legacy = version.is_some_and(|v| {
-            let (major, minor) = (v >> 24, (v >> 16) & 0xff);
-            major == 1 && minor < 12 || major == 0
+        counts.other_instance_samples = self.seen.get(&mag_topic).map_or(0, |inst| {
+            inst.iter()
+                .filter(|(i, _)| **i != self.instance)
+                .map(|(_, n)| n)
+                .sum()
         });
+
         if let Some(v) = version {
             notes.push(format!(
                 "PX4 v{}.{}.{} (ver_sw_release 0x{v:08x})",
@@ -787,7 +817,7 @@ impl Collector {
             ));
         }
 
-        let is_sensor_mag = self.mag_topic == DEFAULT_MAG_TOPIC;
+        let is_sensor_mag = mag_topic == DEFAULT_MAG_TOPIC;
         let (field, mut frame) = if !is_sensor_mag {
             (MagField::Corrected, MagFrame::Body)
         } else if legacy {
@@ -799,21 +829,17 @@ impl Collector {
         } else {
             (MagField::Raw, MagFrame::Sensor)
         };
-        if self.mag_topic == VEHICLE_MAG_TOPIC || !is_sensor_mag {
+        if !is_sensor_mag {
             notes.push(format!(
                 "{} is the field after PX4's own calibration, in the body frame",
-                self.mag_topic
+                mag_topic
             ));
         }
 
-        let mut mag = self.mag;
         // The rotation from the magnetometer's frame into the body frame.
         let mag_rot = if frame == MagFrame::Sensor {
             let (r, how) = sensor_rotation(&params, "CAL_MAG", self.mag_device);
-            notes.push(format!(
-                "{} instance {}: {how}",
-                self.mag_topic, self.instance
-            ));
+            notes.push(format!("{} instance {}: {how}", mag_topic, self.instance));
             Some(r)
         } else {
             None
@@ -929,7 +955,7 @@ impl Collector {
             format: SourceFormat::Ulog,
             clock: SourceClock::BOOT_US,
             mag: MagSeries {
-                topic: self.mag_topic,
+                topic: mag_topic,
                 instance: self.instance,
                 frame,
                 field,

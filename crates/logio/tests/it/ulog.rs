@@ -105,6 +105,30 @@ fn sample_log_agrees_with_pyulog_value_by_value() {
 }
 
 #[test]
+fn sample_log_without_a_raw_field_takes_the_denser_magnetometer_by_default() {
+    let Some(path) = shared("realdata/px4_ulog_pyulog/sample_log_small.ulg") else {
+        return;
+    };
+    // v1.11: neither topic is raw; sensor_mag is logged at 1 Hz (6 samples).
+    let log = read_ulog(&path, &SourceOptions::default()).unwrap();
+    assert_eq!(log.mag.topic, "vehicle_magnetometer");
+    assert_eq!(log.mag.samples.len(), 319);
+    assert!(
+        log.notes
+            .iter()
+            .any(|n| n.contains("--mag-topic sensor_mag to use it")),
+        "{:?}",
+        log.notes
+    );
+    // Asked for by name, sensor_mag it is.
+    let named = SourceOptions {
+        mag_topic: Some("sensor_mag".to_string()),
+        ..SourceOptions::default()
+    };
+    assert_eq!(read_ulog(&path, &named).unwrap().mag.samples.len(), 6);
+}
+
+#[test]
 fn sample_log_cut_anywhere_reads_to_its_last_record_or_says_the_header_is_cut() {
     let Some(path) = shared("realdata/px4_ulog_pyulog/sample_log_small.ulg") else {
         return;

@@ -1,0 +1,219 @@
+//! `calibrate`, `apply` and `--report` straight from the logs vehicles and
+//! phones write: the simulated hand rotation (crates/sim) written as a PX4
+//! ULog, as ArduPilot DataFlash in its three schemas, and as Sensor Logger
+//! exports of both platforms (the writers of logio's tests, included by
+//! path), calibrated as the CSV is, and the truth recovered as well as the
+//! CSV path recovers it.
+
+#[path = "../../logio/tests/it/writers.rs"]
+mod writers;
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{magswarm, ok, s};
+use writers::dataflash::{write_log, Schema};
+
+/// What a calibration recovered, in uT.
+#[derive(Debug, Clone, Copy)]
+struct Recovered {
+    /// |b - b_true|.
+    bias_err_ut: f64,
+    /// The largest |W - W_true| entry (unitless).
+    w_err: f64,
+    /// RMSE of `err` over all rows.
+    rmse_ut: f64,
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn ut_per(unit: &str) -> f64 {
+    match unit {
+        "gauss" => 100.0,
+        "mG" => 0.1,
+        "uT" => 1.0,
+        "nT" => 1e-3,
+        u => panic!("unit {u}"),
+    }
+}
+
+/// Calibrates `input` (into `dir/name.*`, with `--report` if asked), checks
+/// that apply on the same input gives the same columns, and compares the
+/// parameters with the truth (bias in gauss). Returns the figures and
+/// calibrate's stderr.
+fn calibrate(
+    input: &Path,
+    dir: &Path,
+    name: &str,
+    truth: &sim::Truth,
+    report: bool,
+) -> (Recovered, String) {
+    let (cal, params, summary, html) = (
+        dir.join(format!("{name}.cal.csv")),
+        dir.join(format!("{name}.params.json")),
+        dir.join(format!("{name}.summary.json")),
+        dir.join(format!("{name}.html")),
+    );
+    let mut args = vec![
+        "calibrate",
+        "--input",
+        s(input),
+        "--output",
+        s(&cal),
+        "--save-params",
+        s(&params),
+        "--summary",
+        s(&summary),
+    ];
+    if report {
+        args.extend(["--report", s(&html)]);
+    }
+    let run = magswarm(&args);
+    ok(&run);
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    if report {
+        let page = std::fs::read_to_string(&html).unwrap();
+        assert!(
+            page.contains("<svg") || page.contains("<canvas"),
+            "{name}: no figures"
+        );
+    }
+
+    let applied = dir.join(format!("{name}.applied.csv"));
+    let run = magswarm(&[
+        "apply",
+        "--params",
+        s(&params),
+        "--input",
+        s(input),
+        "--output",
+        s(&applied),
+    ]);
+    ok(&run);
+    let (a, b) = (
+        std::fs::read_to_string(&cal).unwrap(),
+        std::fs::read_to_string(&applied).unwrap(),
+    );
+    assert_eq!(
+        a.lines().count(),
+        truth.samples + 1,
+        "{name}: one row per sample"
+    );
+    assert_eq!(a, b, "{name}: apply differs from calibrate");
+
+    let p = json(&params);
+    let f = ut_per(p["unit"].as_str().unwrap());
+    let bias: Vec<f64> = (0..3).map(|i| p["bias"][i].as_f64().unwrap() * f).collect();
+    let bias_err_ut = (0..3)
+        .map(|i| (bias[i] - truth.bias[i] * 100.0).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let mut w_err = 0.0f64;
+    for i in 0..3 {
+        for j in 0..3 {
+            let w = p["soft_iron"][i][j].as_f64().unwrap();
+            w_err = w_err.max((w - truth.soft_iron[i][j]).abs());
+        }
+    }
+    let sm = json(&summary);
+    let rmse_ut = sm["metrics"]["rmse"].as_f64().unwrap() * ut_per(sm["unit"].as_str().unwrap());
+    let got = Recovered {
+        bias_err_ut,
+        w_err,
+        rmse_ut,
+    };
+    eprintln!("{name}: {got:?}");
+    (got, stderr)
+}
+
+fn assert_said(stderr: &str, name: &str, wants: &[&str]) {
+    for want in wants {
+        assert!(stderr.contains(want), "{name}: {want:?} not in:\n{stderr}");
+    }
+}
+
+#[test]
+fn each_format_calibrates_and_applies_as_well_as_the_csv() {
+    let sim = sim::rotation(3).unwrap();
+    let truth = &sim.truth;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+
+    let csv = d.join("rotation.csv");
+    sim.write_csv(std::fs::File::create(&csv).unwrap()).unwrap();
+    let (base, _) = calibrate(&csv, d, "csv", truth, false);
+
+    let ulg = d.join("flight.ulg");
+    std::fs::write(&ulg, writers::sim_ulog(&sim)).unwrap();
+    let mut logs: Vec<(PathBuf, &str, Vec<&str>)> = vec![(
+        ulg,
+        "ulog",
+        vec![
+            "PX4 ULog",
+            "calibrating sensor_mag instance 0: raw (no calibration applied), in the vehicle body frame",
+        ],
+    )];
+    for (schema, name) in [
+        (Schema::TimeMs, "dataflash-timems"),
+        (Schema::TimeUs, "dataflash-timeus"),
+        (Schema::Instance, "dataflash-instance"),
+    ] {
+        // Not named .bin: the format is recognised by content.
+        let path = d.join(format!("{name}.log"));
+        std::fs::write(&path, write_log(&sim, schema).out).unwrap();
+        logs.push((
+            path,
+            name,
+            vec!["ArduPilot DataFlash", "calibrating MAG instance 0: raw"],
+        ));
+    }
+    let android = d.join("android");
+    std::fs::create_dir(&android).unwrap();
+    writers::android(&sim, &android);
+    logs.push((
+        android,
+        "sensor-logger-android",
+        vec![
+            "Sensor Logger export",
+            "calibrating MagnetometerUncalibrated",
+        ],
+    ));
+    let ios = d.join("ios.zip");
+    writers::ios_zip(&sim, &ios);
+    logs.push((
+        ios,
+        "sensor-logger-ios",
+        vec![
+            "Sensor Logger export",
+            "calibrating MagnetometerUncalibrated",
+        ],
+    ));
+
+    for (k, (path, name, wants)) in logs.iter().enumerate() {
+        let (got, stderr) = calibrate(path, d, name, truth, k == 0);
+        assert_said(&stderr, name, wants);
+        // As well as the CSV: DataFlash stores whole milligauss (0.1 uT
+        // steps), the others f32; the fit's noise is about 0.3 uT.
+        assert!(
+            got.bias_err_ut <= base.bias_err_ut + 0.05,
+            "{name}: bias off by {} uT, the CSV's by {}",
+            got.bias_err_ut,
+            base.bias_err_ut
+        );
+        assert!(
+            got.w_err <= base.w_err + 1e-3,
+            "{name}: W off by {}, the CSV's by {}",
+            got.w_err,
+            base.w_err
+        );
+        assert!(
+            got.rmse_ut <= base.rmse_ut * 1.02 + 0.01,
+            "{name}: RMSE {} uT, the CSV's {}",
+            got.rmse_ut,
+            base.rmse_ut
+        );
+    }
+}
