@@ -217,3 +217,46 @@ fn each_format_calibrates_and_applies_as_well_as_the_csv() {
         );
     }
 }
+fn sample_ulog() -> Option<PathBuf> {
+    let root = std::env::var_os("MAGSWARM_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
+    let p = root.join("realdata/px4_ulog_pyulog/sample_log_small.ulg");
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} is absent", p.display());
+        None
+    }
+}
+
+#[test]
+fn sphere_calibration_runs_straight_from_the_px4_test_log() {
+    let Some(input) = sample_ulog() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cal.csv");
+    let run = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&input),
+        "--output",
+        s(&out),
+        "--reference",
+        "sphere",
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(matches!(run.status.code(), Some(0 | 1)), "{stderr}");
+    assert_said(
+        &stderr,
+        "sample_log_small",
+        &[
+            "PX4 ULog",
+            "calibrating vehicle_magnetometer instance 0",
+            "the log holds no raw field",
+            "verdict",
+        ],
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.lines().next().unwrap().contains("mx_cal"));
+    assert!(text.lines().count() > 10);
+}
