@@ -48,7 +48,7 @@ def test_arrays_calibrate_to_the_clis_bits(route, cal):
         assert same_bits(ours, cli_out[theirs]), theirs
     assert cal.summary == json.loads((d / "summary.json").read_text())
     assert json.loads(cal.to_json()) == json.loads((d / "params.json").read_text())
-    assert (cal.method, cal.verdict) == ("batch", "pass")
+    assert (cal.method, cal.verdict) == ("vector", "pass")
     assert cal.bias.shape == (3,) and cal.soft_iron.shape == (3, 3)
 
 

@@ -31,8 +31,8 @@ def test_the_readme_example_runs(route, tmp_path, monkeypatch, capsys):
     shutil.copy(d / "route.csv", tmp_path / "route.csv")
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
-    assert capsys.readouterr().out.startswith("batch pass ")
+    assert capsys.readouterr().out.startswith("vector pass ")
     (plotted,) = [a for name, a in calls if name == "plot"]
     assert plotted[0].shape == plotted[1].shape == log["t_s"].shape
     assert ("savefig", ("heading.png",)) in calls
-    assert magswarm.load_params(tmp_path / "params.json").method == "batch"
+    assert magswarm.load_params(tmp_path / "params.json").method == "vector"
