@@ -68,6 +68,16 @@ class Params:
     @property
     def reference(self) -> str:
         """igrf14, wmm2025, a model file, or sphere."""
+    @property
+    def model(self) -> Optional[str]:
+        """The soft-iron model fitted (bias, diag, sym); None when the method
+        fits none (ellipsoid)."""
+    @property
+    def disturbance_limit(self) -> Optional[float]:
+        """Beyond this |err| (in unit) a row is scored as disturbed; None: no limit."""
+    @property
+    def mounting(self) -> Optional[npt.NDArray[np.float64]]:
+        """The vector fit's mounting, sensor to vehicle, (3, 3); None without one."""
     def apply(self, mag: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """The parameters applied to other samples, (m, 3) in the same unit."""
     def save(self, path: _Path) -> None:

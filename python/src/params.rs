@@ -50,6 +50,25 @@ impl Params {
     fn reference(&self) -> PyResult<String> {
         Ok(self.get()?.reference.name())
     }
+    /// The soft-iron model fitted (`bias`, `diag`, `sym`), None when the
+    /// method fits none (ellipsoid).
+    #[getter]
+    fn model(&self) -> PyResult<Option<&'static str>> {
+        Ok(self.get()?.model.map(|m| m.name()))
+    }
+    /// Beyond this |err| (in `unit`) a row is scored as disturbed; None: no limit.
+    #[getter]
+    fn disturbance_limit(&self) -> PyResult<Option<f64>> {
+        Ok(self.get()?.disturbance_limit)
+    }
+    /// The vector fit's mounting, sensor to vehicle (3, 3); None without one.
+    #[getter]
+    fn mounting<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        self.get()?
+            .mounting
+            .map(|m| rows_to_numpy(py, &m.sensor_to_vehicle))
+            .transpose()
+    }
     /// The parameters applied to other samples (m, 3) in the same unit.
     fn apply<'py>(
         &self,

@@ -29,8 +29,21 @@ def test_load_apply_and_save(tmp_path):
     assert np.allclose(p.apply(mag), want, rtol=0, atol=1e-15)
     p.save(tmp_path / "again.json")
     again = json.loads((tmp_path / "again.json").read_text())
-    assert again == PARAMS  # the extra key "model" survives
-    assert json.loads(p.to_json()) == PARAMS
+    # Written again, a file from before "format" gains it and keeps the rest.
+    assert again == {"format": 1, **PARAMS}
+    assert json.loads(p.to_json()) == again
+    assert (p.model, p.disturbance_limit, p.mounting) == ("sym", None, None)
+
+
+def test_the_typed_keys(tmp_path):
+    path = tmp_path / "params.json"
+    turn = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    mounting = {"roll_pitch_yaw_deg": [0.0, 0.0, 90.0], "sensor_to_vehicle": turn}
+    path.write_text(json.dumps({"format": 1, **PARAMS, "method": "vector",
+                                "disturbance_limit": 0.0125, "mounting": mounting}))
+    p = magswarm.load_params(path)
+    assert (p.model, p.disturbance_limit) == ("sym", 0.0125)
+    assert p.mounting.tolist() == turn
 
 
 def test_apply_wants_rows_of_three(tmp_path):
@@ -45,6 +58,10 @@ def test_apply_wants_rows_of_three(tmp_path):
     {"unit": "tesla"},
     {"reference": "sphere"},
     {"bias": [0, 0]},
+    {"format": 2},
+    {"model": "full"},
+    {"disturbance_limit": -1.0},
+    {"mounting": {"roll_pitch_yaw_deg": [0, 0, 0], "sensor_to_vehicle": [[2, 0, 0], [0, 1, 0], [0, 0, 1]]}},
 ])
 def test_bad_params_raise_the_clis_message(tmp_path, cli, change):
     path = tmp_path / "params.json"

@@ -117,7 +117,7 @@ pub fn apply_streaming(
         reader.header_record(),
         &output_columns(false, false),
     )?;
-    let rows = RowCalibrator::from_params(&options.params, reference)?;
+    let rows = RowCalibrator::from_params(&options.params, reference);
     let mut gravity = GravityWindow::new(has_accel, &motion, rows.sensor_to_vehicle());
     let mut out = Output {
         rows,

@@ -54,7 +54,7 @@ pub fn calibrate_then_apply(a: &Arrays, seed: u64) -> Result<Vec<RowOut>, Engine
     let params = calibrate(&samples, &igrf, &options, |_, _| true)?.params(samples.unit())?;
 
     // Row by row: the saved parameters, the model field along the track.
-    let mut rows = RowCalibrator::from_params(&params, Reference::build(&samples, &igrf)?)?;
+    let mut rows = RowCalibrator::from_params(&params, Reference::build(&samples, &igrf)?);
     let mut out = Vec::with_capacity(a.t_s.len());
     for i in 0..a.t_s.len() {
         out.push(rows.push(&Sample {

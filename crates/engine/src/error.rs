@@ -84,14 +84,6 @@ pub enum EngineError {
         /// Why.
         source: CalibError,
     },
-    /// A params file key that does not hold what it should.
-    #[error("the params file: key {key:?}: {what}")]
-    BadParams {
-        /// The key.
-        key: &'static str,
-        /// What is wrong with it.
-        what: String,
-    },
     /// The method gave no single parameter set to save.
     #[error("{0}")]
     NoParameterSet(&'static str),

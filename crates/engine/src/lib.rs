@@ -33,7 +33,7 @@
 //! let params = cal.params(samples.unit())?;
 //! assert!((params.calibration.bias[0] - 20.0).abs() < 0.1);
 //! // Later, on the device: the saved parameters, one row at a time.
-//! let mut rows = RowCalibrator::from_params(&params, engine::Reference::sphere(50.0))?;
+//! let mut rows = RowCalibrator::from_params(&params, engine::Reference::sphere(50.0));
 //! let out = rows.push(&Sample::new(0.0, [70.0, 0.0, 0.0]));
 //! assert!((out.m_cal[0] - 50.0).abs() < 0.5);
 //! # Ok::<(), engine::EngineError>(())
@@ -55,9 +55,7 @@ pub use fit::{
 };
 pub use log_out::calibrate_to_log;
 pub use reference::{RefAt, Reference, ReferenceSpec};
-pub use row::{
-    output_columns, RowCalibrator, RowOut, Sample, Scores, DISTURBANCE_LIMIT_KEY, MOUNTING_KEY,
-};
+pub use row::{output_columns, RowCalibrator, RowOut, Sample, Scores};
 pub use run::{
     calibrate, calibrate_rows, thresholds, verdict, Calibrated, RunInfo, Series, SERIES_MAX_POINTS,
 };

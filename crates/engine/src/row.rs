@@ -15,13 +15,6 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::fit::Fitted;
 use crate::reference::{RefAt, Reference};
-use crate::EngineError;
-
-/// The params-file key of the fit's outlier limit on |err| (data unit), with
-/// which `apply` scores disturbed rows apart as `calibrate` did.
-pub const DISTURBANCE_LIMIT_KEY: &str = "disturbance_limit";
-/// The params-file key of a vector fit's mounting.
-pub const MOUNTING_KEY: &str = "mounting";
 
 /// One row in: units and frames as [`crate::Samples`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -208,28 +201,16 @@ impl RowCalibrator {
     ///
     /// ```
     /// let params = logio::Params::new(calib::Calibration::IDENTITY, logio::MagUnit::Gauss, "batch", logio::Reference::Sphere { radius: 0.5 });
-    /// let rows = engine::RowCalibrator::from_params(&params, engine::Reference::sphere(0.5))?;
-    /// # Ok::<(), engine::EngineError>(())
+    /// let mut rows = engine::RowCalibrator::from_params(&params, engine::Reference::sphere(0.5));
+    /// assert_eq!(rows.push(&engine::Sample::new(0.0, [0.3, 0.4, 0.0])).err, 0.0);
     /// ```
-    pub fn from_params(
-        params: &logio::Params,
-        reference: Reference,
-    ) -> Result<RowCalibrator, EngineError> {
-        let mut rows = RowCalibrator::new(params.calibration, reference).with_disturbance_limit(
-            params
-                .extra
-                .get(DISTURBANCE_LIMIT_KEY)
-                .and_then(serde_json::Value::as_f64),
-        );
-        if let Some(v) = params.extra.get(MOUNTING_KEY) {
-            let mounting: Mounting =
-                serde_json::from_value(v.clone()).map_err(|e| EngineError::BadParams {
-                    key: MOUNTING_KEY,
-                    what: e.to_string(),
-                })?;
-            rows = rows.with_mounting(&mounting);
+    pub fn from_params(params: &logio::Params, reference: Reference) -> RowCalibrator {
+        let rows = RowCalibrator::new(params.calibration, reference)
+            .with_disturbance_limit(params.disturbance_limit);
+        match &params.mounting {
+            Some(mounting) => rows.with_mounting(mounting),
+            None => rows,
         }
-        Ok(rows)
     }
 
     /// The rows of a fit: its calibration (or windows), mounting and outlier

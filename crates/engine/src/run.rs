@@ -12,7 +12,7 @@ use serde_json::json;
 
 use crate::fit::{fit, motion_track, Choice, Fitted, Method, Options};
 use crate::reference::{Reference, ReferenceSpec};
-use crate::row::{RowCalibrator, RowOut, Sample, Scores, DISTURBANCE_LIMIT_KEY, MOUNTING_KEY};
+use crate::row::{RowCalibrator, RowOut, Sample, Scores};
 use crate::samples::Samples;
 use crate::EngineError;
 
@@ -260,16 +260,10 @@ impl Calibrated {
             path => logio::Reference::ModelFile(path.into()),
         };
         let mut params = Params::new(calibration, unit, self.choice.method.name(), reference);
-        if let Some(limit) = self.disturbance_limit {
-            params
-                .extra
-                .insert(DISTURBANCE_LIMIT_KEY.into(), json!(limit));
-        }
+        params.disturbance_limit = self.disturbance_limit;
         if let Some(fit) = &self.fit {
-            params.extra.insert("model".into(), json!(fit.model.name()));
-            if let Some(m) = &fit.mounting {
-                params.extra.insert(MOUNTING_KEY.into(), json!(m));
-            }
+            params.model = Some(fit.model);
+            params.mounting = fit.mounting;
             let sigma: serde_json::Map<String, serde_json::Value> = fit
                 .param_names
                 .iter()

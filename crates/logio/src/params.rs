@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use magtypes::Calibration;
+use magtypes::{Calibration, Model, Mounting};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
@@ -37,10 +37,15 @@ impl Reference {
     }
 }
 
+/// The params file format this crate writes (`"format": 1`). Files without
+/// the key, written before it, read the same.
+pub const PARAMS_FORMAT: u32 = 1;
+
 /// Saved calibration parameters:
-/// `{"bias":[..],"soft_iron":[[..],[..],[..]],"unit":"gauss","method":"batch","reference":"igrf14", ...}`
-/// with `"radius"` for the sphere reference, and any further keys in `extra`
-/// (the model kind, fit metrics), kept through a load and save.
+/// `{"format":1,"bias":[..],"soft_iron":[[..],[..],[..]],"unit":"gauss","method":"batch","reference":"igrf14", ...}`
+/// with `"radius"` for the sphere reference, the typed optional keys
+/// (`"disturbance_limit"`, `"model"`, `"mounting"`), and any further keys in
+/// `extra` (fit metrics), kept through a load and save.
 ///
 /// ```
 /// use logio::{Params, Reference, MagUnit};
@@ -60,13 +65,22 @@ pub struct Params {
     pub method: String,
     /// The reference field.
     pub reference: Reference,
-    /// Further keys, written after the required ones.
+    /// Beyond this `|err|` (in `unit`) a row is an external disturbance,
+    /// scored apart (the fit's outlier limit).
+    pub disturbance_limit: Option<f64>,
+    /// The soft-iron model fitted.
+    pub model: Option<Model>,
+    /// The mounting the vector method found (sensor to vehicle).
+    pub mounting: Option<Mounting>,
+    /// Further keys, written after the others.
     pub extra: Map<String, Value>,
 }
 
 /// The file's shape, for serde.
 #[derive(Serialize, Deserialize)]
 struct ParamsFile {
+    #[serde(default)]
+    format: Option<u32>,
     bias: [f64; 3],
     soft_iron: [[f64; 3]; 3],
     unit: MagUnit,
@@ -74,12 +88,18 @@ struct ParamsFile {
     reference: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     radius: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    disturbance_limit: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    model: Option<Model>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    mounting: Option<Mounting>,
     #[serde(flatten)]
     extra: Map<String, Value>,
 }
 
 impl Params {
-    /// Parameters with no extra keys.
+    /// Parameters with no optional keys.
     pub fn new(
         calibration: Calibration,
         unit: MagUnit,
@@ -91,12 +111,17 @@ impl Params {
             unit,
             method: method.to_string(),
             reference,
+            disturbance_limit: None,
+            model: None,
+            mounting: None,
             extra: Map::new(),
         }
     }
 
-    /// Reads and validates a params file: finite bias and W, W invertible, a
-    /// known unit, a positive finite `radius` for `"sphere"`.
+    /// Reads and validates a params file: a format this crate reads (1, or
+    /// none), finite bias and W, W invertible, a known unit, a positive finite
+    /// `radius` for `"sphere"` and `disturbance_limit`, a rotation for
+    /// `mounting`.
     pub fn load(path: &Path) -> Result<Params, JsonFileError> {
         let text = std::fs::read_to_string(path).map_err(|source| JsonFileError::Io {
             file: path.to_path_buf(),
@@ -118,6 +143,18 @@ impl Params {
             key,
             what,
         };
+        match raw.format {
+            None | Some(PARAMS_FORMAT) => {}
+            Some(n) => {
+                return Err(invalid(
+                    "format",
+                    format!(
+                        "{n} is not a format this magswarm reads (it reads {PARAMS_FORMAT}); \
+                         use the magswarm that wrote it, or calibrate again with this one"
+                    ),
+                ))
+            }
+        }
         if let Some(v) = raw.bias.iter().find(|v| !v.is_finite()) {
             return Err(invalid("bias", format!("{v} is not a finite number")));
         }
@@ -133,6 +170,28 @@ impl Params {
                 "soft_iron",
                 format!("the matrix is singular (determinant {det})"),
             ));
+        }
+        if let Some(d) = raw
+            .disturbance_limit
+            .filter(|d| !(d.is_finite() && *d > 0.0))
+        {
+            return Err(invalid(
+                "disturbance_limit",
+                format!(
+                    "{d} is not a positive finite number (the |err| beyond which a row \
+                     is disturbed); remove the key to score every row together"
+                ),
+            ));
+        }
+        if let Some(m) = &raw.mounting {
+            if !m.is_rotation() {
+                return Err(invalid(
+                    "mounting",
+                    "sensor_to_vehicle is not a rotation matrix (orthonormal, determinant +1); \
+                     calibrate again with --save-params to write it"
+                        .into(),
+                ));
+            }
         }
         if raw.method.trim().is_empty() {
             return Err(invalid("method", "is empty".into()));
@@ -166,6 +225,9 @@ impl Params {
             unit: raw.unit,
             method: raw.method,
             reference,
+            disturbance_limit: raw.disturbance_limit,
+            model: raw.model,
+            mounting: raw.mounting,
             extra: raw.extra,
         })
     }
@@ -173,6 +235,7 @@ impl Params {
     /// The JSON text, pretty-printed.
     pub fn to_json(&self) -> String {
         let raw = ParamsFile {
+            format: Some(PARAMS_FORMAT),
             bias: self.calibration.bias,
             soft_iron: self.calibration.soft_iron,
             unit: self.unit,
@@ -182,6 +245,9 @@ impl Params {
                 Reference::Sphere { radius } => Some(radius),
                 _ => None,
             },
+            disturbance_limit: self.disturbance_limit,
+            model: self.model,
+            mounting: self.mounting,
             extra: self.extra.clone(),
         };
         let mut text = serde_json::to_string_pretty(&raw).expect("params serialise");

@@ -68,4 +68,19 @@ impl Mounting {
             roll_pitch_yaw_deg,
         }
     }
+
+    /// True when `sensor_to_vehicle` is a rotation: finite, orthonormal and
+    /// of determinant +1, each to 1e-6.
+    ///
+    /// ```
+    /// let m = magtypes::Mounting::from_roll_pitch_yaw_deg([5.0, -3.0, 40.0]);
+    /// assert!(m.is_rotation());
+    /// assert!(!magtypes::Mounting { sensor_to_vehicle: [[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], ..m }.is_rotation());
+    /// ```
+    pub fn is_rotation(&self) -> bool {
+        let r = nalgebra::Matrix3::from_fn(|i, j| self.sensor_to_vehicle[i][j]);
+        r.iter().all(|v| v.is_finite())
+            && (r.transpose() * r - nalgebra::Matrix3::identity()).amax() < 1e-6
+            && (r.determinant() - 1.0).abs() < 1e-6
+    }
 }

@@ -1,7 +1,7 @@
 //! The vocabulary every magswarm crate shares, so that the crates that read
 //! logs (`logio`), simulate them (`sim`) and calibrate them (`calib`) need
 //! not depend on each other for it: the calibration `m_cal = W (m - b)`, the
-//! mounting, the magnetometer unit, positions, frames and standard gravity.
+//! soft-iron model, the mounting, the magnetometer unit, positions, frames and standard gravity.
 //!
 //! ```
 //! use magtypes::{Calibration, MagUnit};
@@ -13,11 +13,13 @@
 
 mod calibration;
 mod frame;
+mod model;
 mod position;
 mod unit;
 
 pub use calibration::Calibration;
 pub use frame::{Frame, Mounting};
+pub use model::{Model, UnknownModel};
 pub use position::Position;
 pub use unit::{MagUnit, UnknownUnit};
 

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{CalibError, Calibration};
+use crate::Calibration;
 
 /// Sample flag: the calibrated magnitude departs from the reference by more
 /// than `reject_k` robust sigmas (a disturbance); kept out of the fit.
@@ -20,44 +20,7 @@ pub const FLAG_SKIPPED: u8 = 8;
 /// Sample flag (informational): quasi-static, so it carried a dip residual.
 pub const FLAG_STATIC: u8 = 16;
 
-/// The soft-iron model fitted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Model {
-    /// Bias only (`W = I`; with a sphere reference, `W = k I`).
-    Bias,
-    /// Bias and a diagonal `W` (the paper's model): six parameters.
-    #[default]
-    Diag,
-    /// Bias and a symmetric `W`: nine parameters.
-    Sym,
-}
-
-impl Model {
-    /// The CLI spelling: `bias`, `diag` or `sym`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Model::Bias => "bias",
-            Model::Diag => "diag",
-            Model::Sym => "sym",
-        }
-    }
-}
-
-impl std::str::FromStr for Model {
-    type Err = CalibError;
-    fn from_str(s: &str) -> Result<Self, CalibError> {
-        match s {
-            "bias" => Ok(Model::Bias),
-            "diag" => Ok(Model::Diag),
-            "sym" => Ok(Model::Sym),
-            _ => Err(CalibError::FitFailed {
-                method: "batch",
-                why: format!("unknown --model {s:?}: use bias, diag or sym"),
-            }),
-        }
-    }
-}
+pub use magtypes::Model;
 
 /// A fit method that returns a [`Fit`]. Serialises as its CLI spelling.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -20,9 +20,14 @@ fn params_round_trip_with_extra_keys() {
         "batch",
         Reference::Wmm2025,
     );
-    params.extra.insert("model".into(), "sym".into());
+    params.model = Some(magtypes::Model::Sym);
+    params.disturbance_limit = Some(0.012);
+    params.mounting = Some(magtypes::Mounting::from_roll_pitch_yaw_deg([
+        1.0, -2.0, 30.0,
+    ]));
     params.extra.insert("rmse".into(), 0.0021.into());
     let text = params.to_json();
+    assert!(text.starts_with("{\n  \"format\": 1,"), "{text}");
     assert!(text.contains("\"unit\": \"gauss\""));
     assert!(text.contains("\"reference\": \"wmm2025\""));
     assert!(!text.contains("radius"));
@@ -211,4 +216,56 @@ fn summary_refuses_a_nan_metric() {
         summary.to_json().unwrap_err(),
         "sections.a.rmse is NaN, not a finite number"
     );
+}
+
+/// A params file as `calibrate --save-params` wrote it before `"format"`:
+/// the model, mounting and disturbance limit read into their typed fields,
+/// the rest stays in `extra`.
+const BEFORE_FORMAT: &str = r#"{
+  "bias": [0.1, -0.05, 0.02],
+  "soft_iron": [[1.01, 0.0, 0.0], [0.0, 0.99, 0.0], [0.0, 0.0, 1.02]],
+  "unit": "gauss",
+  "method": "vector",
+  "reference": "igrf14",
+  "disturbance_limit": 0.0123,
+  "model": "sym",
+  "mounting": {
+    "roll_pitch_yaw_deg": [0.0, 0.0, 90.0],
+    "sensor_to_vehicle": [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+  },
+  "param_sigma": {"bx": 0.0001, "by": null}
+}
+"#;
+
+#[test]
+fn a_file_from_before_the_format_key_reads_into_the_typed_fields() {
+    let p = load(BEFORE_FORMAT).unwrap();
+    assert_eq!(p.model, Some(magtypes::Model::Sym));
+    assert_eq!(p.disturbance_limit, Some(0.0123));
+    let m = p.mounting.unwrap();
+    assert_eq!(m.sensor_to_vehicle[1][0], 1.0);
+    assert_eq!(m.roll_pitch_yaw_deg, [0.0, 0.0, 90.0]);
+    assert_eq!(p.extra.keys().collect::<Vec<_>>(), ["param_sigma"]);
+    // Written again, it gains the format and keeps every value.
+    let again = p.to_json();
+    assert!(again.contains("\"format\": 1"));
+    assert_eq!(load(&again).unwrap(), p);
+}
+
+#[test]
+fn a_newer_format_or_a_bad_typed_key_is_refused() {
+    let newer = GOOD.replace("{", "{\"format\":2,");
+    let e = load(&newer).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("\"format\": 2 is not a format this magswarm reads"),
+        "{e}"
+    );
+    let e = load(&GOOD.replace("}", ",\"model\":\"full\"}")).unwrap_err();
+    assert!(matches!(e, JsonFileError::Json { .. }), "{e}");
+    let e = load(&GOOD.replace("}", ",\"disturbance_limit\":-1}")).unwrap_err();
+    assert!(e.to_string().contains("disturbance_limit"), "{e}");
+    let skew = r#","mounting":{"sensor_to_vehicle":[[2,0,0],[0,1,0],[0,0,1]],"roll_pitch_yaw_deg":[0,0,0]}}"#;
+    let e = load(&GOOD.replace("}", skew)).unwrap_err();
+    assert!(e.to_string().contains("not a rotation"), "{e}");
 }
