@@ -37,15 +37,25 @@ def read_log(
     path: _Path,
     mag_unit: Optional[str] = None,
     start_utc: Optional[str] = None,
+    mag_instance: int = 0,
+    mag_topic: Optional[str] = None,
+    raw_field: bool = True,
 ) -> dict[str, object]:
-    """Reads a sensor log as `magswarm calibrate` does (same checks, same
-    messages). The keys are calibrate's keywords, so that
+    """Reads a log as `magswarm calibrate` does (same checks, same
+    messages): the sensor-log CSV, a PX4 ULog (.ulg), an ArduPilot DataFlash
+    log (.bin) or a Sensor Logger export (folder or .zip), recognised by
+    content. The keys are calibrate's keywords, so that
     ``magswarm.calibrate(**magswarm.read_log(path))`` works:
 
     mag (n, 3) in unit; t_s (n,); unit (str: --mag-unit, the header's suffix,
-    or inferred); and where the log has them start_utc (numpy.datetime64, the
+    or inferred; uT for a vehicle or phone log); name (the file, as messages
+    call it); and where the log has them start_utc (numpy.datetime64, the
     UTC of t_s = 0), lat_deg, lon_deg, height_m (NaN: no fix in that row),
     accel (n, 3) m/s^2, speed_mps, course_deg (NaN: empty), section (str).
+
+    mag_instance, mag_topic and raw_field pick the magnetometer of a vehicle
+    or phone log as `magswarm convert`'s --mag-instance, --mag-topic and
+    --raw-field do; the raw field is the default, as calibrate's.
     """
 
 class Params:

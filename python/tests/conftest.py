@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import magswarm
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -65,3 +67,19 @@ def route(tmp_path_factory, cli):
     cli("calibrate", "--input", d / "route.csv", "--output", d / "cal.csv", "--seed", 1,
         "--summary", d / "summary.json", "--save-params", d / "params.json")
     return d, columns(d / "route.csv"), columns(d / "cal.csv")
+
+
+def by_arrays(log, method="auto", seed=1, **kw):
+    """The log's columns (as `columns` gives them) calibrated from arrays."""
+    xyz = lambda p: np.column_stack([log[p + "x"], log[p + "y"], log[p + "z"]])
+    return magswarm.calibrate(
+        xyz("m"), t_s=log["t_s"], start_utc=str(log["utc"][0]),
+        lat_deg=log["lat_deg"], lon_deg=log["lon_deg"], height_m=log["height_m"],
+        accel=xyz("a"), speed_mps=log["speed_mps"], course_deg=log["course_deg"],
+        section=log["section"], unit="gauss", method=method, reference="igrf14", seed=seed, **kw)
+
+
+def same_bits(a, b):
+    """The same shape and the same f64 bits (NaN included)."""
+    a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))

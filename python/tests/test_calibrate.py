@@ -7,19 +7,10 @@ import numpy as np
 import pytest
 
 import magswarm
-from conftest import cli_error, columns
+from conftest import by_arrays, cli_error, columns, same_bits
 
 # The README's figure is 1.3 deg outside the distorted sections.
 HEADING_RMS_MAX_DEG = 1.5
-
-
-def by_arrays(log, method="auto", **kw):
-    xyz = lambda p: np.column_stack([log[p + "x"], log[p + "y"], log[p + "z"]])
-    return magswarm.calibrate(
-        xyz("m"), t_s=log["t_s"], start_utc=str(log["utc"][0]),
-        lat_deg=log["lat_deg"], lon_deg=log["lon_deg"], height_m=log["height_m"],
-        accel=xyz("a"), speed_mps=log["speed_mps"], course_deg=log["course_deg"],
-        section=log["section"], unit="gauss", method=method, reference="igrf14", seed=1, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -27,11 +18,6 @@ def cal(route):
     """The route calibrated from arrays, named as the CLI names the file."""
     d, log, _ = route
     return by_arrays(log, name=str(d / "route.csv"))
-
-
-def same_bits(a, b):
-    a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
-    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
 def wrap180(d):

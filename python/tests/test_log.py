@@ -4,7 +4,10 @@ import numpy as np
 import pytest
 
 import magswarm
-from conftest import cli_error
+from conftest import REPO, cli_error, columns
+
+# PX4's sample log in pyulog's repository (../shared/realdata; README.md there).
+ULOG = REPO.parent / "shared" / "realdata" / "px4_ulog_pyulog" / "sample_log_small.ulg"
 
 LOG = """utc,t_s,mx_uT,my_uT,mz_uT,lat_deg,lon_deg,height_m,ax,ay,az,speed_mps,course_deg,section
 2015-05-25T14:00:00Z,0.0,20.5,-3.25,45.0,45.5,-73.57,24.5,0.1,0.2,-9.8,3.5,90,
@@ -36,7 +39,8 @@ def test_the_unit_and_start_can_be_given(tmp_path):
     log = magswarm.read_log(path, mag_unit="gauss", start_utc="2015-05-25T14:00:00Z")
     assert log["unit"] == "gauss"
     assert log["start_utc"] == np.datetime64("2015-05-25T14:00:00", "ns")
-    assert set(log) == {"mag", "t_s", "unit", "start_utc"}
+    assert set(log) == {"mag", "t_s", "unit", "name", "start_utc"}
+    assert log["name"] == str(path)
     with pytest.raises(ValueError, match="gauss, mG, uT, nT"):
         magswarm.read_log(path, mag_unit="tesla")
     with pytest.raises(ValueError, match="--start"):
@@ -67,4 +71,32 @@ def test_a_missing_file_raises_the_clis_message(tmp_path, cli):
     with pytest.raises(ValueError) as e:
         magswarm.read_log(path)
     done = cli("calibrate", "--input", path, "--output", tmp_path / "out.csv", expect=2)
+    assert str(e.value) == cli_error(done)
+
+
+@pytest.mark.skipif(not ULOG.is_file(), reason=f"{ULOG} absent (../shared/realdata)")
+def test_a_ulog_reads_as_convert_writes_it(tmp_path, cli):
+    log = magswarm.read_log(ULOG)
+    cli("convert", "--raw-field", "--input", ULOG, "--output", tmp_path / "ulg.csv")
+    csv = columns(tmp_path / "ulg.csv")
+    n = len(csv["t_s"])
+    assert n == 6 and log["mag"].shape == (n, 3) and log["unit"] == "uT"
+    assert log["name"] == f"{ULOG} (as CSV)"
+    for k, c in enumerate(["mx_uT", "my_uT", "mz_uT"]):
+        assert log["mag"][:, k].tolist() == csv[c].tolist(), c
+    for c in ["t_s", "lat_deg", "lon_deg", "height_m", "speed_mps", "course_deg"]:
+        assert np.array_equal(log[c], csv[c], equal_nan=True), c
+    assert np.array_equal(log["accel"], np.column_stack([csv["ax"], csv["ay"], csv["az"]]))
+    # The UTC of t_s = 0 goes through f64 Unix seconds: to the microsecond.
+    assert abs(log["start_utc"] - np.datetime64("2021-04-21T06:30:59.468574", "ns")) < np.timedelta64(1, "us")
+    assert 63.41 < log["lat_deg"][0] < 63.42
+
+
+def test_a_missing_magnetometer_instance_raises_the_clis_message(tmp_path, cli):
+    if not ULOG.is_file():
+        pytest.skip(f"{ULOG} absent (../shared/realdata)")
+    with pytest.raises(ValueError) as e:
+        magswarm.read_log(ULOG, mag_instance=7)
+    done = cli("convert", "--raw-field", "--mag-instance", 7, "--input", ULOG,
+               "--output", tmp_path / "ulg.csv", expect=2)
     assert str(e.value) == cli_error(done)
