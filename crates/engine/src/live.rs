@@ -19,7 +19,7 @@ use logio::{MagUnit, Params, Position};
 use serde_json::json;
 
 use crate::reference::{RefAt, ReferenceSpec};
-use crate::row::{RowOut, MOUNTING_KEY};
+use crate::row::RowOut;
 use crate::EngineError;
 
 /// One row in: units and frames as [`crate::Samples`].
@@ -383,12 +383,11 @@ impl LiveCalibrator {
             soft_iron: c.soft_iron(),
         };
         let mut params = Params::new(calibration, unit, "online", reference);
-        let model = match c.config().model {
-            live::Model::Bias => "bias",
-            live::Model::Diag => "diag",
-            live::Model::Sym => "sym",
-        };
-        params.extra.insert("model".into(), json!(model));
+        params.model = Some(match c.config().model {
+            live::Model::Bias => calib::batch::Model::Bias,
+            live::Model::Diag => calib::batch::Model::Diag,
+            live::Model::Sym => calib::batch::Model::Sym,
+        });
         let r = c.sensor_to_vehicle();
         if r != [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
             let m = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
@@ -397,7 +396,7 @@ impl LiveCalibrator {
                 sensor_to_vehicle: r,
                 roll_pitch_yaw_deg: [roll, pitch, yaw].map(f64::to_degrees),
             };
-            params.extra.insert(MOUNTING_KEY.into(), json!(mounting));
+            params.mounting = Some(mounting);
         }
         let sigma: serde_json::Map<String, serde_json::Value> = (0..c.param_count())
             .map(|k| {
@@ -420,22 +419,16 @@ impl LiveCalibrator {
 ///
 /// ```
 /// let params = logio::Params::new(calib::Calibration::IDENTITY, logio::MagUnit::Gauss, "batch", logio::Reference::Igrf14);
-/// let seed = engine::live::seed_from_params(&params)?;
+/// let seed = engine::live::seed_from_params(&params);
 /// assert!(seed.bias_sigma[0].is_nan());
-/// # Ok::<(), engine::EngineError>(())
 /// ```
-pub fn seed_from_params(params: &Params) -> Result<live::Seed, EngineError> {
+pub fn seed_from_params(params: &Params) -> live::Seed {
     let mut seed = live::Seed {
         bias: params.calibration.bias,
         soft_iron: params.calibration.soft_iron,
         ..live::Seed::COLD
     };
-    if let Some(v) = params.extra.get(MOUNTING_KEY) {
-        let m: calib::batch::Mounting =
-            serde_json::from_value(v.clone()).map_err(|e| EngineError::BadParams {
-                key: MOUNTING_KEY,
-                what: e.to_string(),
-            })?;
+    if let Some(m) = &params.mounting {
         seed.sensor_to_vehicle = m.sensor_to_vehicle;
     }
     if let Some(s) = params.extra.get("param_sigma").and_then(|v| v.as_object()) {
@@ -454,5 +447,5 @@ pub fn seed_from_params(params: &Params) -> Result<live::Seed, EngineError> {
             seed.soft_iron_sigma = w.iter().cloned().fold(0.0, f64::max);
         }
     }
-    Ok(seed)
+    seed
 }
