@@ -80,16 +80,34 @@ def test_a_ulog_reads_as_convert_writes_it(tmp_path, cli):
     cli("convert", "--raw-field", "--input", ULOG, "--output", tmp_path / "ulg.csv")
     csv = columns(tmp_path / "ulg.csv")
     n = len(csv["t_s"])
-    assert n == 6 and log["mag"].shape == (n, 3) and log["unit"] == "uT"
+    # A v1.11 log holds no raw field: vehicle_magnetometer (319 samples) is
+    # taken over the sparser sensor_mag (6), as convert does.
+    assert n == 319 and log["mag"].shape == (n, 3) and log["unit"] == "uT"
     assert log["name"] == f"{ULOG} (as CSV)"
     for k, c in enumerate(["mx_uT", "my_uT", "mz_uT"]):
         assert log["mag"][:, k].tolist() == csv[c].tolist(), c
     for c in ["t_s", "lat_deg", "lon_deg", "height_m", "speed_mps", "course_deg"]:
         assert np.array_equal(log[c], csv[c], equal_nan=True), c
     assert np.array_equal(log["accel"], np.column_stack([csv["ax"], csv["ay"], csv["az"]]))
-    # The UTC of t_s = 0 goes through f64 Unix seconds: to the microsecond.
-    assert abs(log["start_utc"] - np.datetime64("2021-04-21T06:30:59.468574", "ns")) < np.timedelta64(1, "us")
-    assert 63.41 < log["lat_deg"][0] < 63.42
+    # The UTC of t_s = 0 goes through f64 Unix seconds: to the microsecond
+    # that convert writes (the first sample's, 2021-04-21T06:30:58.452545Z).
+    first = np.datetime64(csv["utc"][0].rstrip("Z"), "ns")
+    assert str(first) == "2021-04-21T06:30:58.452545000"
+    assert abs(log["start_utc"] - first) < np.timedelta64(1, "us")
+    fixes = log["lat_deg"][np.isfinite(log["lat_deg"])]
+    assert len(fixes) == 32 and 63.41 < fixes[0] < 63.42
+
+
+def test_mag_topic_picks_the_topic_as_convert_does(tmp_path, cli):
+    if not ULOG.is_file():
+        pytest.skip(f"{ULOG} absent (../shared/realdata)")
+    log = magswarm.read_log(ULOG, mag_topic="sensor_mag")
+    cli("convert", "--raw-field", "--mag-topic", "sensor_mag", "--input", ULOG,
+        "--output", tmp_path / "ulg.csv")
+    csv = columns(tmp_path / "ulg.csv")
+    assert len(csv["t_s"]) == 6 and log["mag"].shape == (6, 3)
+    for k, c in enumerate(["mx_uT", "my_uT", "mz_uT"]):
+        assert log["mag"][:, k].tolist() == csv[c].tolist(), c
 
 
 def test_a_missing_magnetometer_instance_raises_the_clis_message(tmp_path, cli):
