@@ -50,8 +50,8 @@ mod samples;
 
 pub use error::EngineError;
 pub use fit::{
-    fit, motion_track, units_per_gauss, Choice, Fitted, Method, Options, FIT_MAX_ROWS,
-    GPS_FILL_MAX_GAP_S,
+    fit, fit_rows, motion_track, units_per_gauss, Choice, Fitted, Method, Options, FIT_BLOCK_S,
+    FIT_MAX_ROWS, GPS_FILL_MAX_GAP_S,
 };
 pub use log_out::calibrate_to_log;
 pub use reference::{RefAt, Reference, ReferenceSpec};
