@@ -60,21 +60,31 @@ impl<R: Read> Read for LineCounter<R> {
         let n = self.inner.read(buf)?;
         let mut s = self.index.0.borrow_mut();
         let base = s.offset;
-        for (i, &b) in buf[..n].iter().enumerate() {
-            let at = base + i as u64;
-            if b == b'\n' || b == b'\r' {
-                let run = s.open.get_or_insert(Run {
-                    start: at,
-                    end: at,
-                    newlines: 0,
-                    last_cr: false,
-                });
-                run.end = at + 1;
-                if b == b'\r' || !run.last_cr {
-                    run.newlines += 1;
+        let bytes = &buf[..n];
+        // The bytes between two line ends close the run open before them.
+        let mut after = 0;
+        for i in memchr::memchr2_iter(b'\n', b'\r', bytes) {
+            if i > after {
+                if let Some(run) = s.open.take() {
+                    s.runs.push_back(run);
                 }
-                run.last_cr = b == b'\r';
-            } else if let Some(run) = s.open.take() {
+            }
+            after = i + 1;
+            let (at, b) = (base + i as u64, bytes[i]);
+            let run = s.open.get_or_insert(Run {
+                start: at,
+                end: at,
+                newlines: 0,
+                last_cr: false,
+            });
+            run.end = at + 1;
+            if b == b'\r' || !run.last_cr {
+                run.newlines += 1;
+            }
+            run.last_cr = b == b'\r';
+        }
+        if n > after {
+            if let Some(run) = s.open.take() {
                 s.runs.push_back(run);
             }
         }

@@ -487,7 +487,9 @@ impl<'r> Cells<'r> {
         if text.is_empty() {
             return Ok(None);
         }
-        text.parse::<f64>()
+        // fast-float2 reads what str::parse reads (the same values, NaN and
+        // infinities, the same rejections), faster.
+        fast_float2::parse::<f64, _>(text)
             .map(Some)
             .map_err(|_| self.unparsable(i, text, "a number"))
     }

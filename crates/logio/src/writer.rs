@@ -1,7 +1,6 @@
 //! The calibrated log: every input column unchanged, then the new columns,
 //! one output row per kept input row, in input order, streamed.
 
-use std::fmt::Write as _;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
@@ -38,7 +37,7 @@ pub struct RecordWriter {
     name: String,
     extra_len: usize,
     record: ByteRecord,
-    number: String,
+    number: Vec<u8>,
 }
 
 impl RecordWriter {
@@ -80,7 +79,7 @@ impl RecordWriter {
             name,
             extra_len: extra_headers.len(),
             record: ByteRecord::new(),
-            number: String::new(),
+            number: Vec::new(),
         })
     }
 
@@ -100,9 +99,9 @@ impl RecordWriter {
         for &v in extra {
             self.number.clear();
             if !v.is_nan() {
-                write!(self.number, "{v}").expect("writing to a String cannot fail");
+                shortest(v, &mut self.number);
             }
-            self.record.push_field(self.number.as_bytes());
+            self.record.push_field(&self.number);
         }
         self.out
             .write_byte_record(&self.record)
@@ -112,6 +111,62 @@ impl RecordWriter {
     /// Flushes the output.
     pub fn finish(mut self) -> Result<(), LogError> {
         self.out.flush().map_err(|e| LogError::io(&self.name, e))
+    }
+}
+
+/// Appends `v` as `format!("{v}")` writes it (the shortest digits that read
+/// back to the same f64, never an exponent), through `ryu`, which finds
+/// the same digits several times faster than `core::fmt`.
+///
+/// The two differ only where two shortest digit strings are equally near
+/// (ryu takes the even one, `core::fmt` the upper): that needs the exact
+/// binary value to end one decimal digit after the shortest, which only a
+/// value with about `0.7 * (52 - e)` trailing zero bits in its significand
+/// can (e its binary exponent): 0.5 with 17 significant bits, 340 with 24,
+/// any value from 2^50 up. Those, zero, subnormals and non-finite values go
+/// through `core::fmt`; measured values with full significands never do.
+fn shortest(v: f64, out: &mut Vec<u8>) {
+    let bits = v.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i32 - 1023;
+    let trailing = (bits | (1 << 52)).trailing_zeros() as i32;
+    let may_tie = e >= 50 || 10 * trailing + 40 >= 7 * (52 - e);
+    if may_tie || e == -1023 || e == 1024 {
+        use std::io::Write as _;
+        write!(out, "{v}").expect("writing to a Vec cannot fail");
+        return;
+    }
+    let mut buffer = ryu::Buffer::new();
+    let text = buffer.format_finite(v).as_bytes();
+    let Some(e) = text.iter().position(|&b| b == b'e') else {
+        // ryu writes integers as "3.0", Display as "3".
+        out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
+        return;
+    };
+    // "-d.ddde-7" or "de16": the digits with the point moved by the exponent.
+    let exponent: i32 = std::str::from_utf8(&text[e + 1..])
+        .ok()
+        .and_then(|x| x.parse().ok())
+        .expect("ryu writes a decimal exponent");
+    let (sign, mantissa) = match text[..e].strip_prefix(b"-") {
+        Some(m) => (true, m),
+        None => (false, &text[..e]),
+    };
+    let digits: Vec<u8> = mantissa.iter().copied().filter(|&b| b != b'.').collect();
+    let point = 1 + exponent; // digits before the decimal point
+    if sign {
+        out.push(b'-');
+    }
+    if point <= 0 {
+        out.extend_from_slice(b"0.");
+        out.extend(std::iter::repeat_n(b'0', (-point) as usize));
+        out.extend_from_slice(&digits);
+    } else if point as usize >= digits.len() {
+        out.extend_from_slice(&digits);
+        out.extend(std::iter::repeat_n(b'0', point as usize - digits.len()));
+    } else {
+        out.extend_from_slice(&digits[..point as usize]);
+        out.push(b'.');
+        out.extend_from_slice(&digits[point as usize..]);
     }
 }
 
@@ -240,6 +295,65 @@ impl<'a> CalibratedWriter<'a> {
         LogError::InputChanged {
             file: self.source.name().to_string(),
             detail,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shortest;
+
+    fn check(v: f64) {
+        let mut out = Vec::new();
+        shortest(v, &mut out);
+        assert_eq!(std::str::from_utf8(&out).unwrap(), format!("{v}"), "{v:e}");
+    }
+
+    #[test]
+    fn shortest_writes_what_display_writes() {
+        for v in [
+            0.0,
+            -0.0,
+            1.0,
+            -3.0,
+            0.1,
+            1e-7,
+            -1.5e-300,
+            1e15,
+            1e16,
+            1.5e17,
+            123456789012345680.0,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            0.5404425929456976,
+            339.8979006486743,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.000123,
+            1e21,
+            9007199254740993.0,
+        ] {
+            check(v);
+        }
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        for k in 0..300_000u64 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if !v.is_nan() {
+                check(v);
+            }
+            // Values as a log holds them: a few units, many digits.
+            check((x >> 11) as f64 / (1u64 << 53) as f64 * 720.0 - 360.0);
+            // Every exponent from 2^-70 to 2^70 with every count of trailing
+            // zero bits, where the ties between two shortest strings are.
+            let (exponent, zeros) = ((k % 141) as u64 + 1023 - 70, (k / 141 % 53) as u32);
+            let fraction = (x & ((1 << 52) - 1)) >> zeros << zeros | (1 << zeros.min(51));
+            check(f64::from_bits(
+                exponent << 52 | (fraction & ((1 << 52) - 1)),
+            ));
         }
     }
 }
