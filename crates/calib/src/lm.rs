@@ -18,7 +18,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::CalibError;
 
 /// A nonlinear least-squares problem: minimise `0.5 * sum r_i(x)^2`.
-pub trait Problem {
+pub trait Problem: Sync {
     /// Number of parameters.
     fn n_params(&self) -> usize;
     /// Number of residuals.
@@ -39,22 +39,29 @@ pub trait Problem {
 }
 
 /// Central-difference Jacobian, step `cbrt(eps) * max(|x_j|, typical_j)`.
-pub fn central_differences<P: Problem + ?Sized>(p: &P, x: &[f64], jac: &mut DMatrix<f64>) {
+/// The columns are computed in parallel, each by itself: the same bits
+/// with one thread or many.
+pub fn central_differences<P: Problem + Sync + ?Sized>(p: &P, x: &[f64], jac: &mut DMatrix<f64>) {
+    use rayon::prelude::*;
     let n = p.n_residuals();
-    let mut xp = x.to_vec();
-    let mut rp = vec![0.0; n];
-    let mut rm = vec![0.0; n];
-    for j in 0..x.len() {
-        let h = f64::EPSILON.cbrt() * x[j].abs().max(p.typical(j).abs()).max(f64::MIN_POSITIVE);
-        xp[j] = x[j] + h;
-        p.residuals(&xp, &mut rp);
-        xp[j] = x[j] - h;
-        p.residuals(&xp, &mut rm);
-        xp[j] = x[j];
-        for i in 0..n {
-            jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
-        }
+    if n == 0 {
+        return;
     }
+    jac.as_mut_slice()
+        .par_chunks_mut(n)
+        .enumerate()
+        .for_each(|(j, column)| {
+            let h = f64::EPSILON.cbrt() * x[j].abs().max(p.typical(j).abs()).max(f64::MIN_POSITIVE);
+            let mut xp = x.to_vec();
+            let mut rm = vec![0.0; n];
+            xp[j] = x[j] + h;
+            p.residuals(&xp, column);
+            xp[j] = x[j] - h;
+            p.residuals(&xp, &mut rm);
+            for (c, m) in column.iter_mut().zip(&rm) {
+                *c = (*c - m) / (2.0 * h);
+            }
+        });
 }
 
 /// Solver settings. The defaults suit the calibration problems (a few
