@@ -349,7 +349,7 @@ mod tests {
             check((x >> 11) as f64 / (1u64 << 53) as f64 * 720.0 - 360.0);
             // Every exponent from 2^-70 to 2^70 with every count of trailing
             // zero bits, where the ties between two shortest strings are.
-            let (exponent, zeros) = ((k % 141) as u64 + 1023 - 70, (k / 141 % 53) as u32);
+            let (exponent, zeros) = (k % 141 + 1023 - 70, (k / 141 % 53) as u32);
             let fraction = (x & ((1 << 52) - 1)) >> zeros << zeros | (1 << zeros.min(51));
             check(f64::from_bits(
                 exponent << 52 | (fraction & ((1 << 52) - 1)),
