@@ -41,16 +41,9 @@ if [ ! -x /usr/bin/time ]; then
   exit 2
 fi
 
-PY="$WORK/venv/bin/python"
-if [ "$WITH_PEER" = 1 ] && ! "$PY" -c 'import numpy, pandas, scipy, ppigrf' 2>/dev/null; then
-  python3 -m venv "$WORK/venv"
-  "$WORK/venv/bin/pip" install -q numpy==2.4.6 pandas==3.1.2 scipy==1.17.1 ppigrf==2.1.0
-fi
-
-if [ -z "${MAGSWARM:-}" ]; then
-  cargo build --release -q -p magswarm --manifest-path "$ROOT/Cargo.toml"
-  MAGSWARM=${CARGO_TARGET_DIR:-$ROOT/target}/release/magswarm
-fi
+# The peer's venv and the binary to time.
+# shellcheck source=scripts/bench_setup.sh
+source "$ROOT/scripts/bench_setup.sh"
 
 if [ ! -f "$LOG" ]; then
   "$MAGSWARM" simulate route --output "$WORK/route.csv" 2>/dev/null

@@ -31,17 +31,9 @@ if [ ! -f "$PEER_DIR/ppigrf_field.py" ]; then
   exit 2
 fi
 
-# The peer's pinned set-up (shared/bench/README.md), made once.
-PY="$WORK/venv/bin/python"
-if ! "$PY" -c 'import numpy, pandas, scipy, ppigrf' 2>/dev/null; then
-  python3 -m venv "$WORK/venv"
-  "$WORK/venv/bin/pip" install -q numpy==2.4.6 pandas==3.1.2 scipy==1.17.1 ppigrf==2.1.0
-fi
-
-if [ -z "${MAGSWARM:-}" ]; then
-  cargo build --release -q -p magswarm --manifest-path "$ROOT/Cargo.toml"
-  MAGSWARM=${CARGO_TARGET_DIR:-$ROOT/target}/release/magswarm
-fi
+# The peer's venv and the binary to time.
+# shellcheck source=scripts/bench_setup.sh
+source "$ROOT/scripts/bench_setup.sh"
 
 if [ ! -f "$POINTS" ]; then
   "$PY" - "$N" "$POINTS" <<'PY'
