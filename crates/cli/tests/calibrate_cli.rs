@@ -88,6 +88,74 @@ fn simulate_phone_writes_microtesla_position_only_fixes_and_the_mount() {
     assert!(t["mount"]["sensor_to_vehicle"].is_array());
 }
 
+/// The simulated route's sensor columns driven `laps` times, its times
+/// continued (no `utc`: give `--start`).
+fn route_laps(dir: &Path, laps: usize) -> PathBuf {
+    let full = dir.join("route_full.csv");
+    ok(&magswarm(&["simulate", "route", "--output", s(&full)]));
+    let (header, rows) = read_csv(&full);
+    let names = [
+        "t_s",
+        "mx",
+        "my",
+        "mz",
+        "lat_deg",
+        "lon_deg",
+        "height_m",
+        "ax",
+        "ay",
+        "az",
+        "speed_mps",
+        "course_deg",
+    ];
+    let cols = names.map(|n| column(&header, n));
+    let lap_s: f64 = rows.last().unwrap()[cols[0]].parse::<f64>().unwrap() + 0.02;
+    let mut text = names.join(",") + "\n";
+    for lap in 0..laps {
+        for row in &rows {
+            let t: f64 = row[cols[0]].parse().unwrap();
+            text += &format!("{:.2}", t + lap as f64 * lap_s);
+            for &c in &cols[1..] {
+                text += ",";
+                text += &row[c];
+            }
+            text += "\n";
+        }
+    }
+    let path = dir.join("route_laps.csv");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn defaults_on_a_log_above_the_fit_subset_size_are_thread_count_independent() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = route_laps(dir.path(), 2);
+    let (_, rows) = read_csv(&log);
+    assert!(rows.len() > engine::FIT_MAX_ROWS, "{} rows", rows.len());
+    let run = |threads: &str| {
+        let out = dir.path().join(format!("out_{threads}.csv"));
+        let o = Command::new(env!("CARGO_BIN_EXE_magswarm"))
+            .args([
+                "calibrate",
+                "--input",
+                s(&log),
+                "--output",
+                s(&out),
+                "--start",
+                "2015-05-25T14:00:00Z",
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        ok(&o);
+        std::fs::read(&out).unwrap()
+    };
+    let one = run("1");
+    assert!(one == run("2"), "thread count changed the output");
+    assert_eq!(read_csv(&dir.path().join("out_1.csv")).1.len(), rows.len());
+}
+
 #[test]
 fn per_sample_output_keeps_every_row_and_column_and_is_thread_count_independent() {
     let dir = tempfile::tempdir().unwrap();

@@ -171,10 +171,10 @@ struct FitSet {
 }
 
 impl FitSet {
-    /// Takes every row, or an even stride of at most `max_rows`.
+    /// Takes every row, or the spread subset of [`fit_rows`].
     fn new(s: &Samples, reference: &Reference, max_rows: usize) -> FitSet {
         let t = s.t_s();
-        let rows = fit_rows(t, s.mag(), max_rows);
+        let rows = fit_rows(t, max_rows);
         let mut hint = 0;
         let refs: Vec<RefAt> = rows
             .iter()
@@ -224,24 +224,22 @@ impl FitSet {
 }
 
 /// The rows a one-set fit sees: all `n` up to `max_rows`; above, about
-/// `max_rows` of them in whole blocks of [`FIT_BLOCK_S`], spread over the
-/// orientations and over time. Each block is binned by the direction of its
-/// mean field from the log's mean (16 azimuths by 8 equal-area bands); each
-/// bin keeps its share of the blocks (in proportion, so that the subset
-/// weighs the orientations as the log does: giving rare ones more would give
-/// the disturbed stretches more), taken at even steps through its time.
-/// Ascending, and the same for the same log.
+/// `max_rows` of them in whole blocks of [`FIT_BLOCK_S`] taken at even steps
+/// through the log's time, so that the subset weighs the orientations and
+/// the stretches of the drive as the log does. (Sharing the blocks among
+/// bins of the field's direction instead was tried: on the 1M-row route it
+/// gave 1.36 deg RMS heading against 1.29 for even steps and 1.30 for the
+/// whole log at a stride.) Ascending, and the same for the same log.
 ///
 /// ```
 /// let t: Vec<f64> = (0..200_000).map(|k| k as f64 * 0.02).collect();
-/// let mag: Vec<[f64; 3]> = t.iter().map(|t| [(t * 0.01).cos(), (t * 0.01).sin(), 0.5]).collect();
-/// let rows = engine::fit_rows(&t, &mag, 65_536);
+/// let rows = engine::fit_rows(&t, 65_536);
 /// assert!(rows.len() <= 65_536 && rows.len() > 60_000);
 /// assert!(rows.windows(2).all(|w| w[0] < w[1]));
-/// assert_eq!(engine::fit_rows(&t[..1000], &mag[..1000], 65_536).len(), 1000);
+/// assert_eq!(engine::fit_rows(&t[..1000], 65_536).len(), 1000);
 /// ```
-pub fn fit_rows(t_s: &[f64], mag: &[[f64; 3]], max_rows: usize) -> Vec<usize> {
-    let n = t_s.len().min(mag.len());
+pub fn fit_rows(t_s: &[f64], max_rows: usize) -> Vec<usize> {
+    let n = t_s.len();
     if n <= max_rows {
         return (0..n).collect();
     }
@@ -253,53 +251,14 @@ pub fn fit_rows(t_s: &[f64], mag: &[[f64; 3]], max_rows: usize) -> Vec<usize> {
             start = r;
         }
     }
-    let mean = mean3(&mag[..n]);
-    const AZIMUTHS: usize = 16;
-    const BANDS: usize = 8;
-    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); AZIMUTHS * BANDS];
-    for (b, &(lo, hi)) in blocks.iter().enumerate() {
-        let m = mean3(&mag[lo..hi]);
-        let d = [m[0] - mean[0], m[1] - mean[1], m[2] - mean[2]];
-        let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let bin = if norm > 0.0 && norm.is_finite() {
-            let az = (d[1].atan2(d[0]) / std::f64::consts::TAU).rem_euclid(1.0);
-            let band = (d[2] / norm + 1.0) * 0.5;
-            let a = ((az * AZIMUTHS as f64) as usize).min(AZIMUTHS - 1);
-            let z = ((band * BANDS as f64) as usize).min(BANDS - 1);
-            z * AZIMUTHS + a
-        } else {
-            0
-        };
-        bins[bin].push(b);
-    }
-    // Blocks to keep, about max_rows rows' worth, shared in proportion.
+    // Blocks to keep, about max_rows rows' worth, each at the middle of its
+    // even share of the blocks.
     let total = blocks.len();
     let want = (max_rows as f64 * total as f64 / n as f64).floor() as usize;
-    let mut share: Vec<usize> = bins.iter().map(|b| b.len() * want / total).collect();
-    let mut by_remainder: Vec<usize> = (0..bins.len()).collect();
-    by_remainder.sort_by_key(|&k| std::cmp::Reverse(bins[k].len() * want % total));
-    let short = want - share.iter().sum::<usize>();
-    for &k in by_remainder.iter().take(short) {
-        share[k] += 1;
-    }
-    let mut keep: Vec<usize> = Vec::with_capacity(want);
-    for (bin, &q) in bins.iter().zip(&share) {
-        keep.extend((0..q).map(|i| bin[(2 * i + 1) * bin.len() / (2 * q)]));
-    }
-    keep.sort_unstable();
-    keep.iter()
-        .flat_map(|&b| blocks[b].0..blocks[b].1)
+    (0..want)
+        .map(|i| blocks[(2 * i + 1) * total / (2 * want)])
+        .flat_map(|(lo, hi)| lo..hi)
         .collect()
-}
-
-fn mean3(v: &[[f64; 3]]) -> [f64; 3] {
-    let mut s = [0.0; 3];
-    for m in v {
-        for k in 0..3 {
-            s[k] += m[k];
-        }
-    }
-    s.map(|x| x / v.len().max(1) as f64)
 }
 
 /// The vehicle's own acceleration from the samples' GPS speed and course
