@@ -94,21 +94,10 @@ fn route_laps(dir: &Path, laps: usize) -> PathBuf {
     let full = dir.join("route_full.csv");
     ok(&magswarm(&["simulate", "route", "--output", s(&full)]));
     let (header, rows) = read_csv(&full);
-    let names = [
-        "t_s",
-        "mx",
-        "my",
-        "mz",
-        "lat_deg",
-        "lon_deg",
-        "height_m",
-        "ax",
-        "ay",
-        "az",
-        "speed_mps",
-        "course_deg",
-    ];
-    let cols = names.map(|n| column(&header, n));
+    // t_s to course_deg: the sensor columns after utc, before section and the truth.
+    let names = &sim::COLUMNS[1..13];
+    assert_eq!((names[0], names[11]), ("t_s", "course_deg"));
+    let cols: Vec<usize> = names.iter().map(|n| column(&header, n)).collect();
     let lap_s: f64 = rows.last().unwrap()[cols[0]].parse::<f64>().unwrap() + 0.02;
     let mut text = names.join(",") + "\n";
     for lap in 0..laps {
