@@ -13,6 +13,8 @@ use crate::stream::{apply_streaming, StreamOptions, Streamed};
 
 /// Arguments of `magswarm apply`.
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("logs").required(true).args(["input"])))]
+#[command(group(clap::ArgGroup::new("outputs").required(true).args(["output"])))]
 pub struct ApplyArgs {
     /// Parameters written by `calibrate --save-params`.
     #[arg(long)]
@@ -51,18 +53,19 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
         reference,
         read: io.read_options()?,
     };
-    let (source, format) = io.open()?;
+    let (source, info) = io.open()?;
+    let format = info.format;
     let unit = options.params.unit;
     if format != logio::formats::SourceFormat::Csv && unit != MagUnit::MicroTesla {
         bail!(
             "{}: the parameters in {} are in {}, and a {format} log is read in uT; apply parameters that calibrate saved from a log of this kind (they are in uT), or calibrate this log",
-            io.input.display(),
+            io.input().display(),
             args.params.display(),
             unit.name()
         );
     }
     let mut bar: Option<Progress> = None;
-    let out = apply_streaming(&source, &io.output, &options, |done, total| {
+    let out = apply_streaming(&source, io.output(), &options, |done, total| {
         bar.get_or_insert_with(|| Progress::new(total, "applying"))
             .set(done)
     })?;
@@ -73,7 +76,7 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
     let unit = params.unit.name();
     eprintln!(
         "magswarm: {}: {} rows; unit {unit} (from the parameters); {} GPS fixes kept",
-        io.input.display(),
+        io.input().display(),
         out.counts.rows,
         out.fixes_kept
     );

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use calib::per_sample::{Init, PerSampleOptions, PAPER_SCALE_RANGE};
 use engine::{units_per_gauss, Calibrated, Method, Options, ReferenceSpec, Samples};
-use logio::formats::{self, SourceFormat};
+use logio::autopilot::{AutopilotFormat, AutopilotParams};
+use logio::formats::{self, MagChoice, SourceFormat};
 use logio::{MagUnit, ReadOptions, SensorLog, SensorLogSource};
 
 use crate::pipeline::calibrate_log;
@@ -41,16 +42,45 @@ pub enum ReferenceKind {
     Sphere,
 }
 
-/// How the log is read: shared by `calibrate` and `apply`.
+/// `--params-format`: the autopilot whose parameters `--save-params` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ParamsFormat {
+    /// ArduPilot COMPASS_OFS*/DIA*/ODI*/SCALE* (Mission Planner's NAME,VALUE file).
+    Ardupilot,
+    /// PX4 CAL_MAGn_*OFF/*SCALE/*ODIAG (QGroundControl's parameter file).
+    Px4,
+}
+
+impl From<ParamsFormat> for AutopilotFormat {
+    fn from(f: ParamsFormat) -> AutopilotFormat {
+        match f {
+            ParamsFormat::Ardupilot => AutopilotFormat::ArduPilot,
+            ParamsFormat::Px4 => AutopilotFormat::Px4,
+        }
+    }
+}
+
+/// What the input was: its format and, for a vehicle or phone log, the
+/// magnetometer taken.
+#[derive(Debug, Clone)]
+pub struct InputInfo {
+    /// The format recognised.
+    pub format: SourceFormat,
+    /// The magnetometer (None for the CSV).
+    pub mag: Option<MagChoice>,
+}
+
+/// How the log is read: shared by `calibrate` and `apply` (each requires
+/// `--input` and `--output`, or `calibrate` a fleet's files and `--output-dir`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct InputArgs {
     /// The sensor log: the CSV (`-` for stdin), a PX4 .ulg, an ArduPilot .bin, or a Sensor
     /// Logger export (folder or .zip); recognised by content.
     #[arg(long, short)]
-    pub input: PathBuf,
+    pub input: Option<PathBuf>,
     /// The calibrated log (CSV; `-` for stdout).
     #[arg(long, short)]
-    pub output: PathBuf,
+    pub output: Option<PathBuf>,
     /// Magnetometer unit: gauss, mG, uT or nT (inferred when absent).
     #[arg(long, value_parser = parse_unit)]
     pub mag_unit: Option<MagUnit>,
@@ -87,6 +117,16 @@ fn parse_unit(s: &str) -> Result<MagUnit, String> {
 }
 
 impl InputArgs {
+    /// `--input` (clap's groups make it present where it is used).
+    pub fn input(&self) -> &Path {
+        self.input.as_deref().unwrap_or(Path::new("-"))
+    }
+
+    /// `--output` (as `--input`).
+    pub fn output(&self) -> &Path {
+        self.output.as_deref().unwrap_or(Path::new("-"))
+    }
+
     /// The read options of these flags.
     pub fn read_options(&self) -> Result<ReadOptions> {
         let start_unix_s = match &self.start {
@@ -111,20 +151,20 @@ impl InputArgs {
     /// converted to it, in uT (on the raw field unless `--logged-field`),
     /// saying on stderr what was read: the format, topic, instance, field
     /// and frame.
-    pub fn open(&self) -> Result<(SensorLogSource, SourceFormat)> {
+    pub fn open(&self) -> Result<(SensorLogSource, InputInfo)> {
         if let (Ok(a), Ok(b)) = (
-            std::fs::canonicalize(&self.output),
-            std::fs::canonicalize(&self.input),
+            std::fs::canonicalize(self.output()),
+            std::fs::canonicalize(self.input()),
         ) {
             if a == b {
                 bail!(
                     "{}: the output is the input file; write the calibrated log to another file",
-                    self.input.display()
+                    self.input().display()
                 );
             }
         }
         let options = self.source.options(!self.logged_field);
-        let input = formats::open_input(&self.input, &options)?;
+        let input = formats::open_input(self.input(), &options)?;
         if let Some(u) = self
             .mag_unit
             .filter(|u| input.format != SourceFormat::Csv && *u != MagUnit::MicroTesla)
@@ -136,7 +176,7 @@ impl InputArgs {
             );
         }
         for line in &input.notes {
-            eprintln!("magswarm: {line}");
+            say!("magswarm: {line}");
         }
         if let Some(m) = &input.mag {
             let how = match (m.field, self.logged_field) {
@@ -144,7 +184,7 @@ impl InputArgs {
                 (formats::MagField::Corrected, true) => "(--logged-field)",
                 (formats::MagField::Corrected, false) => "(the log holds no raw field)",
             };
-            eprintln!(
+            say!(
                 "magswarm: calibrating {} instance {}: {}, in {} {how}",
                 m.topic,
                 m.instance,
@@ -152,16 +192,21 @@ impl InputArgs {
                 m.frame.describe()
             );
         }
-        Ok((input.source, input.format))
+        let info = InputInfo {
+            format: input.format,
+            mag: input.mag,
+        };
+        Ok((input.source, info))
     }
 
     /// Reads the log with these options, printing what was assumed; speed
     /// and course come from the smoothed fixes where the log lacks them
     /// ([`Samples::derive_motion`]).
-    pub fn read(&self) -> Result<(Samples, SensorLogSource)> {
+    pub fn read(&self) -> Result<(Samples, SensorLogSource, InputInfo)> {
         let options = self.read_options()?;
-        let log = SensorLog::from_source(self.open()?.0, &options)?;
-        eprintln!(
+        let (source, info) = self.open()?;
+        let log = SensorLog::from_source(source, &options)?;
+        say!(
             "magswarm: {}: {} rows; unit {} ({})",
             log.source.name(),
             log.counts.rows,
@@ -169,10 +214,10 @@ impl InputArgs {
             log.unit_note
         );
         for note in &log.notes {
-            eprintln!("magswarm: note: {note}");
+            say!("magswarm: note: {note}");
         }
         if log.counts.rejected_rows > 0 {
-            eprintln!(
+            say!(
                 "magswarm: {} bad rows set aside in {}",
                 log.counts.rejected_rows,
                 self.skip_bad_rows
@@ -183,9 +228,9 @@ impl InputArgs {
         }
         let (mut samples, source) = Samples::from_log(log);
         if let Some(derived) = samples.derive_motion() {
-            eprintln!("magswarm: {derived}");
+            say!("magswarm: {derived}");
         }
-        Ok((samples, source))
+        Ok((samples, source, info))
     }
 
     /// The model named by `--field-model`.
@@ -196,11 +241,21 @@ impl InputArgs {
 }
 
 /// Arguments of `magswarm calibrate`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
+#[command(group(clap::ArgGroup::new("logs").required(true).args(["input", "files"])))]
+#[command(group(clap::ArgGroup::new("outputs").required(true).args(["output", "output_dir"])))]
 pub struct CalibrateArgs {
     #[command(flatten)]
     /// Input and output.
     pub io: InputArgs,
+    /// A fleet's logs (any of the formats), calibrated one by one, in parallel, into
+    /// --output-dir.
+    #[arg(conflicts_with = "output", requires = "output_dir")]
+    pub files: Vec<PathBuf>,
+    /// For a fleet: the folder for each log's calibrated CSV, summary, parameters, report and
+    /// messages (named after the log), and the table of them all (summary.csv).
+    #[arg(long, conflicts_with_all = ["output", "save_params", "summary", "report"])]
+    pub output_dir: Option<PathBuf>,
     /// Calibration method.
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
@@ -251,9 +306,14 @@ pub struct CalibrateArgs {
     /// Disturbance threshold of --method window, robust sigmas.
     #[arg(long, default_value_t = 4.0)]
     pub disturbance_k: f64,
-    /// Write the fitted parameters (JSON) for `magswarm apply`.
+    /// Write the fitted parameters (JSON) for `magswarm apply`, or with --params-format the
+    /// autopilot's parameter file.
     #[arg(long)]
     pub save_params: Option<PathBuf>,
+    /// Write --save-params as an autopilot's compass parameters (for --mag-instance), in its
+    /// own signs and units: ardupilot (COMPASS_OFS*/DIA*/ODI*) or px4 (CAL_MAGn_*).
+    #[arg(long, value_enum)]
+    pub params_format: Option<ParamsFormat>,
     /// Write the summary (JSON).
     #[arg(long)]
     pub summary: Option<PathBuf>,
@@ -327,21 +387,59 @@ impl CalibrateArgs {
     }
 }
 
-/// Runs `magswarm calibrate`; returns the exit code (1 when the verdict fails).
+/// What one calibration gave (the fleet's table).
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The exit code: 0, or 1 when the verdict fails.
+    pub code: u8,
+    /// The input's format.
+    pub format: String,
+    /// The magnetometer calibrated, in words.
+    pub magnetometer: String,
+    /// Rows calibrated.
+    pub rows: u64,
+    /// The method run.
+    pub method: String,
+    /// The verdict.
+    pub pass: bool,
+    /// Why it failed.
+    pub reasons: Vec<String>,
+    /// The data's unit.
+    pub unit: MagUnit,
+    /// `err` over all rows.
+    pub overall: Option<calib::metrics::ErrorStats>,
+    /// The fitted hard iron, if one set was fitted.
+    pub bias: Option<[f64; 3]>,
+}
+
+/// Runs `magswarm calibrate`; returns the exit code (1 when the verdict fails;
+/// for a fleet, the worst of its files').
 pub fn run(args: &CalibrateArgs) -> Result<u8> {
-    let (samples, source) = args.io.read()?;
+    match &args.output_dir {
+        Some(dir) => crate::fleet::run(args, dir),
+        None => Ok(run_one(args)?.code),
+    }
+}
+
+/// Calibrates the one log of `args`.
+pub fn run_one(args: &CalibrateArgs) -> Result<Outcome> {
+    let (samples, source, info) = args.io.read()?;
     let options = args.options(samples.unit())?;
     let spec = args.reference()?;
     if args.save_params.is_some() && args.method == Method::PerSample {
         bail!("--save-params: the per-sample method has no single parameter set (its parameters are output columns)");
     }
-    let out = calibrate_log(&samples, &source, &spec, &options, &args.io.output)?;
+    let out = calibrate_log(&samples, &source, &spec, &options, args.io.output())?;
     print_summary(&samples, &out);
+    let unit = samples.unit();
     if let Some(path) = &args.save_params {
-        out.params(samples.unit())
-            .context("--save-params")?
-            .save(path)
-            .with_context(|| format!("--save-params {}", path.display()))?;
+        let params = out.params(unit).context("--save-params")?;
+        match args.params_format {
+            None => params
+                .save(path)
+                .with_context(|| format!("--save-params {}", path.display()))?,
+            Some(f) => save_autopilot(&params.calibration, unit, f.into(), args, &info, path)?,
+        }
     }
     if let Some(path) = &args.summary {
         out.summary(samples.unit(), samples.counts()).save(path)?;
@@ -349,47 +447,116 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
     if let Some(path) = &args.report {
         report_data::write(&report_data::for_log(&samples, &out), path)?;
     }
-    Ok(if out.verdict.pass {
-        0
-    } else {
-        crate::EXIT_QUALITY
+    Ok(Outcome {
+        code: if out.verdict.pass {
+            0
+        } else {
+            crate::EXIT_QUALITY
+        },
+        format: info.format.name().to_string(),
+        magnetometer: match &info.mag {
+            Some(m) => format!(
+                "{} instance {} ({})",
+                m.topic,
+                m.instance,
+                match m.field {
+                    formats::MagField::Raw => "raw",
+                    formats::MagField::Corrected => "corrected",
+                }
+            ),
+            None => "mx, my, mz".to_string(),
+        },
+        rows: out.scores.rows,
+        method: out.choice.method.name().to_string(),
+        pass: out.verdict.pass,
+        reasons: out.verdict.reasons.clone(),
+        unit,
+        overall: out.scores.overall,
+        bias: out.calibration.map(|c| c.bias),
     })
+}
+
+/// `--save-params` with `--params-format`: the calibration as the
+/// autopilot's compass parameters. PX4's are written in the sensor's frame
+/// through the rotation the ULog reader turned the raw field by.
+fn save_autopilot(
+    cal: &magtypes::Calibration,
+    unit: MagUnit,
+    format: AutopilotFormat,
+    args: &CalibrateArgs,
+    info: &InputInfo,
+    path: &Path,
+) -> Result<()> {
+    let rotation = info.mag.as_ref().and_then(|m| m.sensor_to_body);
+    let sensor_to_body = rotation.filter(|_| format == AutopilotFormat::Px4);
+    let p = AutopilotParams::new(
+        cal,
+        unit,
+        format,
+        args.io.source.mag_instance,
+        sensor_to_body,
+    )
+    .context("--save-params")?;
+    if info
+        .mag
+        .as_ref()
+        .is_some_and(|m| m.field == formats::MagField::Corrected)
+    {
+        say!("magswarm: warning: the field calibrated has the autopilot's own calibration in it; the parameters written replace that calibration only when fitted to the raw field");
+    }
+    for n in &p.notes {
+        say!("magswarm: {}: {n}", path.display());
+    }
+    p.save(path)
+        .with_context(|| format!("--save-params {}", path.display()))?;
+    say!(
+        "magswarm: wrote {} parameters to {}",
+        p.values.len(),
+        path.display()
+    );
+    Ok(())
 }
 
 fn print_summary(samples: &Samples, out: &Calibrated) {
     let unit = samples.unit().name();
     let (scores, verdict) = (&out.scores, &out.verdict);
-    eprintln!(
+    say!(
         "magswarm: {} rows calibrated with {}",
         scores.rows,
         out.choice.method.name()
     );
     if let Some(s) = &scores.overall {
-        eprintln!(
+        say!(
             "  all rows      RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}",
-            s.rmse, s.std, s.mean
+            s.rmse,
+            s.std,
+            s.mean
         );
     }
     for (label, s) in &scores.sections {
-        eprintln!(
+        say!(
             "  section {label:<5} RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}",
-            s.rmse, s.std, s.mean
+            s.rmse,
+            s.std,
+            s.mean
         );
     }
     if let Some(u) = &scores.quality.magnitude_undisturbed {
-        eprintln!(
+        say!(
             "  undisturbed   RMSE {:.6} {unit}  STD {:.6}  MEAN {:+.3e}  ({} rows flagged as disturbed, scored apart)",
             u.rmse, u.std, u.mean, scores.quality.disturbed_samples
         );
     }
     if let Some(h) = &scores.quality.heading {
-        eprintln!(
+        say!(
             "  heading vs GPS course: {:.2} deg RMS (offset {:+.2} deg, {} rows)",
-            h.rms_deg, h.offset_deg, h.n
+            h.rms_deg,
+            h.offset_deg,
+            h.n
         );
     }
-    eprintln!("  verdict: {}", if verdict.pass { "pass" } else { "FAIL" });
+    say!("  verdict: {}", if verdict.pass { "pass" } else { "FAIL" });
     for r in &verdict.reasons {
-        eprintln!("    - {r}");
+        say!("    - {r}");
     }
 }

@@ -5,11 +5,15 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+#[macro_use]
+mod say;
+
 mod apply;
 mod calibrate;
 mod convert;
 mod demo;
 mod field;
+mod fleet;
 mod pipeline;
 mod progress;
 mod report_data;

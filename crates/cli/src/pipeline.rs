@@ -39,7 +39,7 @@ pub fn calibrate_log(
 
 /// The automatic method's choice, on stderr.
 pub fn print_choice(choice: &engine::Choice) {
-    eprintln!(
+    say!(
         "magswarm: method {} ({})",
         choice.method.name(),
         choice.reason

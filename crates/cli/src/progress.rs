@@ -13,7 +13,9 @@ pub struct Progress(ProgressBar);
 impl Progress {
     /// A bar for `total` rows, labelled `what`.
     pub fn new(total: u64, what: &'static str) -> Progress {
-        let bar = if std::io::stderr().is_terminal() && total >= MIN_ROWS_FOR_BAR {
+        // No bar while a fleet's file writes its lines to a buffer.
+        let shown = std::io::stderr().is_terminal() && !crate::say::capturing();
+        let bar = if shown && total >= MIN_ROWS_FOR_BAR {
             let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
             bar.set_style(
                 ProgressStyle::with_template(

@@ -96,6 +96,7 @@ impl SourceLog {
     ///         field: MagField::Raw, unit: logio::MagUnit::Gauss,
     ///         samples: vec![TimedVec3 { t: 2_000_000, v: [0.2, 0.0, 0.4] },
     ///                       TimedVec3 { t: 1_000_000, v: [0.1, 0.0, 0.4] }],
+    ///     sensor_to_body: None,
     ///     },
     ///     accel: None, gyro: None,
     ///     fixes: vec![GpsFix { t: 1_900_000, lat_deg: 45.0, lon_deg: -73.0, height_m: Some(30.0),
@@ -414,6 +415,7 @@ mod tests {
                 field: MagField::Raw,
                 unit: MagUnit::MicroTesla,
                 samples: mag,
+                sensor_to_body: None,
             },
             accel: Some(ImuSeries {
                 topic: "a".into(),

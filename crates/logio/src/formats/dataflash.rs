@@ -1099,6 +1099,7 @@ impl Reader {
                 field,
                 unit: MagUnit::MilliGauss,
                 samples: to_clock(self.mag),
+                sensor_to_body: None,
             },
             accel: imu(self.accel),
             gyro: imu(self.gyro),

@@ -254,6 +254,11 @@ pub struct MagSeries {
     pub unit: crate::MagUnit,
     /// In the order read; [`SourceLog::to_rows`] sorts them by time.
     pub samples: Vec<TimedVec3>,
+    /// The rotation the reader turned the samples by, from the sensor's
+    /// frame into the body frame (a ULog's raw field: `CAL_MAGn_ROT` or
+    /// `SENS_BOARD_ROT`), row-major; None where it turned them by none. PX4
+    /// parameters fitted in the body frame are written back through it.
+    pub sensor_to_body: Option<[[f64; 3]; 3]>,
 }
 
 /// Accelerometer (m/s^2, gravity included) or gyro (rad/s) samples.
@@ -458,7 +463,7 @@ pub struct Input {
 
 /// Which magnetometer a conversion took, and in what state: for the line
 /// that says what a calibration works on.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MagChoice {
     /// The topic or message, e.g. `sensor_mag` or `MAG`.
     pub topic: String,
@@ -468,6 +473,8 @@ pub struct MagChoice {
     pub frame: MagFrame,
     /// Raw or corrected.
     pub field: MagField,
+    /// [`MagSeries::sensor_to_body`].
+    pub sensor_to_body: Option<[[f64; 3]; 3]>,
 }
 
 /// Open any input: a sensor-log CSV as it is; a PX4 ULog, ArduPilot
@@ -513,6 +520,7 @@ pub fn open_input(path: &Path, options: &SourceOptions) -> Result<Input, crate::
             instance: log.mag.instance,
             frame: log.mag.frame,
             field: log.mag.field,
+            sensor_to_body: log.mag.sensor_to_body,
         }),
     })
 }

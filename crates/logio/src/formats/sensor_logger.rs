@@ -137,6 +137,7 @@ pub fn read_sensor_logger(path: &Path, options: &SourceOptions) -> Result<Source
             field,
             unit: MagUnit::MicroTesla,
             samples: mag,
+            sensor_to_body: None,
         },
         accel,
         gyro,

@@ -849,7 +849,8 @@ impl Collector {
                 "--raw-field: no raw field in this log; sensor_mag as logged is used".to_string(),
             );
         }
-        if let (true, Some(r)) = (options.raw_field, mag_rot) {
+        let sensor_to_body = mag_rot.filter(|_| options.raw_field);
+        if let Some(r) = sensor_to_body {
             for s in &mut mag {
                 s.v = mul(&r, s.v);
             }
@@ -961,6 +962,7 @@ impl Collector {
                 field,
                 unit: MagUnit::Gauss,
                 samples: mag,
+                sensor_to_body,
             },
             accel,
             gyro,
