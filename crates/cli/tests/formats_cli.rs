@@ -260,3 +260,197 @@ fn sphere_calibration_runs_straight_from_the_px4_test_log() {
     assert!(text.lines().next().unwrap().contains("mx_cal"));
     assert!(text.lines().count() > 10);
 }
+
+/// The `(mx_uT, my_uT, mz_uT)` and `(mx_cal, my_cal, mz_cal)` columns of a log converted from a vehicle's.
+fn raw_and_calibrated(path: &Path) -> Vec<([f64; 3], [f64; 3])> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let head = r.headers().unwrap().clone();
+    let col = |n: &str| {
+        head.iter()
+            .position(|h| h == n)
+            .unwrap_or_else(|| panic!("no {n} in {head:?}"))
+    };
+    let raw = [col("mx_uT"), col("my_uT"), col("mz_uT")];
+    let cal = [col("mx_cal"), col("my_cal"), col("mz_cal")];
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            let get = |c: [usize; 3]| c.map(|k| rec[k].parse::<f64>().unwrap());
+            (get(raw), get(cal))
+        })
+        .collect()
+}
+
+/// An autopilot's parameter file: `NAME,VALUE` (ArduPilot) or QGroundControl's
+/// `1 1 NAME VALUE 9` (PX4), `#` comments.
+fn parameter_file(path: &Path) -> std::collections::HashMap<String, f64> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let f: Vec<&str> = l.split([',', '\t']).collect();
+            let (name, value) = if f.len() == 2 {
+                (f[0], f[1])
+            } else {
+                (f[2], f[3])
+            };
+            (name.to_string(), value.parse().unwrap())
+        })
+        .collect()
+}
+
+/// `--save-params --params-format ardupilot|px4`: the parameters, applied as
+/// the autopilot applies them to the raw field, give the calibrated log's
+/// field back (the fit here is symmetric: `--method batch`).
+#[test]
+fn autopilot_parameters_give_the_calibrated_field_back() {
+    let sim = sim::rotation(3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bin = d.join("copter.bin");
+    std::fs::write(&bin, write_log(&sim, Schema::Instance).out).unwrap();
+    let ulg = d.join("flight.ulg");
+    std::fs::write(&ulg, writers::sim_ulog(&sim)).unwrap();
+    for (input, format) in [(&bin, "ardupilot"), (&ulg, "px4")] {
+        let (cal, param) = (
+            d.join(format!("{format}.csv")),
+            d.join(format!("{format}.param")),
+        );
+        let run = magswarm(&[
+            "calibrate",
+            "--input",
+            s(input),
+            "--output",
+            s(&cal),
+            "--method",
+            "batch",
+            "--save-params",
+            s(&param),
+            "--params-format",
+            format,
+        ]);
+        ok(&run);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(stderr.contains("parameters to"), "{stderr}");
+        let p = parameter_file(&param);
+        let rows = raw_and_calibrated(&cal);
+        assert_eq!(rows.len(), sim.truth.samples);
+        let mut worst = 0.0f64;
+        for (raw_ut, cal_ut) in rows {
+            let got_ut: [f64; 3] = if format == "ardupilot" {
+                // AP_Compass_Backend::correct_field, in mG.
+                let v = |n: &str| p[&format!("COMPASS_{n}")];
+                let ofs = [v("OFS_X"), v("OFS_Y"), v("OFS_Z")];
+                let m = [
+                    [v("DIA_X"), v("ODI_X"), v("ODI_Y")],
+                    [v("ODI_X"), v("DIA_Y"), v("ODI_Z")],
+                    [v("ODI_Y"), v("ODI_Z"), v("DIA_Z")],
+                ];
+                let f: [f64; 3] = std::array::from_fn(|i| (raw_ut[i] * 10.0 + ofs[i]) * v("SCALE"));
+                std::array::from_fn(|i| (0..3).map(|j| m[i][j] * f[j]).sum::<f64>() / 10.0)
+            } else {
+                // sensor_calibration::Magnetometer::Correct, in gauss, on the
+                // driver's field: the simulated ULog's compass is mounted
+                // yaw 90 (CAL_MAG0_ROT = 2), body = R sensor = (-y, x, z).
+                let v = |n: &str| p[&format!("CAL_MAG0_{n}")];
+                let sensor_ut = [raw_ut[1], -raw_ut[0], raw_ut[2]];
+                let off = [v("XOFF"), v("YOFF"), v("ZOFF")];
+                let m = [
+                    [v("XSCALE"), v("XODIAG"), v("YODIAG")],
+                    [v("XODIAG"), v("YSCALE"), v("ZODIAG")],
+                    [v("YODIAG"), v("ZODIAG"), v("ZSCALE")],
+                ];
+                let f: [f64; 3] = std::array::from_fn(|i| sensor_ut[i] / 100.0 - off[i]);
+                let c: [f64; 3] =
+                    std::array::from_fn(|i| (0..3).map(|j| m[i][j] * f[j]).sum::<f64>() * 100.0);
+                [-c[1], c[0], c[2]]
+            };
+            for i in 0..3 {
+                worst = worst.max((got_ut[i] - cal_ut[i]).abs());
+            }
+        }
+        // The calibrated log prints 6 decimals of uT; the parameter file
+        // holds f64 in full.
+        assert!(
+            worst <= 2e-6,
+            "{format}: the autopilot's field is off by {worst} uT"
+        );
+    }
+}
+
+/// `calibrate a b c --output-dir out`: one calibration per file, a table of
+/// them, and the exit code of the worst (here 2: one file is not a log).
+#[test]
+fn a_fleet_calibrates_each_file_and_exits_with_the_worst() {
+    let sim = sim::rotation(3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bin = d.join("copter.bin");
+    std::fs::write(&bin, write_log(&sim, Schema::TimeUs).out).unwrap();
+    let ulg = d.join("flight.ulg");
+    std::fs::write(&ulg, writers::sim_ulog(&sim)).unwrap();
+    let bad = d.join("notes.csv");
+    std::fs::write(&bad, "hello,world\n1,2\n").unwrap();
+    let out = d.join("out");
+    let run = magswarm(&[
+        "calibrate",
+        s(&bin),
+        s(&ulg),
+        s(&bad),
+        "--output-dir",
+        s(&out),
+        "--seed",
+        "4",
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("notes.csv"), "{stderr}");
+    for stem in ["copter", "flight"] {
+        for ext in ["csv", "summary.json", "params.json", "html", "log"] {
+            let f = out.join(format!("{stem}.{ext}"));
+            assert!(f.exists(), "{} missing", f.display());
+        }
+        let rows = std::fs::read_to_string(out.join(format!("{stem}.csv"))).unwrap();
+        assert_eq!(rows.lines().count(), sim.truth.samples + 1, "{stem}");
+    }
+    assert!(std::fs::read_to_string(out.join("notes.log"))
+        .unwrap()
+        .contains("error"));
+    let mut table = csv::Reader::from_path(out.join("summary.csv")).unwrap();
+    let head = table.headers().unwrap().clone();
+    let rows: Vec<csv::StringRecord> = table.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 3, "one line per file");
+    let exit = head
+        .iter()
+        .position(|h| h == "exit")
+        .expect("an exit column");
+    let codes: Vec<&str> = rows.iter().map(|r| &r[exit]).collect();
+    assert_eq!(codes.iter().filter(|c| **c == "2").count(), 1, "{codes:?}");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        stdout.contains("copter") && stdout.contains("flight"),
+        "{stdout}"
+    );
+
+    // The same fleet again gives the same bytes (parallel, but seeded).
+    let again = d.join("again");
+    let run = magswarm(&[
+        "calibrate",
+        s(&bin),
+        s(&ulg),
+        "--output-dir",
+        s(&again),
+        "--seed",
+        "4",
+    ]);
+    assert!(matches!(run.status.code(), Some(0 | 1)));
+    for stem in ["copter", "flight"] {
+        let f = format!("{stem}.csv");
+        assert_eq!(
+            std::fs::read(out.join(&f)).unwrap(),
+            std::fs::read(again.join(&f)).unwrap(),
+            "{f}"
+        );
+    }
+}

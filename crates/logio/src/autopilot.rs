@@ -240,3 +240,176 @@ impl AutopilotParams {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The values of `p` by name.
+    fn value(p: &AutopilotParams, name: &str) -> f64 {
+        p.values
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("{name} not in {:?}", p.values))
+            .1
+    }
+
+    /// A rotation of `angle` rad about the unit `axis` (Rodrigues).
+    fn rotation(axis: Vector3<f64>, angle: f64) -> Matrix3<f64> {
+        nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle)
+            .into_inner()
+    }
+
+    fn calibration(w: Matrix3<f64>, b: Vector3<f64>) -> Calibration {
+        Calibration {
+            bias: b.into(),
+            soft_iron: std::array::from_fn(|i| std::array::from_fn(|j| w[(i, j)])),
+        }
+    }
+
+    /// `AP_Compass_Backend::correct_field`: offsets added, the scale, then the
+    /// symmetric matrix; the field in mG, already in the body frame.
+    fn ardupilot_corrects(p: &AutopilotParams, s: &str, raw_mg: Vector3<f64>) -> Vector3<f64> {
+        let v = |n: &str| value(p, &format!("COMPASS_{n}"));
+        let ofs = Vector3::new(
+            v(&format!("OFS{s}_X")),
+            v(&format!("OFS{s}_Y")),
+            v(&format!("OFS{s}_Z")),
+        );
+        let (dx, dy, dz) = (
+            v(&format!("DIA{s}_X")),
+            v(&format!("DIA{s}_Y")),
+            v(&format!("DIA{s}_Z")),
+        );
+        let (ox, oy, oz) = (
+            v(&format!("ODI{s}_X")),
+            v(&format!("ODI{s}_Y")),
+            v(&format!("ODI{s}_Z")),
+        );
+        let m = Matrix3::new(dx, ox, oy, ox, dy, oz, oy, oz, dz);
+        m * ((raw_mg + ofs) * v(&format!("SCALE{s}")))
+    }
+
+    /// `sensor_calibration::Magnetometer::Correct`: `R (S (raw - offset))`,
+    /// the raw field in gauss in the sensor's frame.
+    fn px4_corrects(
+        p: &AutopilotParams,
+        n: u8,
+        r: Matrix3<f64>,
+        raw_g: Vector3<f64>,
+    ) -> Vector3<f64> {
+        let v = |k: &str| value(p, &format!("CAL_MAG{n}_{k}"));
+        let off = Vector3::new(v("XOFF"), v("YOFF"), v("ZOFF"));
+        let s = Matrix3::new(
+            v("XSCALE"),
+            v("XODIAG"),
+            v("YODIAG"),
+            v("XODIAG"),
+            v("YSCALE"),
+            v("ZODIAG"),
+            v("YODIAG"),
+            v("ZODIAG"),
+            v("ZSCALE"),
+        );
+        r * (s * (raw_g - off))
+    }
+
+    prop_compose! {
+        /// A plausible soft iron: symmetric positive definite, scales 0.7-1.4.
+        fn symmetric()(axis in prop::array::uniform3(-1.0f64..1.0), angle in 0.0f64..3.1,
+                       scales in prop::array::uniform3(0.7f64..1.4)) -> Matrix3<f64> {
+            let q = rotation(Vector3::from(axis) + Vector3::new(1e-3, 0.0, 0.0), angle);
+            q * Matrix3::from_diagonal(&Vector3::from(scales)) * q.transpose()
+        }
+    }
+
+    proptest! {
+        /// Applied as ArduPilot applies them, the parameters give back the
+        /// calibrated field `W (m - b)` (in uT here, the log's unit).
+        #[test]
+        fn ardupilot_gives_back_the_calibrated_field(
+            w in symmetric(), b in prop::array::uniform3(-3000.0f64..3000.0),
+            m in prop::array::uniform3(-3000.0f64..3000.0), instance in 0u8..3,
+        ) {
+            let (b, m) = (Vector3::from(b), Vector3::from(m));
+            let p = AutopilotParams::new(&calibration(w, b), MagUnit::MicroTesla,
+                AutopilotFormat::ArduPilot, instance, None).unwrap();
+            let s = if instance == 0 { String::new() } else { (instance + 1).to_string() };
+            let got_ut = ardupilot_corrects(&p, &s, m * 10.0) / 10.0;
+            let want = w * (m - b);
+            prop_assert!((got_ut - want).norm() <= 1e-9 * (1.0 + want.norm()), "{got_ut} vs {want}");
+        }
+
+        /// Applied as PX4 applies them to the sensor-frame field, the
+        /// parameters give back the body-frame calibrated field of `R raw`.
+        #[test]
+        fn px4_gives_back_the_calibrated_field(
+            w in symmetric(), b in prop::array::uniform3(-0.6f64..0.6),
+            raw in prop::array::uniform3(-0.6f64..0.6), axis in prop::array::uniform3(-1.0f64..1.0),
+            angle in 0.0f64..3.1, instance in 0u8..4,
+        ) {
+            let r = rotation(Vector3::from(axis) + Vector3::new(0.0, 1e-3, 0.0), angle);
+            let (b, raw) = (Vector3::from(b), Vector3::from(raw));
+            let rows: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]));
+            let p = AutopilotParams::new(&calibration(w, b), MagUnit::Gauss,
+                AutopilotFormat::Px4, instance, Some(rows)).unwrap();
+            let got = px4_corrects(&p, instance, r, raw);
+            let want = w * (r * raw - b);
+            prop_assert!((got - want).norm() <= 1e-12 * (1.0 + want.norm()), "{got} vs {want}");
+        }
+
+        /// A W that also turns the field (not symmetric) keeps the magnitude,
+        /// and the notes say by how much the direction turns.
+        #[test]
+        fn a_turning_w_keeps_the_magnitude_and_says_so(
+            w in symmetric(), angle in 0.01f64..0.5, m in prop::array::uniform3(-3000.0f64..3000.0),
+        ) {
+            let w = rotation(Vector3::new(0.2, 0.3, 1.0), angle) * w;
+            let (b, m) = (Vector3::new(10.0, -20.0, 5.0), Vector3::from(m));
+            let p = AutopilotParams::new(&calibration(w, b), MagUnit::MicroTesla,
+                AutopilotFormat::ArduPilot, 0, None).unwrap();
+            let got = ardupilot_corrects(&p, "", m * 10.0) / 10.0;
+            let want = w * (m - b);
+            prop_assert!((got.norm() - want.norm()).abs() <= 1e-9 * (1.0 + want.norm()));
+            let said = format!("{:.3} deg", angle.to_degrees());
+            prop_assert!(p.notes.iter().any(|n| n.contains("not symmetric") && n.contains(&said)), "{:?}", p.notes);
+        }
+    }
+
+    #[test]
+    fn the_files_are_what_the_ground_stations_load() {
+        let cal = calibration(Matrix3::identity() * 1.25, Vector3::new(0.1, -0.2, 0.3));
+        let ap = AutopilotParams::new(&cal, MagUnit::Gauss, AutopilotFormat::ArduPilot, 1, None)
+            .unwrap();
+        let text = ap.to_text();
+        assert!(text.contains("\nCOMPASS_OFS2_X,-100\n"), "{text}");
+        assert!(text.contains("\nCOMPASS_DIA2_Y,1.25\n"), "{text}");
+        assert!(text.contains("\nCOMPASS_SCALE2,1\n"), "{text}");
+        let px4 =
+            AutopilotParams::new(&cal, MagUnit::Gauss, AutopilotFormat::Px4, 2, None).unwrap();
+        let text = px4.to_text();
+        assert!(text.contains("\n1\t1\tCAL_MAG2_YOFF\t-0.2\t9\n"), "{text}");
+        for line in text.lines().filter(|l| !l.starts_with('#')) {
+            assert_eq!(line.split('\t').count(), 5, "{line}");
+        }
+    }
+
+    #[test]
+    fn what_cannot_be_written_is_refused() {
+        let cal = calibration(Matrix3::identity(), Vector3::zeros());
+        let e = AutopilotParams::new(&cal, MagUnit::Gauss, AutopilotFormat::ArduPilot, 3, None)
+            .unwrap_err();
+        assert!(e.to_string().contains("instances 0 to 2"), "{e}");
+        let flip = calibration(
+            Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0)),
+            Vector3::zeros(),
+        );
+        let e =
+            AutopilotParams::new(&flip, MagUnit::Gauss, AutopilotFormat::Px4, 0, None).unwrap_err();
+        assert!(e.to_string().contains("reflection"), "{e}");
+        let nan = calibration(Matrix3::identity(), Vector3::new(f64::NAN, 0.0, 0.0));
+        assert!(AutopilotParams::new(&nan, MagUnit::Gauss, AutopilotFormat::Px4, 0, None).is_err());
+        assert!("qgc".parse::<AutopilotFormat>().is_err());
+    }
+}
