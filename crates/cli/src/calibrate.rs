@@ -320,6 +320,9 @@ pub struct CalibrateArgs {
     /// Write the HTML report.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    #[command(flatten)]
+    /// Live calibration of a stream.
+    pub follow: crate::follow::FollowArgs,
 }
 
 impl CalibrateArgs {
@@ -415,6 +418,9 @@ pub struct Outcome {
 /// Runs `magswarm calibrate`; returns the exit code (1 when the verdict fails;
 /// for a fleet, the worst of its files').
 pub fn run(args: &CalibrateArgs) -> Result<u8> {
+    if args.follow.follow {
+        return crate::follow::run(args);
+    }
     match &args.output_dir {
         Some(dir) => crate::fleet::run(args, dir),
         None => Ok(run_one(args)?.code),

@@ -14,6 +14,7 @@ mod convert;
 mod demo;
 mod field;
 mod fleet;
+mod follow;
 mod pipeline;
 mod progress;
 mod report_data;

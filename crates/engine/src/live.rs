@@ -56,8 +56,10 @@ impl LiveSample {
 /// One row out: the calibrated log's columns and the estimator's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiveRow {
-    /// The contract's columns (`flags` holds the estimator's `FLAG_*` bits).
+    /// The contract's columns.
     pub row: RowOut,
+    /// The estimator's `live::FLAG_*` bits for the row.
+    pub flags: u8,
     /// The estimator's state after the row.
     pub state: live::State,
     /// A jump declared at this row.
@@ -160,8 +162,10 @@ impl LiveCalibrator {
 
     /// Holds the first `seconds` of rows (calibrated meanwhile from the
     /// seed) and then seeds the estimator from a batch fit on them with
-    /// `options` (the rows are replayed through the new estimator, so that
-    /// it also learns from them). The only allocation of the live path: the
+    /// `options` (`vector` recommended: on the route's first two minutes the
+    /// magnitude-and-dip batch fit is loose; without a GPS course it falls
+    /// back to `auto`). The rows are replayed through the new estimator, so
+    /// that it also learns from them. The only allocation of the live path: the
     /// held rows, once.
     pub fn with_warmup(mut self, seconds: f64, options: crate::Options) -> LiveCalibrator {
         self.warmup = Some(Warmup {
@@ -249,7 +253,16 @@ impl LiveCalibrator {
 
     fn end_warmup(&mut self) {
         let Some(w) = self.warmup.take() else { return };
-        match self.warmup_seed(&w) {
+        let mut seeded = self.warmup_seed(&w);
+        if seeded.is_err() && w.options.method == crate::Method::Vector {
+            // No course to align with: the best-posed fit the columns allow.
+            let auto = Warmup {
+                options: w.options.clone().with_method(crate::Method::Auto),
+                ..w.clone()
+            };
+            seeded = self.warmup_seed(&auto);
+        }
+        match seeded {
             Ok((seed, method)) => {
                 self.core = live::Live::seeded(*self.core.config(), &seed);
                 for s in &w.held {
@@ -356,11 +369,12 @@ impl LiveCalibrator {
                 err: out.err,
                 heading_deg: out.heading_deg,
                 heading_true_deg,
-                flags: Some(out.flags),
+                flags: None,
                 sample_fit: None,
                 disturbed: out.flags & live::FLAG_DISTURBED != 0,
                 heading_scored: false,
             },
+            flags: out.flags,
             state: out.state,
             jump: out.jump,
         })
@@ -369,7 +383,7 @@ impl LiveCalibrator {
     /// Appends the values of [`live_columns`] for the current state.
     pub fn extend_state_columns(&self, row: &LiveRow, out: &mut Vec<f64>) {
         out.push(f64::from(row.state as u8));
-        out.push(f64::from(row.row.flags.unwrap_or(0)));
+        out.push(f64::from(row.flags));
         out.extend(self.core.bias());
         out.extend((0..self.core.param_count()).map(|k| self.core.sigma(k)));
     }

@@ -79,7 +79,7 @@ fn straight_stretch(sim: &sim::Simulation, after_s: f64, span_s: f64) -> f64 {
 }
 
 fn flags(o: &LiveRow) -> u8 {
-    o.row.flags.unwrap_or(0)
+    o.flags
 }
 
 /// Seeds 1-5 of the route, streamed: after the first two minutes the

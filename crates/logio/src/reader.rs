@@ -167,11 +167,28 @@ impl<'a> LogReader<'a> {
         source: &'a SensorLogSource,
         start_unix_s: Option<f64>,
     ) -> Result<LogReader<'a>, LogError> {
-        let file = source.name().to_string();
+        LogReader::from_reader(source.name(), source.reader()?, start_unix_s)
+    }
+
+    /// Reads a log from any byte stream, once (a pipe, a file still being
+    /// written); `name` stands for it in messages. A row is returned as soon
+    /// as its line is complete.
+    ///
+    /// ```
+    /// let bytes: &[u8] = b"t_s,mx,my,mz\n0,1,2,3\n";
+    /// let mut reader = logio::LogReader::from_reader("-", Box::new(bytes), None).unwrap();
+    /// assert_eq!(reader.next_row().unwrap().unwrap().mag, [1.0, 2.0, 3.0]);
+    /// ```
+    pub fn from_reader(
+        name: &str,
+        input: Box<dyn Read + 'a>,
+        start_unix_s: Option<f64>,
+    ) -> Result<LogReader<'a>, LogError> {
+        let file = name.to_string();
         if let Some(value) = start_unix_s.filter(|s| !s.is_finite()) {
             return Err(LogError::BadStart { value });
         }
-        let (mut csv, lines) = csv_reader(source.reader()?);
+        let (mut csv, lines) = csv_reader(input);
         let (header, names) = read_header(&mut csv, &lines, &file)?;
         let cols = Columns::from_header(names, &file)?;
         Ok(LogReader {

@@ -108,6 +108,11 @@ impl RecordWriter {
             .map_err(|e| csv_error(&self.name, e))
     }
 
+    /// Flushes what was written so far (a live writer does after each row).
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        self.out.flush().map_err(|e| LogError::io(&self.name, e))
+    }
+
     /// Flushes the output.
     pub fn finish(mut self) -> Result<(), LogError> {
         self.out.flush().map_err(|e| LogError::io(&self.name, e))
