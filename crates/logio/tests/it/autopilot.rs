@@ -186,3 +186,22 @@ fn a_rotation_in_w_is_dropped_and_said() {
         }
     }
 }
+
+#[test]
+fn what_cannot_be_written_is_refused() {
+    let flip = Calibration {
+        bias: [0.0; 3],
+        soft_iron: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]],
+    };
+    let e = AutopilotParams::new(&flip, MagUnit::Gauss, AutopilotFormat::Px4, 0, None).unwrap_err();
+    assert!(e.to_string().contains("reflection"), "{e}");
+    let nan = Calibration {
+        bias: [f64::NAN, 0.0, 0.0],
+        ..symmetric()
+    };
+    let e = AutopilotParams::new(&nan, MagUnit::Gauss, AutopilotFormat::ArduPilot, 0, None)
+        .unwrap_err();
+    assert!(e.to_string().contains("not finite"), "{e}");
+    let e = "qgc".parse::<AutopilotFormat>().unwrap_err();
+    assert!(e.to_string().contains("ardupilot or px4"), "{e}");
+}
