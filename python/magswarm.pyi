@@ -148,6 +148,17 @@ def calibrate(
     model: Optional[str] = None,
     pso: str = "improved",
     name: str = "samples",
+    particles: int = 18,
+    iterations: int = 45,
+    w: float = 0.9,
+    c1: float = 2.0,
+    c2: float = 2.0,
+    inertial_control: float = 0.74,
+    dt: float = 1.0,
+    bias_box_gauss: float = 2.0,
+    carry_over: bool = False,
+    window_s: float = 60.0,
+    disturbance_k: float = 4.0,
 ) -> Calibration:
     """Calibrates with the library the CLI uses: the same samples and seed
     give the CLI's mx_cal, my_cal, mz_cal to the bit.
@@ -162,6 +173,15 @@ def calibrate(
     (NaN: none). section: (n,) labels; errors are also given per label.
     method: auto, per-sample, batch, window, ellipsoid, vector. reference:
     igrf14, wmm2025, a .shc / .COF file, or sphere (a fitted constant
-    radius). seed, model (bias, diag, sym) and pso (improved, standard) as
-    the CLI's flags. name: what messages call the samples.
+    radius). name: what messages call the samples.
+
+    The rest are `magswarm calibrate`'s flags (`_` for `-`), with its
+    defaults, and do what they do there: seed (of every random choice),
+    model (soft iron: bias, diag, sym; None: diag for batch and window, sym
+    for vector), pso (improved, standard), and the per-sample PSO's
+    particles, iterations, w, c1, c2, inertial_control (m of the improved
+    rule), dt, bias_box_gauss (the half-width of the bias box, gauss, in
+    any data unit) and carry_over (each sample's swarm carried to the next,
+    sequential); window_s and disturbance_k (robust sigmas) of the window
+    method. A setting out of range raises the CLI's ValueError.
     """

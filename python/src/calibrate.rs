@@ -3,8 +3,7 @@
 
 use std::path::PathBuf;
 
-use engine::{Calibrated, Method, Options, ReferenceSpec, Samples};
-use logio::MagUnit;
+use engine::{CalibrateSettings, Calibrated, ReferenceSpec, Samples};
 use pyo3::prelude::*;
 
 use crate::arrays::{
@@ -147,16 +146,30 @@ fn positions(
 /// `t_s` seconds, increasing; `start_utc` the UTC of `t_s = 0` (RFC 3339 or
 /// datetime64); `lat_deg, lon_deg, height_m` one per row (NaN: no fix in that
 /// row) or scalars for a fixed place; `accel` (n, 3) m/s^2; `speed_mps`,
-/// `course_deg` per row (NaN: none); `section` a label per row. `method`,
-/// `model` (soft iron), `pso` and `seed` as the CLI's flags; `reference`
+/// `course_deg` per row (NaN: none); `section` a label per row. `reference`
 /// `igrf14`, `wmm2025`, a coefficient file or `sphere`; `name` stands for the
-/// samples in messages.
+/// samples in messages. The rest are the CLI's `calibrate` flags, `_` for
+/// `-`, with their defaults ([`CalibrateSettings`]): `method`, `model` (soft
+/// iron), `pso`, `seed`, `particles`, `iterations`, `w`, `c1`, `c2`,
+/// `inertial_control`, `dt`, `bias_box_gauss`, `carry_over`, `window_s`,
+/// `disturbance_k`.
 #[pyfunction]
 #[pyo3(signature = (
     mag, t_s, start_utc = None, lat_deg = None, lon_deg = None, height_m = None,
     accel = None, speed_mps = None, course_deg = None, section = None,
-    unit = Some("gauss"), method = "auto", reference = PathBuf::from("igrf14"), seed = 1,
-    model = None, pso = "improved", name = "samples",
+    unit = Some("gauss"), method = CalibrateSettings::default().method.name(),
+    reference = PathBuf::from("igrf14"), seed = CalibrateSettings::default().seed,
+    model = None, pso = CalibrateSettings::default().pso.name(), name = "samples",
+    particles = CalibrateSettings::default().particles,
+    iterations = CalibrateSettings::default().iterations,
+    w = CalibrateSettings::default().w, c1 = CalibrateSettings::default().c1,
+    c2 = CalibrateSettings::default().c2,
+    inertial_control = CalibrateSettings::default().inertial_control,
+    dt = CalibrateSettings::default().dt,
+    bias_box_gauss = CalibrateSettings::default().bias_box_gauss,
+    carry_over = CalibrateSettings::default().carry_over,
+    window_s = CalibrateSettings::default().window_s,
+    disturbance_k = CalibrateSettings::default().disturbance_k,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn calibrate<'py>(
@@ -178,6 +191,17 @@ pub(crate) fn calibrate<'py>(
     model: Option<&str>,
     pso: &str,
     name: &str,
+    particles: usize,
+    iterations: usize,
+    w: f64,
+    c1: f64,
+    c2: f64,
+    inertial_control: f64,
+    dt: f64,
+    bias_box_gauss: f64,
+    carry_over: bool,
+    window_s: f64,
+    disturbance_k: f64,
 ) -> PyResult<Bound<'py, Calibration>> {
     let rows = rows3(mag, "mag", None)?;
     let n = rows.len();
@@ -200,7 +224,27 @@ pub(crate) fn calibrate<'py>(
     )?;
     // As the CLI: speed and course from the fixes where they are not given.
     samples.derive_motion();
-    let options = options(unit, method, seed, model, pso)?;
+    let settings = CalibrateSettings {
+        method: method.parse().map_err(bad)?,
+        pso: pso.parse().map_err(bad)?,
+        model: model
+            .map(|m| m.parse::<calib::batch::Model>())
+            .transpose()
+            .map_err(|e| value_error(&e))?,
+        seed,
+        particles,
+        iterations,
+        w,
+        c1,
+        c2,
+        inertial_control,
+        dt,
+        bias_box_gauss,
+        carry_over,
+        window_s,
+        disturbance_k,
+    };
+    let options = settings.options(unit).map_err(|e| value_error(&e))?;
     let spec = if reference.as_os_str() == "sphere" {
         ReferenceSpec::Sphere(None)
     } else {
@@ -267,32 +311,6 @@ fn build_samples(
         samples = samples.with_sections(&labels).map_err(e)?;
     }
     Ok(samples)
-}
-
-/// The CLI's flags as engine options.
-fn options(
-    unit: MagUnit,
-    method: &str,
-    seed: u64,
-    model: Option<&str>,
-    pso: &str,
-) -> PyResult<Options> {
-    let method: Method = method.parse().map_err(bad)?;
-    let mut options = Options::new(unit).with_method(method).with_seed(seed);
-    options.model = model
-        .map(|m| m.parse::<calib::batch::Model>())
-        .transpose()
-        .map_err(|e| value_error(&e))?;
-    match pso {
-        "improved" => {}
-        "standard" => options.per_sample.settings.rule = swarm::Rule::Standard,
-        other => {
-            return Err(bad(format!(
-                "unknown pso {other:?}: one of improved, standard"
-            )))
-        }
-    }
-    Ok(options)
 }
 
 /// The per-row columns the engine hands out a chunk at a time.

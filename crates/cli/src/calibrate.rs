@@ -4,34 +4,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use calib::per_sample::{Init, PerSampleOptions, PAPER_SCALE_RANGE};
-use engine::{units_per_gauss, Calibrated, Method, Options, ReferenceSpec, Samples};
+use engine::{CalibrateSettings, Calibrated, Method, Options, ReferenceSpec, Samples};
 use logio::autopilot::{AutopilotFormat, AutopilotParams};
 use logio::formats::{self, MagChoice, SourceFormat};
 use logio::{MagUnit, ReadOptions, SensorLog, SensorLogSource};
 
 use crate::pipeline::calibrate_log;
 use crate::report_data;
-
-/// The PSO update rule of `--pso`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum PsoRule {
-    /// Paper eq. 7-8: random inertia and the inertial control m.
-    Improved,
-    /// Paper eq. 5-6.
-    Standard,
-}
-
-/// The soft-iron model of `--model`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SoftIron {
-    /// Bias only.
-    Bias,
-    /// Bias and a diagonal scale (the paper's six parameters).
-    Diag,
-    /// Bias and a symmetric 3x3 soft-iron matrix.
-    Sym,
-}
 
 /// `--reference`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -256,56 +235,12 @@ pub struct CalibrateArgs {
     /// messages (named after the log), and the table of them all (summary.csv).
     #[arg(long, conflicts_with_all = ["output", "save_params", "summary", "report"])]
     pub output_dir: Option<PathBuf>,
-    /// Calibration method.
-    #[arg(long, value_enum, default_value_t = Method::Auto)]
-    pub method: Method,
-    /// PSO update rule of the per-sample method.
-    #[arg(long, value_enum, default_value_t = PsoRule::Improved)]
-    pub pso: PsoRule,
-    /// Soft-iron model of the one-set methods [default: diag for batch and window
-    /// (the paper's), sym for vector].
-    #[arg(long, value_enum)]
-    pub model: Option<SoftIron>,
+    #[command(flatten)]
+    /// The method and its settings (engine's, with their defaults).
+    pub settings: CalibrateSettings,
     /// The reference magnitude.
     #[arg(long, value_enum, default_value_t = ReferenceKind::Model)]
     pub reference: ReferenceKind,
-    /// Seed of every random choice (same seed, same output).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Particles of the per-sample PSO (paper: 18).
-    #[arg(long, default_value_t = 18)]
-    pub particles: usize,
-    /// Iterations of the per-sample PSO (paper: 45).
-    #[arg(long, default_value_t = 45)]
-    pub iterations: usize,
-    /// Inertia weight w (paper: 0.9).
-    #[arg(long, default_value_t = 0.9)]
-    pub w: f64,
-    /// Cognitive coefficient c1 (paper: 2).
-    #[arg(long, default_value_t = 2.0)]
-    pub c1: f64,
-    /// Social coefficient c2 (paper: 2).
-    #[arg(long, default_value_t = 2.0)]
-    pub c2: f64,
-    /// Inertial control m of the improved rule (paper: 0.74).
-    #[arg(long, default_value_t = 0.74)]
-    pub inertial_control: f64,
-    /// PSO time step dt (paper: 1).
-    #[arg(long, default_value_t = 1.0)]
-    pub dt: f64,
-    /// Half-width of the per-sample bias box, gauss (paper: 2).
-    #[arg(long, default_value_t = 2.0)]
-    pub bias_box_gauss: f64,
-    /// Carry each sample's swarm over to the next instead of re-initialising it
-    /// (sequential; the default re-initialises, as the paper's eq. 3-4, and runs in parallel).
-    #[arg(long)]
-    pub carry_over: bool,
-    /// Window length of --method window, seconds.
-    #[arg(long, default_value_t = 60.0)]
-    pub window_s: f64,
-    /// Disturbance threshold of --method window, robust sigmas.
-    #[arg(long, default_value_t = 4.0)]
-    pub disturbance_k: f64,
     /// Write the fitted parameters (JSON) for `magswarm apply`, or with --params-format the
     /// autopilot's parameter file.
     #[arg(long)]
@@ -328,54 +263,7 @@ pub struct CalibrateArgs {
 impl CalibrateArgs {
     /// The validated options for data in `unit`.
     pub fn options(&self, unit: MagUnit) -> Result<Options> {
-        let rule = match self.pso {
-            PsoRule::Improved => swarm::Rule::Improved {
-                m: self.inertial_control,
-            },
-            PsoRule::Standard => swarm::Rule::Standard,
-        };
-        let settings = swarm::Settings {
-            particles: self.particles,
-            max_iterations: self.iterations,
-            w_start: self.w,
-            w_end: self.w,
-            c1: self.c1,
-            c2: self.c2,
-            dt: self.dt,
-            rule,
-            ..swarm::Settings::default()
-        };
-        settings.validate().context("the PSO settings")?;
-        let per_sample = PerSampleOptions {
-            settings,
-            bias_half_width: self.bias_box_gauss * units_per_gauss(unit),
-            scale_range: PAPER_SCALE_RANGE,
-            init: if self.carry_over {
-                Init::CarryOver
-            } else {
-                Init::Reinitialize
-            },
-            seed: self.seed,
-            parallel: !self.carry_over,
-        };
-        if !(self.window_s.is_finite() && self.window_s > 0.0) {
-            bail!(
-                "--window-s {} must be a positive number of seconds",
-                self.window_s
-            );
-        }
-        Ok(Options {
-            method: self.method,
-            model: self.model.map(|m| match m {
-                SoftIron::Bias => calib::batch::Model::Bias,
-                SoftIron::Diag => calib::batch::Model::Diag,
-                SoftIron::Sym => calib::batch::Model::Sym,
-            }),
-            per_sample,
-            seed: self.seed,
-            window_s: self.window_s,
-            disturbance_k: self.disturbance_k,
-        })
+        Ok(self.settings.options(unit)?)
     }
 
     /// The reference of `--reference`.
@@ -432,7 +320,7 @@ pub fn run_one(args: &CalibrateArgs) -> Result<Outcome> {
     let (samples, source, info) = args.io.read()?;
     let options = args.options(samples.unit())?;
     let spec = args.reference()?;
-    if args.save_params.is_some() && args.method == Method::PerSample {
+    if args.save_params.is_some() && args.settings.method == Method::PerSample {
         bail!("--save-params: the per-sample method has no single parameter set (its parameters are output columns)");
     }
     let out = calibrate_log(&samples, &source, &spec, &options, args.io.output())?;

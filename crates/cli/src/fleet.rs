@@ -118,7 +118,7 @@ fn file_args(args: &CalibrateArgs, file: &Path, dir: &Path, stem: &str) -> Calib
         Some(_) => out("param"),
         None => out("params.json"),
     };
-    if args.method == engine::Method::PerSample {
+    if args.settings.method == engine::Method::PerSample {
         one.save_params = None;
     }
     one

@@ -22,7 +22,7 @@ use engine::live::{live_columns, seed_from_params, LiveCalibrator, LiveSample};
 use engine::{output_columns, ReferenceSpec};
 use logio::{GpsCell, LogReader, Params, Position, RecordWriter};
 
-use crate::calibrate::{CalibrateArgs, ReferenceKind, SoftIron};
+use crate::calibrate::{CalibrateArgs, ReferenceKind};
 
 /// How often the main thread looks at the stop flag while it waits, and
 /// how often a followed file is checked for growth.
@@ -131,7 +131,7 @@ impl Read for Lines {
 /// the run is stopped.
 pub fn run(args: &CalibrateArgs) -> Result<u8> {
     let f = &args.follow;
-    if args.method != engine::Method::Auto {
+    if args.settings.method != engine::Method::Auto {
         bail!("--follow runs the online estimator: drop --method (it picks a batch method for a whole log)");
     }
     if args.summary.is_some() || args.report.is_some() {
@@ -205,10 +205,10 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
     if let Some(p) = params.as_ref().filter(|p| p.unit != unit) {
         bail!("--params are in {} but the log is in {unit}: give parameters of this sensor in its unit", p.unit);
     }
-    let model = match args.model.unwrap_or(SoftIron::Sym) {
-        SoftIron::Bias => live::Model::Bias,
-        SoftIron::Diag => live::Model::Diag,
-        SoftIron::Sym => live::Model::Sym,
+    let model = match args.settings.model.unwrap_or(calib::batch::Model::Sym) {
+        calib::batch::Model::Bias => live::Model::Bias,
+        calib::batch::Model::Diag => live::Model::Diag,
+        calib::batch::Model::Sym => live::Model::Sym,
     };
     let config = live::Config::new(model);
     let seed = match &params {

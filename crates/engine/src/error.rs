@@ -60,6 +60,16 @@ pub enum EngineError {
         /// Why.
         source: CalibError,
     },
+    /// A PSO setting of [`crate::CalibrateSettings`] is out of range.
+    #[error("the PSO settings")]
+    PsoSettings {
+        /// Which setting, and why.
+        source: swarm::SwarmError,
+    },
+    /// Another setting of [`crate::CalibrateSettings`] is out of range: the
+    /// flag, its value and the range.
+    #[error("{0}")]
+    Setting(String),
     /// The per-sample PSO settings are invalid.
     #[error("the per-sample PSO settings")]
     PerSampleSettings {

@@ -8,6 +8,7 @@ use logio::MagUnit;
 
 use crate::reference::{RefAt, Reference};
 use crate::samples::Samples;
+use crate::settings::CalibrateSettings;
 use crate::EngineError;
 
 /// The calibration methods (`calibrate --method`).
@@ -102,8 +103,9 @@ pub struct Options {
 }
 
 impl Options {
-    /// The binary's defaults for data in `unit`: `auto`, seed 1, the paper's
-    /// per-sample PSO (improved rule, 2 G bias box), 60 s windows, 4 sigmas.
+    /// The binary's defaults for data in `unit` ([`CalibrateSettings`]'s
+    /// defaults): `auto`, seed 1, the paper's per-sample PSO (improved rule,
+    /// 2 G bias box), 60 s windows, 4 sigmas.
     ///
     /// ```
     /// let o = engine::Options::new(logio::MagUnit::MicroTesla).with_seed(7);
@@ -111,17 +113,7 @@ impl Options {
     /// assert_eq!(o.per_sample.bias_half_width, 200.0); // 2 G in uT
     /// ```
     pub fn new(unit: MagUnit) -> Options {
-        let mut per_sample =
-            PerSampleOptions::paper(units_per_gauss(unit), swarm::Settings::default());
-        per_sample.seed = 1;
-        Options {
-            method: Method::Auto,
-            model: None,
-            per_sample,
-            seed: 1,
-            window_s: 60.0,
-            disturbance_k: 4.0,
-        }
+        CalibrateSettings::default().build(unit)
     }
 
     /// The same options with `method`.

@@ -9,7 +9,9 @@
 //! 2. [`Reference::build`]: the model at each GPS fix, interpolated in time,
 //!    or a constant radius ([`ReferenceSpec`]).
 //! 3. [`fit`]: the method of [`Options`] ([`Method::Auto`] picks the best
-//!    posed one for the columns given), giving [`Fitted`] and a [`Choice`].
+//!    posed one for the columns given), giving [`Fitted`] and a [`Choice`];
+//!    [`CalibrateSettings`] (the `calibrate` command's flags) validates
+//!    into [`Options`].
 //! 4. [`calibrate_rows`]: every row through one [`RowCalibrator`], with
 //!    gravity smoothed from the accelerometer; the rows go to a callback a
 //!    chunk at a time, the scores and the verdict come back in [`Calibrated`];
@@ -47,6 +49,7 @@ mod reference;
 mod row;
 mod run;
 mod samples;
+mod settings;
 
 pub use error::EngineError;
 pub use fit::{
@@ -60,3 +63,4 @@ pub use run::{
     calibrate, calibrate_rows, thresholds, verdict, Calibrated, RunInfo, Series, SERIES_MAX_POINTS,
 };
 pub use samples::{Positions, Samples};
+pub use settings::{CalibrateSettings, PsoRule};

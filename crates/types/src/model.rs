@@ -13,6 +13,7 @@ pub struct UnknownModel {
 /// The soft-iron model fitted. Serialises as its CLI spelling.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Model {
     /// Bias only (`W = I`; with a sphere reference, `W = k I`).
     Bias,
