@@ -3,22 +3,7 @@
 
 mod common;
 
-use std::path::PathBuf;
-
-use common::{magswarm, ok, s};
-
-fn sample_ulog() -> Option<PathBuf> {
-    let root = std::env::var_os("MAGSWARM_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    let p = root.join("realdata/px4_ulog_pyulog/sample_log_small.ulg");
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent", p.display());
-        None
-    }
-}
+use common::{magswarm, ok, s, sample_ulog};
 
 #[test]
 fn convert_ulog_writes_the_sensor_log_and_says_what_it_did() {

@@ -12,7 +12,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{magswarm, ok, s};
+use common::{magswarm, ok, s, sample_ulog};
 use writers::dataflash::{write_log, Schema};
 
 /// What a calibration recovered, in uT.
@@ -215,18 +215,6 @@ fn each_format_calibrates_and_applies_as_well_as_the_csv() {
             got.rmse_ut,
             base.rmse_ut
         );
-    }
-}
-fn sample_ulog() -> Option<PathBuf> {
-    let root = std::env::var_os("MAGSWARM_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    let p = root.join("realdata/px4_ulog_pyulog/sample_log_small.ulg");
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent", p.display());
-        None
     }
 }
 
