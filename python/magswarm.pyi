@@ -159,6 +159,7 @@ def calibrate(
     carry_over: bool = False,
     window_s: float = 60.0,
     disturbance_k: float = 4.0,
+    limits: str = "sensor",
 ) -> Calibration:
     """Calibrates with the library the CLI uses: the same samples and seed
     give the CLI's mx_cal, my_cal, mz_cal to the bit.
@@ -183,5 +184,7 @@ def calibrate(
     rule), dt, bias_box_gauss (the half-width of the bias box, gauss, in
     any data unit) and carry_over (each sample's swarm carried to the next,
     sequential); window_s and disturbance_k (robust sigmas) of the window
-    method. A setting out of range raises the CLI's ValueError.
+    method; limits (the fit's plausibility limits: sensor, judged by the
+    sensor's own field, or autopilot, a trimmed drone compass's). A setting
+    out of range raises the CLI's ValueError.
     """

@@ -152,7 +152,7 @@ fn positions(
 /// `-`, with their defaults ([`CalibrateSettings`]): `method`, `model` (soft
 /// iron), `pso`, `seed`, `particles`, `iterations`, `w`, `c1`, `c2`,
 /// `inertial_control`, `dt`, `bias_box_gauss`, `carry_over`, `window_s`,
-/// `disturbance_k`.
+/// `disturbance_k`, `limits` (`sensor` or `autopilot`).
 #[pyfunction]
 #[pyo3(signature = (
     mag, t_s, start_utc = None, lat_deg = None, lon_deg = None, height_m = None,
@@ -170,6 +170,7 @@ fn positions(
     carry_over = CalibrateSettings::default().carry_over,
     window_s = CalibrateSettings::default().window_s,
     disturbance_k = CalibrateSettings::default().disturbance_k,
+    limits = CalibrateSettings::default().limits.name(),
 ))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn calibrate<'py>(
@@ -202,6 +203,7 @@ pub(crate) fn calibrate<'py>(
     carry_over: bool,
     window_s: f64,
     disturbance_k: f64,
+    limits: &str,
 ) -> PyResult<Bound<'py, Calibration>> {
     let rows = rows3(mag, "mag", None)?;
     let n = rows.len();
@@ -243,6 +245,7 @@ pub(crate) fn calibrate<'py>(
         carry_over,
         window_s,
         disturbance_k,
+        limits: limits.parse().map_err(bad)?,
     };
     let options = settings.options(unit).map_err(|e| value_error(&e))?;
     let spec = if reference.as_os_str() == "sphere" {

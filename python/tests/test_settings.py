@@ -107,6 +107,18 @@ def test_a_keyword_does_what_the_flag_does(head, cli, tmp_path, case):
     assert not same_bits(cal.calibrated, python_run(path, cols, "gauss", **base).calibrated)
 
 
+def test_the_limits_keyword_does_what_the_flag_does(head, cli, tmp_path):
+    # The limits judge the fit; they change the verdict's thresholds, not the fit.
+    path, cols = head[0][LONG]
+    cli_cal, cli_summary = cli_run(cli, path, tmp_path, "gauss", ["--limits", "autopilot"])
+    cal = python_run(path, cols, "gauss", limits="autopilot")
+    assert same_bits(cal.calibrated, cli_cal)
+    assert cal.summary == cli_summary
+    assert cal.summary != python_run(path, cols, "gauss").summary
+    with pytest.raises(ValueError, match="sensor, autopilot"):
+        python_run(path, cols, "gauss", limits="loose")
+
+
 def test_the_unit_keyword_does_what_mag_unit_does(head, cli, tmp_path):
     # The per-sample bias box is 2 G in the data's unit: 200 uT.
     (heads, (path, ut)) = head
@@ -148,7 +160,8 @@ def test_the_stubs_defaults_are_the_clis(cli):
                     (ast.literal_eval(d) for d in fn.args.defaults)))
     help_text = " ".join(cli("calibrate", "--help").stdout.split())
     settings = ["method", "pso", "seed", "particles", "iterations", "w", "c1", "c2",
-                "inertial_control", "dt", "bias_box_gauss", "window_s", "disturbance_k"]
+                "inertial_control", "dt", "bias_box_gauss", "window_s", "disturbance_k",
+                "limits"]
     for k in settings:
         flag = "--" + k.replace("_", "-")
         after = help_text.split(flag + " <", 1)[1]

@@ -197,22 +197,22 @@ pub fn choose(inputs: &Inputs) -> Choice {
     }
 }
 
-/// Runs the chosen method; when the vector method fails, falls back to the
-/// batch fit and says why in the returned choice.
+/// Runs the chosen method with `base`'s seed, limits and robust settings
+/// (its model and dip choice are auto's own); when the vector method fails,
+/// falls back to the batch fit and says why in the returned choice.
 ///
 /// ```no_run
 /// # let inputs: calib::Inputs = todo!();
-/// let (choice, fit) = calib::auto::fit_auto(&inputs, 1)?;
+/// let (choice, fit) = calib::auto::fit_auto(&inputs, &Default::default())?;
 /// eprintln!("method {}: {}", choice.method.name(), choice.reason);
 /// # Ok::<(), calib::CalibError>(())
 /// ```
-pub fn fit_auto(inputs: &Inputs, seed: u64) -> Result<(Choice, Fit), CalibError> {
+pub fn fit_auto(inputs: &Inputs, base: &BatchOptions) -> Result<(Choice, Fit), CalibError> {
     let mut choice = choose(inputs);
     let bopts = BatchOptions {
         model: choice.model,
         use_dip: choice.use_dip,
-        seed,
-        ..Default::default()
+        ..base.clone()
     };
     if choice.method == Method::Vector {
         match fit_vector(

@@ -7,9 +7,12 @@
 //! - Magnitude: [`ErrorStats`] of `||m_cal|| - F` (what every method
 //!   minimises, so a small value alone proves little).
 //! - Heading consistency: the calibrated true heading against GPS course,
-//!   at speeds above [`MIN_COURSE_SPEED_MPS`]; the circular mean of the
-//!   difference (mounting yaw, unknown declination error) is removed and the
-//!   circular RMS of the rest is reported.
+//!   on rows above [`MIN_COURSE_SPEED_MPS`], not turning faster than
+//!   [`MAX_COURSE_RATE_DPS`] (where the GPS latency and the course filter
+//!   lag the heading) and not flagged as disturbed (as the magnitude check);
+//!   the circular mean of the difference (mounting yaw, unknown declination
+//!   error) is removed and the circular RMS of the rest is reported. The
+//!   removed mean is reported too: the verdict cannot see a wrong mount yaw.
 //! - Dip: with an accelerometer, while quasi-static, the angle between the
 //!   calibrated field and the horizontal plane against the model's
 //!   inclination; its spread shows a wrong vertical axis.
@@ -17,6 +20,8 @@
 //! - Orientation coverage: the share of 26 direction bins that the
 //!   normalised calibrated field visits. A magnitude-only fit can only be
 //!   trusted in directions it has seen.
+
+use std::collections::VecDeque;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -27,6 +32,13 @@ use crate::model::Calibration;
 
 /// GPS course is a heading reference only above this ground speed.
 pub const MIN_COURSE_SPEED_MPS: f64 = 5.0;
+/// GPS course is a heading reference only while it turns slower than this,
+/// deg/s: in a hard turn the receiver's latency and filter lag the heading
+/// (0.3 s at 10 deg/s is 3 deg).
+pub const MAX_COURSE_RATE_DPS: f64 = 5.0;
+/// The course rate is taken over this half width either side of a row,
+/// seconds: 2 s in all spans at least 1.5 fix intervals of a 1 Hz receiver.
+pub const COURSE_RATE_HALF_WINDOW_S: f64 = 1.0;
 /// A sample is quasi-static when `| |a| - g |` is below this. Sustained
 /// horizontal acceleration passes the test (1 m/s^2 changes |a| by 0.05):
 /// the dip spread on a car includes it.
@@ -47,6 +59,13 @@ pub struct HeadingConsistency {
     pub offset_deg: f64,
     /// Samples used.
     pub n: usize,
+    /// Samples above the speed left out because the course turned faster
+    /// than [`MAX_COURSE_RATE_DPS`].
+    #[serde(default)]
+    pub turning: usize,
+    /// Samples above the speed left out because they were flagged as disturbed.
+    #[serde(default)]
+    pub disturbed: usize,
 }
 
 /// Measured dip minus the model's inclination, quasi-static samples.
@@ -102,6 +121,8 @@ pub struct QualitySample {
     pub m_cal: [f64; 3],
     /// Reference magnitude, data unit.
     pub f_ref: f64,
+    /// Time, seconds (for the course rate; rows in time order).
+    pub t_s: f64,
     /// Calibrated true heading, degrees.
     pub heading_deg: Option<f64>,
     /// GPS course over ground, degrees from true north.
@@ -118,20 +139,26 @@ pub struct QualitySample {
 }
 
 impl QualitySample {
-    /// `heading - course`, wrapped to [-180, 180), when the sample counts in
-    /// the heading-against-course figure (moving above
-    /// [`MIN_COURSE_SPEED_MPS`], both finite); the report marks those rows.
+    /// `heading - course`, wrapped to [-180, 180), when the sample may count
+    /// in the heading-against-course figure (moving above
+    /// [`MIN_COURSE_SPEED_MPS`], both finite, not disturbed); the report
+    /// marks those rows. The accumulator leaves out hard turns too
+    /// ([`MAX_COURSE_RATE_DPS`]), which one row alone cannot tell.
     ///
     /// ```
     /// use calib::quality::QualitySample;
     /// let s = QualitySample { heading_deg: Some(355.0), course_deg: Some(5.0), speed_mps: Some(9.0), ..Default::default() };
     /// assert_eq!(s.heading_difference_deg(), Some(-10.0));
     /// assert_eq!(QualitySample { speed_mps: Some(1.0), ..s }.heading_difference_deg(), None);
+    /// assert_eq!(QualitySample { disturbed: true, ..s }.heading_difference_deg(), None);
     /// ```
     pub fn heading_difference_deg(&self) -> Option<f64> {
         match (self.heading_deg, self.course_deg, self.speed_mps) {
             (Some(h), Some(c), Some(v))
-                if h.is_finite() && c.is_finite() && v > MIN_COURSE_SPEED_MPS =>
+                if h.is_finite()
+                    && c.is_finite()
+                    && v > MIN_COURSE_SPEED_MPS
+                    && !self.disturbed =>
             {
                 Some(wrap_180(h - c))
             }
@@ -149,6 +176,9 @@ pub struct QualityAccumulator {
     f_sum: f64,
     f_n: usize,
     heading_diff_deg: Vec<f64>,
+    course_rate: CourseRate,
+    heading_turning: usize,
+    heading_disturbed: usize,
     dip: StatsAccumulator,
     bins: [u64; COVERAGE_BINS],
     binned: u64,
@@ -168,8 +198,14 @@ impl QualityAccumulator {
             self.f_sum += s.f_ref;
             self.f_n += 1;
         }
-        if let Some(d) = s.heading_difference_deg() {
-            self.heading_diff_deg.push(d);
+        if let (Some(c), Some(v)) = (s.course_deg, s.speed_mps) {
+            if c.is_finite() && v > MIN_COURSE_SPEED_MPS && s.t_s.is_finite() {
+                let diff = s.heading_difference_deg().unwrap_or(f64::NAN);
+                self.heading_disturbed += usize::from(s.disturbed);
+                let (scored, turning) = (&mut self.heading_diff_deg, &mut self.heading_turning);
+                self.course_rate
+                    .push(s.t_s, c, diff, |d, rate| gate(scored, turning, d, rate));
+            }
         }
         if let (Some(a), Some(i_ref)) = (s.accel, s.inclination_deg) {
             if let Some(dip) = measured_dip_deg(s.m_cal, a) {
@@ -184,6 +220,11 @@ impl QualityAccumulator {
 
     /// The figures; `calibration` is the single parameter set, if any.
     pub fn finish(&self, calibration: Option<&Calibration>) -> Quality {
+        // The rows still waiting for their course rate (a few seconds' worth).
+        let (mut tail, mut turning) = (Vec::new(), self.heading_turning);
+        self.course_rate
+            .clone()
+            .flush(|d, rate| gate(&mut tail, &mut turning, d, rate));
         let dip = self.dip.stats().map(|s| DipSpread {
             std_deg: s.std,
             mean_deg: s.mean,
@@ -194,7 +235,11 @@ impl QualityAccumulator {
         Quality {
             magnitude: self.magnitude.stats(),
             mean_f_ref: (self.f_n > 0).then(|| self.f_sum / self.f_n as f64),
-            heading: circular_consistency(&self.heading_diff_deg),
+            heading: consistency_of(&[&self.heading_diff_deg, &tail]).map(|h| HeadingConsistency {
+                turning,
+                disturbed: self.heading_disturbed,
+                ..h
+            }),
             dip,
             condition_number: calibration.map(Calibration::condition_number),
             bias_norm: calibration.map(Calibration::bias_norm),
@@ -210,6 +255,80 @@ impl QualityAccumulator {
             },
             disturbed_samples: self.disturbed,
         }
+    }
+}
+
+/// Keeps a scored difference `d` (NaN: not scored) unless its course turns
+/// faster than [`MAX_COURSE_RATE_DPS`] (an unknown rate does not exclude it).
+fn gate(scored: &mut Vec<f64>, turning: &mut usize, d: f64, rate_dps: f64) {
+    if d.is_nan() {
+        return;
+    }
+    if rate_dps.abs() > MAX_COURSE_RATE_DPS {
+        *turning += 1;
+    } else {
+        scored.push(d);
+    }
+}
+
+/// The course rate at each row, centred over
+/// [`COURSE_RATE_HALF_WINDOW_S`] either side, in one pass: rows wait in a
+/// queue until the window after them has passed (a few seconds of rows,
+/// whatever the log's length).
+#[derive(Debug, Clone, Default)]
+struct CourseRate {
+    /// Time, course unwrapped since the first row (degrees), and the row's
+    /// heading difference (NaN: not scored).
+    rows: VecDeque<(f64, f64, f64)>,
+    /// The first row not yet given out.
+    next: usize,
+}
+
+impl CourseRate {
+    fn push(&mut self, t_s: f64, course_deg: f64, diff: f64, mut out: impl FnMut(f64, f64)) {
+        let unwrapped = match self.rows.back() {
+            Some(&(_, u, _)) => u + wrap_180(course_deg - u),
+            None => course_deg,
+        };
+        self.rows.push_back((t_s, unwrapped, diff));
+        while self.next < self.rows.len()
+            && self.rows[self.next].0 + COURSE_RATE_HALF_WINDOW_S < t_s
+        {
+            self.emit(&mut out);
+        }
+        // Rows before the window of the next row to give out are not needed.
+        if let Some(&(t_next, _, _)) = self.rows.get(self.next) {
+            while self.next > 0 && self.rows[0].0 < t_next - COURSE_RATE_HALF_WINDOW_S {
+                self.rows.pop_front();
+                self.next -= 1;
+            }
+        }
+    }
+
+    /// Gives out the rows still waiting (their windows cut at the last row).
+    fn flush(mut self, mut out: impl FnMut(f64, f64)) {
+        while self.next < self.rows.len() {
+            self.emit(&mut out);
+        }
+    }
+
+    fn emit(&mut self, out: &mut impl FnMut(f64, f64)) {
+        let (t, _, diff) = self.rows[self.next];
+        let lo = self
+            .rows
+            .partition_point(|r| r.0 < t - COURSE_RATE_HALF_WINDOW_S);
+        let hi = self
+            .rows
+            .partition_point(|r| r.0 <= t + COURSE_RATE_HALF_WINDOW_S)
+            - 1;
+        let ((t0, u0, _), (t1, u1, _)) = (self.rows[lo], self.rows[hi]);
+        let rate = if t1 > t0 {
+            (u1 - u0) / (t1 - t0)
+        } else {
+            f64::NAN
+        };
+        out(diff, rate);
+        self.next += 1;
     }
 }
 
@@ -242,23 +361,28 @@ pub fn measured_dip_deg(m_cal: [f64; 3], accel: [f64; 3]) -> Option<f64> {
 /// assert!(h.offset_deg.abs() < 1e-9 && (h.rms_deg - 5f64.sqrt()).abs() < 1e-9);
 /// ```
 pub fn circular_consistency(diff_deg: &[f64]) -> Option<HeadingConsistency> {
-    let (s, c) = diff_deg.iter().fold((0.0, 0.0), |(s, c), d| {
+    consistency_of(&[diff_deg])
+}
+
+/// [`circular_consistency`] of the differences in `parts` together.
+fn consistency_of(parts: &[&[f64]]) -> Option<HeadingConsistency> {
+    let all = || parts.iter().flat_map(|p| p.iter());
+    let (s, c) = all().fold((0.0, 0.0), |(s, c), d| {
         let (sd, cd) = d.to_radians().sin_cos();
         (s + sd, c + cd)
     });
-    if diff_deg.is_empty() || s.hypot(c) == 0.0 {
+    let n: usize = parts.iter().map(|p| p.len()).sum();
+    if n == 0 || s.hypot(c) == 0.0 {
         return None;
     }
     let offset = s.atan2(c).to_degrees();
-    let ms = diff_deg
-        .iter()
-        .map(|d| wrap_180(d - offset).powi(2))
-        .sum::<f64>()
-        / diff_deg.len() as f64;
+    let ms = all().map(|d| wrap_180(d - offset).powi(2)).sum::<f64>() / n as f64;
     Some(HeadingConsistency {
         rms_deg: ms.sqrt(),
         offset_deg: wrap_180(offset),
-        n: diff_deg.len(),
+        n,
+        turning: 0,
+        disturbed: 0,
     })
 }
 
@@ -323,12 +447,14 @@ impl Default for Thresholds {
 }
 
 /// Pass or fail, and every reason for a failure (empty when it passes).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Verdict {
     /// True when no threshold is broken.
     pub pass: bool,
     /// One sentence per broken threshold, naming the figure and the limit.
     pub reasons: Vec<String>,
+    /// The limits judged by, for the summary.
+    pub thresholds: Thresholds,
 }
 
 /// Checks `q` against `t`. Figures that are absent (no GPS course, no
@@ -385,8 +511,8 @@ pub fn verdict(q: &Quality, t: &Thresholds) -> Verdict {
     if let Some(h) = q.heading {
         if h.rms_deg > t.max_heading_rms_deg {
             reasons.push(format!(
-                "heading differs from gps course by {:.1} deg rms (limit {})",
-                h.rms_deg, t.max_heading_rms_deg
+                "heading differs from gps course by {:.1} deg rms (limit {}; {} rows above {MIN_COURSE_SPEED_MPS} m/s, turning below {MAX_COURSE_RATE_DPS} deg/s, not disturbed)",
+                h.rms_deg, t.max_heading_rms_deg, h.n
             ));
         }
     }
@@ -411,6 +537,7 @@ pub fn verdict(q: &Quality, t: &Thresholds) -> Verdict {
     Verdict {
         pass: reasons.is_empty(),
         reasons,
+        thresholds: *t,
     }
 }
 
@@ -512,6 +639,46 @@ mod tests {
     }
 
     #[test]
+    fn heading_leaves_out_hard_turns_and_disturbed_rows() {
+        // 10 Hz: straight north 20 s, a 90 deg turn at 18 deg/s (the heading
+        // 12 deg ahead of the lagging course), straight east 20 s; a
+        // disturbance of 40 deg on 2 s of the straight part.
+        let mut acc = QualityAccumulator::default();
+        for k in 0..450 {
+            let t = k as f64 * 0.1;
+            let course = (18.0 * (t - 20.0)).clamp(0.0, 90.0);
+            let turning = t > 20.0 && t < 25.0;
+            let disturbed = (35.0..37.0).contains(&t);
+            let err = if turning {
+                12.0
+            } else if disturbed {
+                40.0
+            } else if k % 2 == 0 {
+                0.5
+            } else {
+                -0.5
+            };
+            acc.push(&QualitySample {
+                t_s: t,
+                heading_deg: Some(course + 3.0 + err),
+                course_deg: Some(course),
+                speed_mps: Some(12.0),
+                disturbed,
+                ..Default::default()
+            });
+        }
+        let h = acc.finish(None).heading.unwrap();
+        assert!(
+            (h.offset_deg - 3.0).abs() < 0.01 && (h.rms_deg - 0.5).abs() < 0.01,
+            "{h:?}"
+        );
+        assert_eq!(h.disturbed, 20);
+        // The turn's rows and those within the rate window's half width of it.
+        assert!((49..=70).contains(&h.turning), "{h:?}");
+        assert_eq!(h.n + h.turning + h.disturbed, 450);
+    }
+
+    #[test]
     fn verdict_names_each_broken_threshold() {
         let q = Quality {
             magnitude: Some(ErrorStats {
@@ -526,6 +693,8 @@ mod tests {
                 rms_deg: 30.0,
                 offset_deg: 0.0,
                 n: 10,
+                turning: 0,
+                disturbed: 0,
             }),
             dip: Some(DipSpread {
                 std_deg: 0.5,

@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use engine::{ReferenceSpec, RunInfo};
 use logio::{MagUnit, Params, Reference as ParamsReference};
 
-use crate::calibrate::InputArgs;
+use crate::calibrate::{print_verdict, InputArgs, VerdictMode};
 use crate::progress::Progress;
 use crate::stream::{apply_streaming, StreamOptions, Streamed};
 
@@ -25,9 +25,13 @@ pub struct ApplyArgs {
     /// Write the summary (JSON) of the calibrated log.
     #[arg(long)]
     pub summary: Option<PathBuf>,
+    /// A failed verdict exits 1 (`fail`, as `calibrate`) or only warns (`warn`, exit 0).
+    #[arg(long, value_enum, default_value_t = VerdictMode::Fail)]
+    pub verdict: VerdictMode,
 }
 
-/// Runs `magswarm apply`.
+/// Runs `magswarm apply`; returns the exit code (1 when the verdict fails,
+/// unless `--verdict warn`).
 pub fn run(args: &ApplyArgs) -> Result<u8> {
     let params = Params::load(&args.params)?;
     let io = &args.io;
@@ -100,17 +104,18 @@ pub fn run(args: &ApplyArgs) -> Result<u8> {
             out.scores.rows, s.rmse, s.std, s.mean
         );
     }
+    // Orientation coverage is required only of fits on the magnitude alone.
+    let constrained = engine::constrained(&params.method, out.has_accel, &out.scores.quality);
+    let verdict = engine::verdict(&out.scores.quality, constrained);
+    print_verdict(&out.scores.quality, &verdict, params.mounting.as_ref());
     if let Some(path) = &args.summary {
-        summary(&out, params).save(path)?;
+        summary(&out, params, &verdict).save(path)?;
     }
-    Ok(0)
+    Ok(args.verdict.exit_code(verdict.pass))
 }
 
 /// The summary file: that of a batch run with the saved parameters.
-fn summary(out: &Streamed, params: &Params) -> logio::Summary {
-    // Orientation coverage is required only of fits on the magnitude alone.
-    let constrained = out.has_accel && out.scores.quality.dip.is_some();
-    let verdict = engine::verdict(&out.scores.quality, constrained);
+fn summary(out: &Streamed, params: &Params, verdict: &calib::quality::Verdict) -> logio::Summary {
     let run = RunInfo {
         unit: params.unit,
         counts: out.counts,
@@ -118,6 +123,8 @@ fn summary(out: &Streamed, params: &Params) -> logio::Summary {
         method: format!("apply ({})", params.method),
         reason: format!("parameters from the params file ({})", params.method),
         reference: params.reference.name(),
+        mounting: params.mounting,
+        disturbance_limit: params.disturbance_limit,
     };
-    out.scores.summary(&run, &verdict)
+    out.scores.summary(&run, verdict)
 }

@@ -12,6 +12,26 @@ use logio::{MagUnit, ReadOptions, SensorLog, SensorLogSource};
 use crate::pipeline::calibrate_log;
 use crate::report_data;
 
+/// `--verdict`: what a failed quality check does to the exit code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VerdictMode {
+    /// Exit 1 when the verdict fails (the default).
+    Fail,
+    /// Print the failed verdict and exit 0 (for scripts that judge themselves).
+    Warn,
+}
+
+impl VerdictMode {
+    /// The exit code of a run whose verdict is `pass`.
+    pub fn exit_code(self, pass: bool) -> u8 {
+        if pass || self == VerdictMode::Warn {
+            0
+        } else {
+            crate::EXIT_QUALITY
+        }
+    }
+}
+
 /// `--reference`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ReferenceKind {
@@ -255,6 +275,9 @@ pub struct CalibrateArgs {
     /// Write the HTML report.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// A failed verdict exits 1 (`fail`) or only warns (`warn`, exit 0).
+    #[arg(long, value_enum, default_value_t = VerdictMode::Fail)]
+    pub verdict: VerdictMode,
     #[command(flatten)]
     /// Live calibration of a stream.
     pub follow: crate::follow::FollowArgs,
@@ -342,11 +365,7 @@ pub fn run_one(args: &CalibrateArgs) -> Result<Outcome> {
         report_data::write(&report_data::for_log(&samples, &out), path)?;
     }
     Ok(Outcome {
-        code: if out.verdict.pass {
-            0
-        } else {
-            crate::EXIT_QUALITY
-        },
+        code: args.verdict.exit_code(out.verdict.pass),
         format: info.format.name().to_string(),
         magnetometer: match &info.mag {
             Some(m) => format!(
@@ -441,12 +460,32 @@ fn print_summary(samples: &Samples, out: &Calibrated) {
             u.rmse, u.std, u.mean, scores.quality.disturbed_samples
         );
     }
-    if let Some(h) = &scores.quality.heading {
+    let mount = out.fit.as_ref().and_then(|f| f.mounting);
+    print_verdict(&scores.quality, verdict, mount.as_ref());
+}
+
+/// The heading line and the verdict, as `calibrate` and `apply` print them.
+pub fn print_verdict(
+    quality: &calib::quality::Quality,
+    verdict: &calib::quality::Verdict,
+    mount: Option<&calib::batch::Mounting>,
+) {
+    if let Some(h) = &quality.heading {
         say!(
-            "  heading vs GPS course: {:.2} deg RMS (offset {:+.2} deg, {} rows)",
+            "  heading vs GPS course: {:.2} deg RMS over {} rows above {} m/s turning below {} deg/s ({} turning, {} disturbed left out); mean offset {:+.2} deg removed",
             h.rms_deg,
-            h.offset_deg,
-            h.n
+            h.n,
+            calib::quality::MIN_COURSE_SPEED_MPS,
+            calib::quality::MAX_COURSE_RATE_DPS,
+            h.turning,
+            h.disturbed,
+            h.offset_deg
+        );
+    }
+    if let Some(m) = mount {
+        let [r, p, y] = m.roll_pitch_yaw_deg;
+        say!(
+            "  mount: roll {r:+.2} pitch {p:+.2} yaw {y:+.2} deg (the sensor in the vehicle frame)"
         );
     }
     say!("  verdict: {}", if verdict.pass { "pass" } else { "FAIL" });

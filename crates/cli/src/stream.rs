@@ -7,7 +7,14 @@
 //! reads the rows again and writes each one as soon as its centred gravity
 //! window is complete, so it holds only about a second of rows.
 //!
-//! Memory therefore does not grow with the rows as such, but it does grow
+//! A log without speed or course (a phone's position export) gets them
+//! from the smoothed fixes as `calibrate` does
+//! ([`engine::Positions::derived_motion`]): pass 1 then keeps each row's
+//! time and GPS values (16 B a row) until the fixes are known, and pass 2
+//! each row's speed and course (8 B a row).
+//!
+//! Memory therefore does not grow with the rows as such for a log with
+//! speed and course, but it does grow
 //! with the GPS data: about 150 B per distinct fix (the fix, then the model
 //! field at it) and 16 B per 0.1 s of GPS speed. Measured peak RSS on a 50 Hz
 //! log with a fix on every fifth row and a speed on every row (`logio`
@@ -17,7 +24,7 @@
 //! Every value matches the in-memory calibration bit for bit: the
 //! accelerometer, speed and course are rounded to f32 as
 //! [`logio::SensorLog`] stores them, gravity comes from the same
-//! [`GravityWindow`], and each row goes through the same
+//! [`GravityWindow`] (its width from the same fix interval), and each row goes through the same
 //! [`engine::RowCalibrator`].
 
 use std::path::Path;
@@ -69,18 +76,23 @@ pub fn apply_streaming(
     }
     let file = source.name().to_string();
 
-    // Pass 1. The motion track only corrects gravity: not needed without an accelerometer.
+    // Pass 1. The motion track only corrects gravity: not needed without an
+    // accelerometer. A log without speed or course keeps each row's time and
+    // GPS values until the fixes give the missing ones.
     let mut scan = LogScan::new(source, &options.read)?;
     let r = scan.reader();
-    let (has_accel, want_motion) = (
-        r.has_accel(),
-        r.has_accel() && r.has_speed() && r.has_course(),
-    );
+    let (has_accel, has_speed, has_course) = (r.has_accel(), r.has_speed(), r.has_course());
+    let logged_motion = has_speed && has_course;
     let mut motion = MotionBuilder::default();
+    let mut rows_gps: Vec<(f64, f32, f32)> = Vec::new();
     while let Some(row) = scan.next_row()? {
-        let speed = row.speed_mps as f32;
-        if want_motion && speed.is_finite() {
-            motion.push(row.t_s, speed, row.course_deg as f32);
+        let (speed, course) = (row.speed_mps as f32, row.course_deg as f32);
+        if logged_motion {
+            if has_accel {
+                motion.push(row.t_s, speed, course);
+            }
+        } else {
+            rows_gps.push((row.t_s, speed, course));
         }
     }
     let first = scan.finish()?;
@@ -93,20 +105,59 @@ pub fn apply_streaming(
     }
     notes.extend(first.notes());
     let (counts, fixes_kept, total) = (first.counts, first.fixes.len(), first.counts.rows);
+    let positions = Positions {
+        unix_s0: first.unix_s0,
+        fixes: first.fixes,
+        fixed_location: first.fixed_location,
+    };
+    // Speed and course where the log lacks them, as `calibrate` derives them.
+    let times: Vec<f64> = rows_gps.iter().map(|r| r.0).collect();
+    let derivable = if logged_motion {
+        None
+    } else {
+        positions.derived_motion(&times)
+    };
+    let derived = derivable.map(|d| {
+        notes.push(format!(
+            "{} at every row from the {} fixes, smoothed",
+            match (has_speed, has_course) {
+                (false, false) => "speed and course",
+                (false, true) => "speed",
+                _ => "course",
+            },
+            d.n_fixes
+        ));
+        rows_gps
+            .iter()
+            .map(|&(t, v, c)| {
+                let (dv, dc) = d.at(t);
+                let gps = (
+                    if has_speed { v } else { dv },
+                    if has_course { c } else { dc },
+                );
+                if has_accel {
+                    motion.push(t, gps.0, gps.1);
+                }
+                gps
+            })
+            .collect::<Vec<(f32, f32)>>()
+    });
+    drop((times, rows_gps));
     let reference = match &options.reference {
         ReferenceSpec::Sphere(r) => {
             Reference::sphere(r.context("a sphere reference needs its radius")?)
         }
         ReferenceSpec::Model(model, name) => {
-            let positions = Positions {
-                unix_s0: first.unix_s0,
-                fixes: first.fixes,
-                fixed_location: first.fixed_location,
-            };
             Reference::model(model, name, &file, unit, &positions, first.span_s)?
         }
     };
-    let motion = motion.finish();
+    let motion = if logged_motion || derived.is_some() {
+        motion
+            .finish()
+            .with_fix_interval(positions.fix_interval_s())
+    } else {
+        motion.finish()
+    };
     progress(0, total);
 
     // Pass 2: each row waits (with a copy of its record) until its gravity window closes.
@@ -121,6 +172,7 @@ pub fn apply_streaming(
     let mut gravity = GravityWindow::new(has_accel, &motion, rows.sensor_to_vehicle());
     let mut out = Output {
         rows,
+        derived: derived.as_deref(),
         writer: &mut writer,
         extra: Vec::with_capacity(8),
         spare: Vec::new(),
@@ -175,6 +227,8 @@ pub fn apply_streaming(
 /// Pass 2's per-row work: the calibrated columns, the metrics, the write.
 struct Output<'w> {
     rows: RowCalibrator,
+    /// Each row's speed and course, where the fixes gave what the log lacks.
+    derived: Option<&'w [(f32, f32)]>,
     writer: &'w mut RecordWriter,
     extra: Vec<f64>,
     /// Records written, for reuse.
@@ -189,12 +243,16 @@ impl Output<'_> {
         record: ByteRecord,
         gravity: Option<[f64; 3]>,
     ) -> Result<()> {
+        let (speed, course) = match self.derived {
+            Some(d) => d[self.written as usize],
+            None => (row.speed_mps as f32, row.course_deg as f32),
+        };
         let out = self.rows.push(&Sample {
             t_s: row.t_s,
             mag: row.mag,
             gravity,
-            speed_mps: f64::from(row.speed_mps as f32),
-            course_deg: f64::from(row.course_deg as f32),
+            speed_mps: f64::from(speed),
+            course_deg: f64::from(course),
             section: row.section,
         });
         self.extra.clear();

@@ -109,6 +109,32 @@ fn apply_writes_the_bytes_calibrate_writes_on_the_rotation_log() {
     assert_eq!(piped.stdout, std::fs::read(&cal).unwrap());
 }
 
+/// Issue 11: a phone log has positions only; `apply` derives speed and
+/// course from the smoothed fixes as `calibrate` does, so the two write the
+/// same bytes and agree on the verdict (it passes: the streaming apply
+/// without the derivation failed on a 4.3 deg dip spread).
+#[test]
+fn apply_derives_motion_from_the_fixes_as_calibrate_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("phone.csv");
+    ok(&magswarm(&[
+        "simulate",
+        "phone",
+        "--seed",
+        "1",
+        "--output",
+        s(&log),
+    ]));
+    let [cal, applied, sc, sa] =
+        calibrate_then_apply(dir.path(), &log, &["--mag-unit", "uT"], &[], &[]);
+    assert_eq!(
+        std::fs::read(&cal).unwrap(),
+        std::fs::read(&applied).unwrap()
+    );
+    same_summary(&sc, &sa);
+    assert_eq!(json(&sa)["verdict"], "pass");
+}
+
 /// The first `rows` rows of the simulated route with a 20 s GPS outage
 /// (position, speed and course empty), three rows of "no fix" 0, 0, and one
 /// unparsable magnetometer cell.
@@ -164,7 +190,16 @@ fn rows_with_gps_gaps_and_bad_rows_keep_count_order_and_columns() {
         &log,
         &["--method", "batch", "--model", "bias"],
         &["--mag-unit", "gauss", "--skip-bad-rows", s(&rc)],
-        &["--mag-unit", "gauss", "--skip-bad-rows", s(&ra)],
+        // A bias-only fit of 2 minutes fails the heading verdict (8.7 deg,
+        // as calibrate's: the summaries agree); warn keeps apply's exit 0.
+        &[
+            "--mag-unit",
+            "gauss",
+            "--skip-bad-rows",
+            s(&ra),
+            "--verdict",
+            "warn",
+        ],
     );
     // Both write the same rejected-rows file: the header and the bad row.
     let rejected = std::fs::read_to_string(&ra).unwrap();

@@ -402,6 +402,9 @@ fn real_rotation_held_out_magnitude_error_beats_the_best_baseline() {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary = dir.path().join("held_out.json");
+    // The held-out half fails apply's verdict (its magnitude RMSE is 3% of
+    // the field, and it turns through 1 of 26 direction bins): warn keeps
+    // exit 0, since this test scores the magnitude.
     ok(&magswarm(&[
         "apply",
         "--params",
@@ -412,6 +415,8 @@ fn real_rotation_held_out_magnitude_error_beats_the_best_baseline() {
         s(&dir.path().join("c2.csv")),
         "--summary",
         s(&summary),
+        "--verdict",
+        "warn",
     ]));
     let sm: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
@@ -480,5 +485,103 @@ fn a_phone_in_a_holder_gets_the_vehicle_heading() {
     assert!(
         n > 40_000 && rms <= HEADING_RMS_MAX_DEG,
         "{rms} deg over {n} rows"
+    );
+}
+
+/// The summary file's heading-vs-course RMS and verdict.
+fn heading_and_verdict(summary: &Path) -> (f64, String) {
+    let sm: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(summary).unwrap()).unwrap();
+    (
+        sm["heading"]["rms_vs_course_deg"].as_f64().unwrap(),
+        sm["verdict"].as_str().unwrap().to_string(),
+    )
+}
+
+/// Issue 11, no false alarm: where the heading against GPS course is within
+/// the verdict's 5 deg, the verdict passes (exit 0) on the simulated route
+/// and on `simulate phone` seeds 1-5; the per-sample method, whose magnitude
+/// is perfect and whose heading is not, still fails (exit 1) and says why.
+/// Measured: phone seeds 1-5 1.5-1.6 deg, route 1.27 deg, per-sample on the
+/// route's first 6000 rows 101.7 deg.
+#[test]
+fn the_verdict_passes_good_fits_and_fails_the_per_sample_heading() {
+    const HEADING_LIMIT_DEG: f64 = 5.0;
+    let dir = tempfile::tempdir().unwrap();
+    let summary = dir.path().join("summary.json");
+    let mut logs: Vec<(String, PathBuf, &[&str])> = (1..=5)
+        .map(|seed| {
+            let log = dir.path().join(format!("phone{seed}.csv"));
+            ok(&magswarm(&[
+                "simulate",
+                "phone",
+                "--seed",
+                &seed.to_string(),
+                "--output",
+                s(&log),
+            ]));
+            (format!("phone seed {seed}"), log, &["--mag-unit", "uT"][..])
+        })
+        .collect();
+    let route = dir.path().join("route.csv");
+    ok(&magswarm(&["simulate", "route", "--output", s(&route)]));
+    logs.push(("route seed 1".into(), route.clone(), &[]));
+    for (name, log, extra) in &logs {
+        let mut args = vec![
+            "calibrate",
+            "--input",
+            s(log),
+            "--output",
+            "/dev/null",
+            "--summary",
+            s(&summary),
+        ];
+        args.extend_from_slice(extra);
+        let out = magswarm(&args);
+        let (rms, verdict) = heading_and_verdict(&summary);
+        eprintln!("{name}: heading vs course {rms:.2} deg, verdict {verdict}");
+        assert!(rms <= HEADING_LIMIT_DEG, "{name}: {rms} deg");
+        assert_eq!(
+            (out.status.code(), verdict.as_str()),
+            (Some(0), "pass"),
+            "{name}: a false alarm\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    // The per-sample method on the route's first 6000 rows (2 minutes).
+    let (header, rows) = read_csv(&route);
+    let short = dir.path().join("short.csv");
+    let mut w = csv::Writer::from_path(&short).unwrap();
+    w.write_record(&header).unwrap();
+    for row in &rows[..6000] {
+        w.write_record(row).unwrap();
+    }
+    w.flush().unwrap();
+    let out = magswarm(&[
+        "calibrate",
+        "--input",
+        s(&short),
+        "--output",
+        "/dev/null",
+        "--summary",
+        s(&summary),
+        "--mag-unit",
+        "gauss",
+        "--method",
+        "per-sample",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let (rms, verdict) = heading_and_verdict(&summary);
+    eprintln!("per-sample: heading vs course {rms:.2} deg, verdict {verdict}");
+    assert_eq!(
+        (out.status.code(), verdict.as_str()),
+        (Some(1), "fail"),
+        "{stderr}"
+    );
+    assert!(rms > HEADING_LIMIT_DEG, "{rms}");
+    assert!(
+        stderr.contains("heading differs from gps course by"),
+        "the verdict does not say why: {stderr}"
     );
 }

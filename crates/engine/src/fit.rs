@@ -100,6 +100,9 @@ pub struct Options {
     pub window_s: f64,
     /// Disturbance threshold of the window method, robust sigmas.
     pub disturbance_k: f64,
+    /// Plausibility limits of the one-set fits (`--limits`): the sensor's
+    /// own by default, [`batch::Plausibility::autopilot`] for trimmed sensors.
+    pub limits: batch::Plausibility,
 }
 
 impl Options {
@@ -369,6 +372,7 @@ pub fn fit(
     let batch_options = || BatchOptions {
         model,
         seed: options.seed,
+        bounds: options.limits,
         ..BatchOptions::default()
     };
     let with_mounting = |fit: Fit| {
@@ -398,7 +402,7 @@ pub fn fit(
         },
         Method::Auto => {
             let (auto, fit) =
-                calib::auto::fit_auto(&inputs, options.seed).map_err(failed("automatic"))?;
+                calib::auto::fit_auto(&inputs, &batch_options()).map_err(failed("automatic"))?;
             choice = Choice {
                 method: auto.method.into(),
                 reason: auto.reason,

@@ -60,7 +60,8 @@ pub use log_out::calibrate_to_log;
 pub use reference::{RefAt, Reference, ReferenceSpec};
 pub use row::{output_columns, RowCalibrator, RowOut, Sample, Scores};
 pub use run::{
-    calibrate, calibrate_rows, thresholds, verdict, Calibrated, RunInfo, Series, SERIES_MAX_POINTS,
+    calibrate, calibrate_rows, constrained, thresholds, thresholds_json, verdict, Calibrated,
+    RunInfo, Series, SERIES_MAX_POINTS,
 };
-pub use samples::{Positions, Samples};
-pub use settings::{CalibrateSettings, PsoRule};
+pub use samples::{DerivedMotion, Positions, Samples};
+pub use settings::{CalibrateSettings, Limits, PsoRule};

@@ -304,6 +304,7 @@ impl RowCalibrator {
         let quality = QualitySample {
             m_cal,
             f_ref: p.f,
+            t_s: s.t_s,
             heading_deg: heading_true.is_finite().then_some(heading_true),
             course_deg: Some(s.course_deg),
             speed_mps: Some(s.speed_mps),

@@ -2,7 +2,7 @@
 //! [`RowCalibrator`], metrics and verdict; and the summary and params files
 //! of the result.
 
-use calib::batch::Fit;
+use calib::batch::{Fit, Mounting};
 use calib::motion::GravitySmoother;
 use calib::per_sample::CHUNK;
 use calib::quality::{Quality, Thresholds, Verdict};
@@ -10,7 +10,7 @@ use calib::Calibration;
 use logio::{ErrorMetrics, LogCounts, MagUnit, Params};
 use serde_json::json;
 
-use crate::fit::{fit, motion_track, Choice, Fitted, Method, Options};
+use crate::fit::{fit, motion_track, Choice, Fitted, Options};
 use crate::reference::{Reference, ReferenceSpec};
 use crate::row::{RowCalibrator, RowOut, Sample, Scores};
 use crate::samples::Samples;
@@ -201,14 +201,11 @@ pub fn calibrate_rows(
         }
         Fitted::PerSample(_) => (None, None),
     };
-    let constrained = match choice.method {
-        Method::Vector => true,
-        Method::Batch | Method::Window | Method::Auto => {
-            samples.has_accel() && scores.quality.dip.is_some()
-        }
-        Method::PerSample | Method::Ellipsoid => false,
-    };
-    let thresholds = thresholds(constrained);
+    let thresholds = thresholds(constrained(
+        choice.method.name(),
+        samples.has_accel(),
+        &scores.quality,
+    ));
     Ok(Calibrated {
         verdict: calib::quality::verdict(&scores.quality, &thresholds),
         thresholds,
@@ -222,6 +219,25 @@ pub fn calibrate_rows(
         reference: reference_name,
         sphere,
     })
+}
+
+/// True when the method named `method` (as [`crate::Method::name`], or the params
+/// file's `method`) rests on more than the magnitude: the vector fit, or a
+/// batch or window fit with the dip of an accelerometer. `calibrate` and
+/// `apply` judge by the same rule, so they agree on one log.
+///
+/// ```
+/// let q = calib::quality::QualityAccumulator::default().finish(None);
+/// assert!(engine::constrained("vector", true, &q));
+/// assert!(!engine::constrained("batch", true, &q)); // no dip figure
+/// assert!(!engine::constrained("per-sample", true, &q));
+/// ```
+pub fn constrained(method: &str, has_accel: bool, quality: &Quality) -> bool {
+    match method {
+        "vector" => true,
+        "per-sample" | "ellipsoid" => false,
+        _ => has_accel && quality.dip.is_some(),
+    }
 }
 
 /// The verdict's thresholds: orientation coverage is required only of fits
@@ -285,6 +301,8 @@ impl Calibrated {
                 method: self.choice.method.name().into(),
                 reason: self.choice.reason.clone(),
                 reference: self.reference.clone(),
+                mounting: self.fit.as_ref().and_then(|f| f.mounting),
+                disturbance_limit: self.disturbance_limit,
             },
             &self.verdict,
         )
@@ -306,6 +324,33 @@ pub struct RunInfo {
     pub reason: String,
     /// The reference's name.
     pub reference: String,
+    /// The sensor's mount, if fitted or saved.
+    pub mounting: Option<Mounting>,
+    /// Rows with |err| above this were scored as disturbed (data unit).
+    pub disturbance_limit: Option<f64>,
+}
+
+/// Every threshold behind the scores and the verdict, as the summary
+/// writes them: `t` and the fixed rules of [`calib::quality`].
+///
+/// ```
+/// let j = engine::thresholds_json(&engine::thresholds(true), Some(0.01));
+/// assert_eq!(j["heading_min_speed_mps"], 5.0);
+/// assert_eq!(j["disturbance_limit"], 0.01);
+/// ```
+pub fn thresholds_json(t: &Thresholds, disturbance_limit: Option<f64>) -> serde_json::Value {
+    use calib::quality as q;
+    json!({
+        "verdict": t,
+        "disturbance_limit": disturbance_limit,
+        "heading_min_speed_mps": q::MIN_COURSE_SPEED_MPS,
+        "heading_max_course_rate_dps": q::MAX_COURSE_RATE_DPS,
+        "course_rate_half_window_s": q::COURSE_RATE_HALF_WINDOW_S,
+        "heading_excludes_disturbed": true,
+        "dip_quasi_static_tol_mps2": q::QUASI_STATIC_TOL_MPS2,
+        "coverage_bins": q::COVERAGE_BINS,
+        "coverage_min_bin_share": q::MIN_BIN_SHARE,
+    })
 }
 
 fn metrics(s: &calib::metrics::ErrorStats) -> ErrorMetrics {
@@ -341,7 +386,26 @@ impl Scores {
             mean_offset_deg: h.offset_deg,
             samples: h.n as u64,
             min_speed_mps: calib::quality::MIN_COURSE_SPEED_MPS,
+            max_course_rate_dps: calib::quality::MAX_COURSE_RATE_DPS,
+            turning_rows: h.turning as u64,
+            disturbed_rows: h.disturbed as u64,
         });
+        if let Some(m) = &run.mounting {
+            // The verdict removes the mean of heading minus course, so it
+            // cannot see a wrong mount yaw: that offset goes beside the mount.
+            s.extra.insert(
+                "mount".into(),
+                json!({
+                    "roll_pitch_yaw_deg": m.roll_pitch_yaw_deg,
+                    "sensor_to_vehicle": m.sensor_to_vehicle,
+                    "heading_minus_course_mean_deg": self.quality.heading.map(|h| h.offset_deg),
+                }),
+            );
+        }
+        s.extra.insert(
+            "thresholds".into(),
+            thresholds_json(&verdict.thresholds, run.disturbance_limit),
+        );
         if let Some(c) = run.calibration {
             s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
         }

@@ -46,6 +46,43 @@ impl Positions {
         fixes
     }
 
+    /// The vehicle's motion from the smoothed fixes, for rows at times
+    /// `t_s` (ascending): None with fewer than 3 distinct fixes or fewer
+    /// than a tenth of the rows moving above
+    /// [`calib::motion::MIN_TURN_SPEED_MPS`] (a sensor at one place, whose
+    /// fixes wander). [`Samples::derive_motion`] and the streaming `apply`
+    /// both take their speed and course from here, so they agree.
+    ///
+    /// ```
+    /// let fix = |k: u32| logio::Fix { row: 10 * k, t_s: k as f64, line: 0, lat_deg: 45.0 + k as f64 * 1e-4, lon_deg: -73.0, height_m: 50.0 };
+    /// let p = engine::Positions { fixes: (0..60).map(fix).collect(), ..Default::default() };
+    /// let t: Vec<f64> = (0..590).map(|k| k as f64 * 0.1).collect();
+    /// let (v, c) = p.derived_motion(&t).unwrap().at(30.0);
+    /// assert!((v - 11.1).abs() < 0.1 && (c < 1.0 || c > 359.0));
+    /// ```
+    pub fn derived_motion(&self, t_s: &[f64]) -> Option<DerivedMotion> {
+        let fixes = self.distinct_fixes();
+        if fixes.len() < 3 {
+            return None;
+        }
+        let col = |g: fn(&Fix) -> f64| fixes.iter().map(|f| g(f)).collect::<Vec<f64>>();
+        let track = calib::kinematics::FixTrack::from_fixes(
+            &col(|f| f.t_s),
+            &col(|f| f.lat_deg),
+            &col(|f| f.lon_deg),
+            &col(|f| f64::from(f.height_m)),
+        );
+        let moving = t_s
+            .iter()
+            .filter_map(|&t| track.at(t))
+            .filter(|k| k.speed_mps > calib::motion::MIN_TURN_SPEED_MPS)
+            .count();
+        (moving * 10 >= t_s.len()).then_some(DerivedMotion {
+            track,
+            n_fixes: fixes.len(),
+        })
+    }
+
     /// The median time between distinct fixes, seconds (infinite with fewer
     /// than two): the sharpness of anything derived from positions.
     pub fn fix_interval_s(&self) -> f64 {
@@ -59,6 +96,25 @@ impl Positions {
         }
         let mid = gaps.len() / 2;
         *gaps.select_nth_unstable_by(mid, f64::total_cmp).1
+    }
+}
+
+/// Speed and course from the smoothed fixes ([`Positions::derived_motion`]).
+#[derive(Debug, Clone)]
+pub struct DerivedMotion {
+    track: calib::kinematics::FixTrack,
+    /// The distinct fixes smoothed.
+    pub n_fixes: usize,
+}
+
+impl DerivedMotion {
+    /// Speed (m/s) and course (degrees) at `t_s`, rounded to f32 as the
+    /// samples store them; NaN where the fixes give none (a gap, or the
+    /// course below [`calib::kinematics::MIN_COURSE_SPEED_MPS`]).
+    pub fn at(&self, t_s: f64) -> (f32, f32) {
+        self.track.at(t_s).map_or((f32::NAN, f32::NAN), |k| {
+            (k.speed_mps as f32, k.course_deg as f32)
+        })
     }
 }
 
@@ -320,46 +376,21 @@ impl Samples {
         if self.speed_mps.is_some() && self.course_deg.is_some() {
             return None;
         }
-        let fixes = self.positions.distinct_fixes();
-        if fixes.len() < 3 {
-            return None;
-        }
-        let col = |g: fn(&Fix) -> f64| fixes.iter().map(|f| g(f)).collect::<Vec<f64>>();
-        let track = calib::kinematics::FixTrack::from_fixes(
-            &col(|f| f.t_s),
-            &col(|f| f.lat_deg),
-            &col(|f| f.lon_deg),
-            &col(|f| f64::from(f.height_m)),
-        );
-        let n_fixes = fixes.len();
-        let motion: Vec<Option<calib::kinematics::Kinematics>> =
-            self.t_s.iter().map(|&t| track.at(t)).collect();
-        let moving = motion
-            .iter()
-            .flatten()
-            .filter(|k| k.speed_mps > calib::motion::MIN_TURN_SPEED_MPS)
-            .count();
-        if moving * 10 < self.len() {
-            return None;
-        }
-        let pick = |g: fn(&calib::kinematics::Kinematics) -> f64| {
-            motion
-                .iter()
-                .map(|k| k.map_or(f32::NAN, |k| g(&k) as f32))
-                .collect::<Vec<f32>>()
-        };
+        let derived = self.positions.derived_motion(&self.t_s)?;
+        let (speed, course): (Vec<f32>, Vec<f32>) = self.t_s.iter().map(|&t| derived.at(t)).unzip();
         let mut what = vec![];
         if self.speed_mps.is_none() {
-            self.speed_mps = Some(pick(|k| k.speed_mps));
+            self.speed_mps = Some(speed);
             what.push("speed");
         }
         if self.course_deg.is_none() {
-            self.course_deg = Some(pick(|k| k.course_deg));
+            self.course_deg = Some(course);
             what.push("course");
         }
         Some(format!(
-            "{} at every row from the {n_fixes} fixes, smoothed",
-            what.join(" and ")
+            "{} at every row from the {} fixes, smoothed",
+            what.join(" and "),
+            derived.n_fixes
         ))
     }
 

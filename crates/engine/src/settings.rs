@@ -47,6 +47,52 @@ impl std::str::FromStr for PsoRule {
     }
 }
 
+/// `--limits`: the plausibility limits of a fitted calibration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Limits {
+    /// Judged by the sensor: no limit on |b| (raw phones carry 40-2600 uT of
+    /// hard iron), the centre among the samples, W by its principal scales and cond(W).
+    Sensor,
+    /// A drone autopilot's: |b| at most 4 F, W's entries one by one.
+    Autopilot,
+}
+
+impl Limits {
+    /// The CLI spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Limits::Sensor => "sensor",
+            Limits::Autopilot => "autopilot",
+        }
+    }
+
+    /// The plausibility bounds these limits stand for.
+    pub fn plausibility(self) -> calib::batch::Plausibility {
+        match self {
+            Limits::Sensor => calib::batch::Plausibility::default(),
+            Limits::Autopilot => calib::batch::Plausibility::autopilot(),
+        }
+    }
+}
+
+impl std::str::FromStr for Limits {
+    type Err = String;
+
+    /// The CLI spelling back to the limits.
+    ///
+    /// ```
+    /// assert_eq!("autopilot".parse::<engine::Limits>(), Ok(engine::Limits::Autopilot));
+    /// assert!("loose".parse::<engine::Limits>().unwrap_err().contains("sensor, autopilot"));
+    /// ```
+    fn from_str(s: &str) -> Result<Limits, String> {
+        [Limits::Sensor, Limits::Autopilot]
+            .into_iter()
+            .find(|l| l.name() == s)
+            .ok_or_else(|| format!("unknown limits {s:?}: one of sensor, autopilot"))
+    }
+}
+
 /// Everything `magswarm calibrate` sets besides its input, output and
 /// reference, as its flags spell it.
 #[derive(Debug, Clone, PartialEq)]
@@ -99,6 +145,9 @@ pub struct CalibrateSettings {
     /// Disturbance threshold of --method window, robust sigmas.
     #[cfg_attr(feature = "clap", arg(long, default_value_t = CalibrateSettings::default().disturbance_k))]
     pub disturbance_k: f64,
+    /// Plausibility limits of the fit: the sensor's, or an autopilot's (trimmed sensors).
+    #[cfg_attr(feature = "clap", arg(long, value_enum, default_value_t = CalibrateSettings::default().limits))]
+    pub limits: Limits,
 }
 
 impl Default for CalibrateSettings {
@@ -127,6 +176,7 @@ impl Default for CalibrateSettings {
             carry_over: false,
             window_s: 60.0,
             disturbance_k: 4.0,
+            limits: Limits::Sensor,
         }
     }
 }
@@ -199,6 +249,7 @@ impl CalibrateSettings {
             seed: self.seed,
             window_s: self.window_s,
             disturbance_k: self.disturbance_k,
+            limits: self.limits.plausibility(),
         }
     }
 }

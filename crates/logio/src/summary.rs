@@ -37,6 +37,15 @@ pub struct HeadingMetrics {
     pub samples: u64,
     /// Speed threshold, m/s.
     pub min_speed_mps: f64,
+    /// Rows turning faster than this (course rate, deg/s) are left out.
+    #[serde(default)]
+    pub max_course_rate_dps: f64,
+    /// Rows above the speed left out as turning hard.
+    #[serde(default)]
+    pub turning_rows: u64,
+    /// Rows above the speed left out as flagged disturbed.
+    #[serde(default)]
+    pub disturbed_rows: u64,
 }
 
 /// The summary file. Required by INTERFACE.md: `samples`, `unit`, `metrics`,

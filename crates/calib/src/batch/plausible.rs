@@ -10,14 +10,21 @@ use crate::{CalibError, Calibration};
 /// one data radius from it). [`Plausibility::autopilot`] keeps the limits of
 /// a drone autopilot, whose sensors are already trimmed (ArduPilot's
 /// `CompassCalibrator`).
+///
+/// The soft iron is judged by its principal scales (the singular values of
+/// `W`) and `cond(W)`, which do not depend on the sensor's axes; the
+/// autopilot's limits judge `W`'s entries one by one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plausibility {
-    /// Smallest allowed diagonal of `W`.
+    /// Smallest allowed principal scale of `W` (with `elementwise`: diagonal entry).
     pub diag_min: f64,
-    /// Largest allowed diagonal of `W`.
+    /// Largest allowed principal scale of `W` (with `elementwise`: diagonal entry).
     pub diag_max: f64,
-    /// Largest allowed `|W_jk|`, `j != k`.
+    /// Largest allowed `|W_jk|`, `j != k` (with `elementwise` only).
     pub offdiag_max: f64,
+    /// Judge `W` entry by entry (`diag_min..diag_max` on the diagonal,
+    /// `offdiag_max` off it), as an autopilot does.
+    pub elementwise: bool,
     /// Largest allowed condition number of `W`.
     pub cond_max: f64,
     /// Largest allowed `|b|`, in multiples of the mean reference magnitude
@@ -39,6 +46,7 @@ impl Default for Plausibility {
             diag_min: 0.2,
             diag_max: 5.0,
             offdiag_max: 1.0,
+            elementwise: false,
             cond_max: 10.0,
             bias_max_f: f64::INFINITY,
             centre_max_radii: 1.5,
@@ -48,17 +56,19 @@ impl Default for Plausibility {
 }
 
 impl Plausibility {
-    /// A drone autopilot's limits (`--limits autopilot`): also `|b|` at most
-    /// 4 times the reference field.
+    /// A drone autopilot's limits (`--limits autopilot`): `W`'s entries one
+    /// by one (diagonal 0.2 to 5, off-diagonal below 1) and `|b|` at most 4
+    /// times the reference field.
     ///
     /// ```
     /// let p = calib::batch::Plausibility::autopilot();
-    /// assert_eq!(p.bias_max_f, 4.0);
+    /// assert_eq!((p.bias_max_f, p.elementwise), (4.0, true));
     /// assert!(calib::batch::Plausibility::default().bias_max_f.is_infinite());
     /// ```
     pub fn autopilot() -> Plausibility {
         Plausibility {
             bias_max_f: 4.0,
+            elementwise: true,
             ..Plausibility::default()
         }
     }
@@ -82,7 +92,18 @@ pub(crate) fn check_plausible(
         return fail("the fit is not finite: check the input for outliers".into());
     }
     let w = &c.soft_iron;
-    for j in 0..3 {
+    if !bounds.elementwise {
+        let sv = nalgebra::Matrix3::from_fn(|i, j| w[i][j]).singular_values();
+        for s in sv.iter() {
+            if !(bounds.diag_min..=bounds.diag_max).contains(s) {
+                return fail(format!(
+                    "a principal scale of the soft iron W is {s:.3}, outside {}..{}: the log lacks orientation coverage along that direction (try --model bias or a log with more turns)",
+                    bounds.diag_min, bounds.diag_max
+                ));
+            }
+        }
+    }
+    for j in (0..3).filter(|_| bounds.elementwise) {
         if !(bounds.diag_min..=bounds.diag_max).contains(&w[j][j]) {
             return fail(format!(
                 "soft-iron diagonal W{0}{0} = {1:.3} is outside {2}..{3}: the log lacks orientation coverage for this model (try --model bias or a log with more turns)",
