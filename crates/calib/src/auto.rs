@@ -135,6 +135,10 @@ pub fn choose(inputs: &Inputs) -> Choice {
         })
         .unwrap_or(0);
     let cov_text = format!("orientation coverage {:.0}%", cov * 100.0);
+    // Enough quasi-static time for the dip: 2 s of samples (100 at 50 Hz),
+    // and at least 10 of them, so a 1 Hz export qualifies as a 50 Hz log
+    // does (a fixed 100 rows asked 100 s of it).
+    let dip_ok = statics >= 10 && statics as f64 * row_interval_s(inputs.t_s) >= 1.999;
     if inputs.field_ned.is_none() {
         let model = if cov >= 0.6 {
             Model::Sym
@@ -164,16 +168,16 @@ pub fn choose(inputs: &Inputs) -> Choice {
         return Choice {
             method: Method::Vector,
             model,
-            use_dip: statics >= 100,
+            use_dip: dip_ok,
             reason: format!(
                 "GPS course while moving straight ({} samples over {sectors} of 8 heading sectors) makes the model's whole vector a reference, which fixes the heading and the mount; {} model{}",
                 straight.len(),
                 model.name(),
-                if statics >= 100 { ", with the dip of the quasi-static samples" } else { "" }
+                if dip_ok { ", with the dip of the quasi-static samples" } else { "" }
             ),
         };
     }
-    if statics >= 100 {
+    if dip_ok {
         return Choice {
             method: Method::Batch,
             model: Model::Sym,
@@ -195,6 +199,16 @@ pub fn choose(inputs: &Inputs) -> Choice {
             if model == Model::Diag { "allows the diag model" } else { "is too low to separate scale from bias, so bias only" }
         ),
     }
+}
+
+/// The median time between rows, seconds (0 with fewer than two).
+fn row_interval_s(t_s: &[f64]) -> f64 {
+    let mut gaps: Vec<f64> = t_s.windows(2).map(|w| w[1] - w[0]).collect();
+    if gaps.is_empty() {
+        return 0.0;
+    }
+    let mid = gaps.len() / 2;
+    *gaps.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
 /// Runs the chosen method with `base`'s seed, limits and robust settings

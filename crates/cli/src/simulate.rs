@@ -55,6 +55,15 @@ pub struct SimulateArgs {
         allow_hyphen_values = true
     )]
     pub jump: Option<Vec<f64>>,
+    /// The log's rate, Hz (a phone app's 1 or 10 Hz export: every k-th
+    /// sensor row kept); a divisor of the sensor's 50 Hz and a multiple of the
+    /// GPS rate.
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+    /// The hard-iron bias, `x,y,z` in the log's unit (gauss; uT for
+    /// `phone`), instead of the seed's draw.
+    #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true)]
+    pub hard_iron: Option<Vec<f64>>,
 }
 
 /// Opens `path` for writing; `-` is stdout.
@@ -102,8 +111,19 @@ pub fn run(args: &SimulateArgs) -> Result<u8> {
         }
         _ => None,
     };
+    let hard_iron = match &args.hard_iron {
+        Some(b) => Some(<[f64; 3]>::try_from(b.as_slice()).map_err(|_| {
+            anyhow::anyhow!(
+                "--hard-iron takes three numbers x,y,z (got {}); e.g. --hard-iron 1500,-800,2400",
+                b.len()
+            )
+        })?),
+        None => None,
+    };
     let options = sim::Options {
         jump,
+        rate_hz: args.rate_hz,
+        hard_iron,
         ..Default::default()
     };
     let simulation = sim::simulate_with(args.test.into(), args.seed, &options)?;

@@ -98,6 +98,20 @@ pub enum SimError {
     /// [`Options::errors`] with a singular or non-finite `W`.
     #[error("the given sensor errors' soft-iron matrix W is singular or not finite")]
     SingularErrors,
+    /// [`Options::rate_hz`] that is not a divisor of the sensor's rate and
+    /// a multiple of the GPS rate.
+    #[error("rate {rate_hz} Hz: give a divisor of the sensor's {sensor_hz} Hz that is a multiple of the GPS's {gps_hz} Hz (e.g. {gps_hz} or 10)")]
+    BadRate {
+        /// The rate asked for.
+        rate_hz: f64,
+        /// The sensor's rate.
+        sensor_hz: f64,
+        /// The GPS fix rate.
+        gps_hz: f64,
+    },
+    /// [`Options::hard_iron`] not finite.
+    #[error("the given hard iron {0:?} is not finite")]
+    BadHardIron([f64; 3]),
 }
 
 /// Which experiment.
@@ -290,6 +304,14 @@ pub struct Options {
     /// A hard-iron jump (a magnet clipped on, the phone moved in its
     /// holder): the bias changes by this from this time on.
     pub jump: Option<Jump>,
+    /// The log's rate, Hz, instead of the sensor's: every k-th row of the
+    /// sensor's rate is kept (a phone app's 1 or 10 Hz export). It must
+    /// divide the sensor's rate and be a multiple of the GPS rate, so that
+    /// every fix stays on a row.
+    pub rate_hz: Option<f64>,
+    /// The hard-iron bias, sensor frame, in the log's unit (gauss; uT for
+    /// `phone`), instead of the seed's draw (the rest of the errors kept).
+    pub hard_iron: Option<[f64; 3]>,
 }
 
 /// A step in the hard iron from `at_s` on (`simulate --jump-at-s --jump`).
@@ -315,7 +337,7 @@ impl Truth {
 /// A simulated log and its truth.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Simulation {
-    /// One row per magnetometer sample, 50 Hz.
+    /// One row per magnetometer sample, 50 Hz (or [`Options::rate_hz`]).
     pub rows: Vec<Row>,
     /// The true parameters and the shape of the test.
     pub truth: Truth,
@@ -630,6 +652,28 @@ pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, Si
         Unit::Gauss => ("gauss", 1.0),
         Unit::Microtesla => ("uT", 100.0),
     };
+    if let Some(b) = options.hard_iron {
+        if !b.iter().all(|v| v.is_finite()) {
+            return Err(SimError::BadHardIron(b));
+        }
+        errors.bias = b.map(|v| v / units_per_gauss);
+    }
+    let keep_every = match options.rate_hz {
+        None => 1,
+        Some(rate_hz) => {
+            let k = spec.rate_hz / rate_hz;
+            let per_fix = rate_hz / sc.gps_rate_hz;
+            let whole = |x: f64| x.is_finite() && x >= 1.0 && (x - x.round()).abs() < 1e-9;
+            if !(whole(k) && whole(per_fix)) {
+                return Err(SimError::BadRate {
+                    rate_hz,
+                    sensor_hz: spec.rate_hz,
+                    gps_hz: sc.gps_rate_hz,
+                });
+            }
+            k.round() as usize
+        }
+    };
     let jumped = options.jump.map(|j| {
         let mut e = errors;
         e.bias = std::array::from_fn(|k| e.bias[k] + j.delta_bias[k] / units_per_gauss);
@@ -698,6 +742,10 @@ pub(crate) fn assemble(sc: Scenario, options: &Options) -> Result<Simulation, Si
         });
     }
 
+    if keep_every > 1 {
+        rows = rows.into_iter().step_by(keep_every).collect();
+        spec.rate_hz /= keep_every as f64;
+    }
     let dt = 1.0 / spec.rate_hz;
     let sections = sc
         .labels

@@ -109,9 +109,11 @@ fn wrap_deg(d: f64) -> f64 {
 }
 
 /// GPS kinematics per sample: course rate (deg/s) and speed rate (m/s^2) by
-/// central differences over `half_window_s`, widened so that the window
-/// spans at least 1.5 intervals between rows with a course (a 1 Hz export
-/// holds no second row within +-0.5 s); NaN where not available.
+/// central differences over `half_window_s`, widened to 1.25 intervals
+/// between rows with a course so that the window holds the neighbouring
+/// row on either side (a 1 Hz export holds no second row within +-0.5 s, nor
+/// within +-0.75 s, which left it without a course rate, so without straight
+/// samples or quasi-static ones); NaN where not available.
 pub(crate) fn gps_rates(inputs: &Inputs, half_window_s: f64) -> Option<(Vec<f64>, Vec<f64>)> {
     let course = inputs.course_deg?;
     let speed = inputs.speed_mps?;
@@ -131,7 +133,7 @@ pub(crate) fn gps_rates(inputs: &Inputs, half_window_s: f64) -> Option<(Vec<f64>
         let mid = gaps.len() / 2;
         *gaps.select_nth_unstable_by(mid, f64::total_cmp).1
     };
-    let w = windows(inputs.t_s, half_window_s.max(0.75 * interval));
+    let w = windows(inputs.t_s, half_window_s.max(1.25 * interval));
     let mut course_rate = vec![f64::NAN; course.len()];
     let mut speed_rate = vec![f64::NAN; course.len()];
     for (i, &(lo, hi)) in w.iter().enumerate() {

@@ -41,6 +41,7 @@ fn simulate(
         noise_std_gauss: Some(noise_g),
         mount,
         jump: None,
+        ..Default::default()
     };
     let s = sim::simulate_with(test, seed, &options).unwrap();
     let rows = &s.rows;
