@@ -114,7 +114,10 @@ def test_the_limits_keyword_does_what_the_flag_does(head, cli, tmp_path):
     cal = python_run(path, cols, "gauss", limits="autopilot")
     assert same_bits(cal.calibrated, cli_cal)
     assert cal.summary == cli_summary
-    assert cal.summary != python_run(path, cols, "gauss").summary
+    limits = cal.summary["thresholds"]["fit_limits"]
+    assert limits["soft_iron_elementwise"] is True and limits["bias_max_f"] == 4.0
+    sensor = python_run(path, cols, "gauss").summary["thresholds"]["fit_limits"]
+    assert sensor["soft_iron_elementwise"] is False and sensor["bias_max_f"] is None
     with pytest.raises(ValueError, match="sensor, autopilot"):
         python_run(path, cols, "gauss", limits="loose")
 

@@ -125,6 +125,7 @@ fn summary(out: &Streamed, params: &Params, verdict: &calib::quality::Verdict) -
         reference: params.reference.name(),
         mounting: params.mounting,
         disturbance_limit: params.disturbance_limit,
+        limits: None,
     };
     out.scores.summary(&run, verdict)
 }

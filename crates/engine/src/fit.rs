@@ -321,13 +321,15 @@ pub enum Fitted {
     },
 }
 
-/// The method actually run and why.
+/// The method actually run, why, and the limits its fit was judged by.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Choice {
     /// The method run (never [`Method::Auto`]).
     pub method: Method,
     /// One sentence for the user.
     pub reason: String,
+    /// The plausibility limits of the one-set fits (`--limits`).
+    pub limits: batch::Plausibility,
 }
 
 /// Runs the method of `options` on `samples`; for `auto`, the method
@@ -364,6 +366,7 @@ pub fn fit(
     let mut choice = Choice {
         method: options.method,
         reason: "asked for with --method".into(),
+        limits: options.limits,
     };
     let model = options.model.unwrap_or(match choice.method {
         Method::Vector => batch::Model::Sym,
@@ -406,6 +409,7 @@ pub fn fit(
             choice = Choice {
                 method: auto.method.into(),
                 reason: auto.reason,
+                limits: options.limits,
             };
             with_mounting(fit)
         }

@@ -303,6 +303,7 @@ impl Calibrated {
                 reference: self.reference.clone(),
                 mounting: self.fit.as_ref().and_then(|f| f.mounting),
                 disturbance_limit: self.disturbance_limit,
+                limits: Some(self.choice.limits),
             },
             &self.verdict,
         )
@@ -328,21 +329,43 @@ pub struct RunInfo {
     pub mounting: Option<Mounting>,
     /// Rows with |err| above this were scored as disturbed (data unit).
     pub disturbance_limit: Option<f64>,
+    /// The plausibility limits the fit was judged by (None: not fitted here).
+    pub limits: Option<calib::batch::Plausibility>,
 }
 
 /// Every threshold behind the scores and the verdict, as the summary
-/// writes them: `t` and the fixed rules of [`calib::quality`].
+/// writes them: `t`, the fixed rules of [`calib::quality`] and the fit's
+/// plausibility limits (`fit_limits`; an unbounded limit is null).
 ///
 /// ```
-/// let j = engine::thresholds_json(&engine::thresholds(true), Some(0.01));
+/// let autopilot = calib::batch::Plausibility::autopilot();
+/// let j = engine::thresholds_json(&engine::thresholds(true), Some(0.01), Some(&autopilot));
 /// assert_eq!(j["heading_min_speed_mps"], 5.0);
 /// assert_eq!(j["disturbance_limit"], 0.01);
+/// assert_eq!(j["fit_limits"]["soft_iron_elementwise"], true);
+/// let sensor = engine::thresholds_json(&engine::thresholds(true), None, Some(&Default::default()));
+/// assert!(sensor["fit_limits"]["bias_max_f"].is_null()); // no limit on |b|
 /// ```
-pub fn thresholds_json(t: &Thresholds, disturbance_limit: Option<f64>) -> serde_json::Value {
+pub fn thresholds_json(
+    t: &Thresholds,
+    disturbance_limit: Option<f64>,
+    limits: Option<&calib::batch::Plausibility>,
+) -> serde_json::Value {
     use calib::quality as q;
+    let finite = |v: f64| v.is_finite().then_some(v);
     json!({
         "verdict": t,
         "disturbance_limit": disturbance_limit,
+        "fit_limits": limits.map(|p| json!({
+            "soft_iron_elementwise": p.elementwise,
+            "soft_iron_scale_min": p.diag_min,
+            "soft_iron_scale_max": p.diag_max,
+            "soft_iron_offdiag_max": finite(p.offdiag_max),
+            "soft_iron_cond_max": finite(p.cond_max),
+            "bias_max_f": finite(p.bias_max_f),
+            "centre_max_radii": finite(p.centre_max_radii),
+            "radius_ratio_max": finite(p.radius_ratio_max),
+        })),
         "heading_min_speed_mps": q::MIN_COURSE_SPEED_MPS,
         "heading_max_course_rate_dps": q::MAX_COURSE_RATE_DPS,
         "course_rate_half_window_s": q::COURSE_RATE_HALF_WINDOW_S,
@@ -404,7 +427,11 @@ impl Scores {
         }
         s.extra.insert(
             "thresholds".into(),
-            thresholds_json(&verdict.thresholds, run.disturbance_limit),
+            thresholds_json(
+                &verdict.thresholds,
+                run.disturbance_limit,
+                run.limits.as_ref(),
+            ),
         );
         if let Some(c) = run.calibration {
             s.parameters = Some(json!({"bias": c.bias, "soft_iron": c.soft_iron}));
