@@ -199,7 +199,7 @@ impl QualityAccumulator {
             self.f_n += 1;
         }
         if let (Some(c), Some(v)) = (s.course_deg, s.speed_mps) {
-            if c.is_finite() && v > MIN_COURSE_SPEED_MPS && s.t_s.is_finite() {
+            if course_counted(s.t_s, c, v) {
                 let diff = s.heading_difference_deg().unwrap_or(f64::NAN);
                 self.heading_disturbed += usize::from(s.disturbed);
                 let (scored, turning) = (&mut self.heading_diff_deg, &mut self.heading_turning);
@@ -256,6 +256,48 @@ impl QualityAccumulator {
             disturbed_samples: self.disturbed,
         }
     }
+}
+
+/// Whether a row's course enters the course rate: moving above
+/// [`MIN_COURSE_SPEED_MPS`] with a course and a time.
+fn course_counted(t_s: f64, course_deg: f64, speed_mps: f64) -> bool {
+    course_deg.is_finite() && speed_mps > MIN_COURSE_SPEED_MPS && t_s.is_finite()
+}
+
+/// Calls `turning(i)` for each row `i` of `(t_s, course_deg, speed_mps)`
+/// whose course turns faster than [`MAX_COURSE_RATE_DPS`], by the rule of
+/// the heading figure of [`QualityAccumulator`] (the rate centred over
+/// [`COURSE_RATE_HALF_WINDOW_S`], so it is known only after the rows that
+/// follow): with [`QualitySample::heading_difference_deg`], the rows that
+/// figure counts.
+///
+/// ```
+/// // 10 m/s, straight for 10 s, then a 20 deg/s turn.
+/// let rows = (0..200).map(|k| {
+///     let t = k as f64 * 0.1;
+///     (t, if t < 10.0 { 0.0 } else { 20.0 * (t - 10.0) }, 10.0)
+/// });
+/// let mut turning = Vec::new();
+/// calib::quality::for_each_turning(rows, |i| turning.push(i));
+/// assert!(turning.iter().all(|&i| i >= 95) && turning.contains(&150));
+/// ```
+pub fn for_each_turning(
+    rows: impl IntoIterator<Item = (f64, f64, f64)>,
+    mut turning: impl FnMut(usize),
+) {
+    let mut rate = CourseRate::default();
+    // The row's index rides in the difference's place (exact below 2^53).
+    let mut out = |i: f64, rate_dps: f64| {
+        if rate_dps.abs() > MAX_COURSE_RATE_DPS {
+            turning(i as usize)
+        }
+    };
+    for (i, (t_s, c, v)) in rows.into_iter().enumerate() {
+        if course_counted(t_s, c, v) {
+            rate.push(t_s, c, i as f64, &mut out);
+        }
+    }
+    rate.flush(out);
 }
 
 /// Keeps a scored difference `d` (NaN: not scored) unless its course turns

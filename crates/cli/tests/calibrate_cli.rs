@@ -437,6 +437,7 @@ fn a_phone_in_a_holder_gets_the_vehicle_heading() {
     const HEADING_RMS_MAX_DEG: f64 = 2.0;
     let dir = tempfile::tempdir().unwrap();
     let (log, cal) = (dir.path().join("phone.csv"), dir.path().join("cal.csv"));
+    let (summary, report) = (dir.path().join("summary.json"), dir.path().join("r.html"));
     ok(&magswarm(&[
         "simulate",
         "phone",
@@ -453,6 +454,10 @@ fn a_phone_in_a_holder_gets_the_vehicle_heading() {
         s(&cal),
         "--mag-unit",
         "uT",
+        "--summary",
+        s(&summary),
+        "--report",
+        s(&report),
     ]);
     assert!(
         matches!(out.status.code(), Some(0 | 1)),
@@ -486,6 +491,45 @@ fn a_phone_in_a_holder_gets_the_vehicle_heading() {
         n > 40_000 && rms <= HEADING_RMS_MAX_DEG,
         "{rms} deg over {n} rows"
     );
+    phone_report_is_levelled_and_scores_the_verdicts_heading(&report, &summary);
+}
+
+/// Issue 13 on the phone's report: the levelled horizontal figure puts the
+/// calibrated points on the H circle (median |radius - H| and the fitted
+/// circle's centre both within 2% of H), and the heading panel shows the
+/// offset it removed, with the verdict's RMS as its own.
+fn phone_report_is_levelled_and_scores_the_verdicts_heading(report: &Path, summary: &Path) {
+    const LEVEL_MAX_PERCENT: f64 = 2.0;
+    let html = std::fs::read_to_string(report).unwrap();
+    // The number that follows `before` in the page, up to `until`.
+    let after = |before: &str, until: char| -> f64 {
+        let at = html
+            .find(before)
+            .unwrap_or_else(|| panic!("{before:?} in the report"))
+            + before.len();
+        let text = &html[at..];
+        text[..text.find(until).unwrap()].trim().parse().unwrap()
+    };
+    let median = after("median |radius − H| = ", '%');
+    let centre = after("its centre (grey cross) lies ", '%');
+    eprintln!("levelled figure: median |radius - H| {median}% of H, centre {centre}% of H");
+    assert!(median < LEVEL_MAX_PERCENT, "median {median}% of H");
+    assert!(centre < LEVEL_MAX_PERCENT, "centre {centre}% of H");
+    let sm: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(summary).unwrap()).unwrap();
+    let verdict_rms = sm["heading"]["rms_vs_course_deg"].as_f64().unwrap();
+    assert!(
+        html.contains("removed offset "),
+        "no removed offset on the panel"
+    );
+    assert!(
+        html.contains(&format!("(verdict {verdict_rms:.2}°)")),
+        "the verdict's {verdict_rms:.2} deg is not on the panel"
+    );
+    // The panel's "RMS a° (verdict b°)": its own RMS is the verdict's.
+    let at = html.find("° (verdict ").unwrap();
+    let own = &html[html[..at].rfind("RMS ").unwrap() + 4..at];
+    assert_eq!(own, format!("{verdict_rms:.2}"), "the panel's RMS");
 }
 
 /// The summary file's heading-vs-course RMS and verdict.

@@ -68,7 +68,10 @@ pub struct RowOut {
     /// Flagged as an external disturbance (|err| above the fit's outlier
     /// limit) and scored apart.
     pub disturbed: bool,
-    /// Counted in the verdict's heading-against-course figure.
+    /// Fast enough and undisturbed for the verdict's heading-against-course
+    /// figure, which also leaves out rows whose course turns faster than
+    /// [`calib::quality::MAX_COURSE_RATE_DPS`]: the rows after decide that
+    /// ([`calib::quality::for_each_turning`]).
     pub heading_scored: bool,
 }
 

@@ -191,6 +191,18 @@ pub fn calibrate_rows(
             break;
         }
     }
+    // The verdict's heading figure also leaves out the rows turning fast,
+    // which the rows after them decide: the drawn rows' flags say so too.
+    if let (Some(course), Some(speed)) = (samples.course_deg(), samples.speed_mps()) {
+        let rows = (0..n).map(|r| (t[r], f64::from(course[r]), f64::from(speed[r])));
+        calib::quality::for_each_turning(rows, |r| {
+            if r % stride == 0 {
+                if let Some(scored) = series.heading_scored.get_mut(r / stride) {
+                    *scored = false;
+                }
+            }
+        });
+    }
     let scores = rows.finish(samples.section_labels());
     let (calibration, fit) = match fitted {
         Fitted::Set {
