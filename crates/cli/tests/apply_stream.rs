@@ -58,13 +58,17 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
-/// The summaries agree on everything but the method's name and reason.
-fn same_summary(a: &Path, b: &Path) {
-    let (mut a, mut b) = (json(a), json(b));
+/// The summaries agree on everything but the method's name and reason and
+/// the limits a fit was judged by (apply fits nothing: null).
+fn same_summary(calibrate: &Path, apply: &Path) {
+    let (mut a, mut b) = (json(calibrate), json(apply));
+    assert!(a["thresholds"]["fit_limits"].is_object());
+    assert!(b["thresholds"]["fit_limits"].is_null());
     for v in [&mut a, &mut b] {
         let o = v.as_object_mut().unwrap();
         o.remove("method");
         o.remove("method_reason");
+        o["thresholds"].as_object_mut().unwrap().remove("fit_limits");
     }
     assert_eq!(a, b);
 }
