@@ -160,61 +160,89 @@ pub fn apply_streaming(
     };
     progress(0, total);
 
-    // Pass 2: each row waits (with a copy of its record) until its gravity window closes.
+    // Pass 2: each row waits (with a copy of its record) until its gravity
+    // window closes; the calibrated rows go in chunks, in order, to a thread
+    // that formats and writes them.
     let mut reader = LogReader::new(source, options.read.start_unix_s)?;
-    let mut writer = RecordWriter::create(
-        output,
-        &file,
-        reader.header_record(),
-        &output_columns(false, false),
-    )?;
+    let columns = output_columns(false, false);
+    let mut writer = RecordWriter::create(output, &file, reader.header_record(), &columns)?;
     let rows = RowCalibrator::from_params(&options.params, reference);
     let mut gravity = GravityWindow::new(has_accel, &motion, rows.sensor_to_vehicle());
-    let mut out = Output {
-        rows,
-        derived: derived.as_deref(),
-        writer: &mut writer,
-        extra: Vec::with_capacity(8),
-        spare: Vec::new(),
-        written: 0,
-    };
-    let mut rejected = 0u64;
-    loop {
-        let row = match reader.next_row() {
-            Ok(Some(row)) => row,
-            Ok(None) => break,
-            Err(e) if e.is_row_error() && options.read.skip_bad_rows.is_some() => {
-                rejected += 1;
-                continue;
+    let width = columns.len();
+    let (read, rows, written) = std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Chunk>(2);
+        let (back, returned) = std::sync::mpsc::channel::<Chunk>();
+        let writing = scope.spawn(move || -> Result<(), LogError> {
+            for chunk in rx {
+                for (record, values) in chunk.records.iter().zip(chunk.values.chunks(width)) {
+                    writer.write(record, values)?;
+                }
+                // The reader may be done: then the chunk is not wanted back.
+                let _ = back.send(chunk);
             }
-            Err(e) => return Err(e.into()),
-        };
-        let mut record = out.spare.pop().unwrap_or_default();
-        record.clone_from(reader.record());
-        // The accelerometer as `logio::SensorLog` stores it (f32).
-        let accel = row.accel.and_then(|a| {
-            let a = a.map(|v| v as f32);
-            a.iter().all(|v| v.is_finite()).then(|| a.map(f64::from))
+            writer.finish()
         });
-        gravity.push(row.t_s, accel, (row, record), |(row, rec), g| {
-            out.emit(row, rec, g)
-        })?;
-        if out.written.is_multiple_of(65_536) {
-            progress(out.written, total);
-        }
-    }
-    gravity.finish(|(row, rec), g| out.emit(row, rec, g))?;
-    if rejected != counts.rejected_rows || out.written != total {
+        let mut out = Output {
+            rows,
+            derived: derived.as_deref(),
+            chunk: Chunk::default(),
+            tx,
+            returned,
+            spare: Vec::new(),
+            written: 0,
+        };
+        let mut rejected = 0u64;
+        let read = (|| -> Result<u64> {
+            loop {
+                let row = match reader.next_row() {
+                    Ok(Some(row)) => row,
+                    Ok(None) => break,
+                    Err(e) if e.is_row_error() && options.read.skip_bad_rows.is_some() => {
+                        rejected += 1;
+                        continue;
+                    }
+                    Err(e) => return Err(e.into()),
+                };
+                let mut record = out.spare.pop().unwrap_or_default();
+                record.clone_from(reader.record());
+                // The accelerometer as `logio::SensorLog` stores it (f32).
+                let accel = row.accel.and_then(|a| {
+                    let a = a.map(|v| v as f32);
+                    a.iter().all(|v| v.is_finite()).then(|| a.map(f64::from))
+                });
+                gravity.push(row.t_s, accel, (row, record), |(row, rec), g| {
+                    out.emit(row, rec, g)
+                })?;
+                if out.written.is_multiple_of(65_536) {
+                    progress(out.written, total);
+                }
+            }
+            gravity.finish(|(row, rec), g| out.emit(row, rec, g))?;
+            out.send()?;
+            Ok(rejected)
+        })();
+        let Output {
+            rows, written, tx, ..
+        } = out;
+        drop(tx);
+        // A write error ends the writer first: it is the one to report.
+        let writing = writing.join().expect("the writer thread does not panic");
+        (
+            writing.map_err(anyhow::Error::from).and(read),
+            rows,
+            written,
+        )
+    });
+    let rejected = read?;
+    if rejected != counts.rejected_rows || written != total {
         bail!(
             "{file}: the file changed while it was being read (first pass kept {total} rows \
-             and rejected {}, second pass {} and {rejected}); do not edit a log during apply",
+             and rejected {}, second pass {written} and {rejected}); do not edit a log during apply",
             counts.rejected_rows,
-            out.written
         );
     }
     progress(total, total);
-    let scores = out.rows.finish(reader.section_labels());
-    writer.finish()?;
+    let scores = rows.finish(reader.section_labels());
     Ok(Streamed {
         counts,
         scores,
@@ -224,13 +252,26 @@ pub fn apply_streaming(
     })
 }
 
-/// Pass 2's per-row work: the calibrated columns, the metrics, the write.
-struct Output<'w> {
+/// Rows pass 2 hands to the writer thread at a time.
+const WRITE_CHUNK_ROWS: usize = 4096;
+
+/// Calibrated rows on their way to the writer: the input records and the
+/// extra columns' values, row after row.
+#[derive(Default)]
+struct Chunk {
+    records: Vec<ByteRecord>,
+    values: Vec<f64>,
+}
+
+/// Pass 2's per-row work: the calibrated columns, the metrics, the chunks.
+struct Output<'d> {
     rows: RowCalibrator,
     /// Each row's speed and course, where the fixes gave what the log lacks.
-    derived: Option<&'w [(f32, f32)]>,
-    writer: &'w mut RecordWriter,
-    extra: Vec<f64>,
+    derived: Option<&'d [(f32, f32)]>,
+    chunk: Chunk,
+    tx: std::sync::mpsc::SyncSender<Chunk>,
+    /// Chunks the writer is done with, for reuse.
+    returned: std::sync::mpsc::Receiver<Chunk>,
     /// Records written, for reuse.
     spare: Vec<ByteRecord>,
     written: u64,
@@ -255,11 +296,27 @@ impl Output<'_> {
             course_deg: f64::from(course),
             section: row.section,
         });
-        self.extra.clear();
-        out.extend_columns(&mut self.extra);
-        self.writer.write(&record, &self.extra)?;
+        out.extend_columns(&mut self.chunk.values);
+        self.chunk.records.push(record);
         self.written += 1;
-        self.spare.push(record);
+        if self.chunk.records.len() == WRITE_CHUNK_ROWS {
+            self.send()?;
+        }
         Ok(())
+    }
+
+    /// Sends the rows gathered so far to the writer.
+    fn send(&mut self) -> Result<()> {
+        if self.chunk.records.is_empty() {
+            return Ok(());
+        }
+        let mut next = self.returned.try_recv().unwrap_or_default();
+        self.spare.append(&mut next.records);
+        next.values.clear();
+        let chunk = std::mem::replace(&mut self.chunk, next);
+        // A closed channel means the writer failed: its error is reported.
+        self.tx
+            .send(chunk)
+            .map_err(|_| anyhow::anyhow!("the writer stopped"))
     }
 }

@@ -155,7 +155,8 @@ pub struct LogReader<'a> {
     /// Unix seconds of `t_s = 0`, once known.
     unix_s0: Option<f64>,
     prev_time: Option<(f64, u64)>,
-    prev_text: String,
+    /// The previous kept row's time cell, as read (valid UTF-8: it parsed).
+    prev_cell: Vec<u8>,
     labels: Vec<String>,
     label_ids: HashMap<String, u16>,
 }
@@ -201,7 +202,7 @@ impl<'a> LogReader<'a> {
             next_index: 0,
             unix_s0: start_unix_s,
             prev_time: None,
-            prev_text: String::new(),
+            prev_cell: Vec::new(),
             labels: vec![String::new()],
             label_ids: HashMap::new(),
         })
@@ -336,7 +337,7 @@ impl<'a> LogReader<'a> {
                     line,
                     column: cols.names[time_column].clone(),
                     value: cells.text(time_column)?.to_string(),
-                    previous: self.prev_text.clone(),
+                    previous: String::from_utf8_lossy(&self.prev_cell).trim().to_string(),
                     previous_line,
                 });
             }
@@ -444,12 +445,8 @@ impl<'a> LogReader<'a> {
         };
 
         // The row is good: commit the reader's state.
-        self.prev_text.clear();
-        self.prev_text.push_str(
-            std::str::from_utf8(&self.record[time_column])
-                .unwrap_or("")
-                .trim(),
-        );
+        self.prev_cell.clear();
+        self.prev_cell.extend_from_slice(&self.record[time_column]);
         self.prev_time = Some((key, line));
         self.unix_s0 = unix_s0;
         Ok(Row {
@@ -500,6 +497,11 @@ impl<'r> Cells<'r> {
 
     /// A number, or None for an empty cell; NaN and infinities pass through.
     fn number(&self, i: usize) -> Result<Option<f64>, LogError> {
+        // A cell that parses whole as it stands is ASCII without spaces
+        // around it: validating and trimming it first would change nothing.
+        if let Ok(v) = fast_float2::parse::<f64, _>(&self.record[i]) {
+            return Ok(Some(v));
+        }
         let text = self.text(i)?;
         if text.is_empty() {
             return Ok(None);

@@ -33,11 +33,17 @@ use crate::source::SensorLogSource;
 /// assert_eq!(std::fs::read_to_string(&out).unwrap(), "t_s,mx,my,mz,norm\n0,3,4,0,5\n1,0,0,5,5\n");
 /// ```
 pub struct RecordWriter {
-    out: csv::Writer<Box<dyn Write>>,
+    out: BufWriter<Box<dyn Write + Send>>,
+    /// The records that need more than commas between their fields
+    /// (quoting, a record of empty fields), encoded by csv's rules.
+    encoded: Vec<u8>,
     name: String,
+    /// Fields of the header: the input's and the extra ones.
+    width: usize,
     extra_len: usize,
     record: ByteRecord,
     number: Vec<u8>,
+    line: Vec<u8>,
 }
 
 impl RecordWriter {
@@ -61,26 +67,27 @@ impl RecordWriter {
             }
         }
         let name = output.display().to_string();
-        let sink: Box<dyn Write> = if output == Path::new("-") {
-            Box::new(BufWriter::with_capacity(1 << 16, io::stdout()))
+        let sink: Box<dyn Write + Send> = if output == Path::new("-") {
+            Box::new(io::stdout())
         } else {
-            let file = std::fs::File::create(output).map_err(|e| LogError::io(&name, e))?;
-            Box::new(BufWriter::with_capacity(1 << 16, file))
+            Box::new(std::fs::File::create(output).map_err(|e| LogError::io(&name, e))?)
         };
-        let mut out = csv::WriterBuilder::new().from_writer(sink);
         let mut header = input_header.clone();
         for h in extra_headers {
             header.push_field(h.as_bytes());
         }
-        out.write_byte_record(&header)
-            .map_err(|e| csv_error(&name, e))?;
-        Ok(RecordWriter {
-            out,
+        let mut writer = RecordWriter {
+            out: BufWriter::with_capacity(1 << 16, sink),
+            encoded: Vec::new(),
             name,
+            width: header.len(),
             extra_len: extra_headers.len(),
             record: ByteRecord::new(),
             number: Vec::new(),
-        })
+            line: Vec::new(),
+        };
+        writer.encode(&header)?;
+        Ok(writer)
     }
 
     /// Writes `input` unchanged followed by `extra` (one value per extra header).
@@ -94,18 +101,67 @@ impl RecordWriter {
                 ),
             });
         }
-        self.record.clone_from(input);
-        self.record.set_position(None);
+        if input.len() + extra.len() != self.width {
+            return Err(LogError::WriterMisuse {
+                detail: format!(
+                    "a record of {} fields for a header of {}",
+                    input.len() + extra.len(),
+                    self.width
+                ),
+            });
+        }
+        // Fields that hold no comma, quote or line end, not all empty, are
+        // written as csv writes them: joined by commas. So are the numbers.
+        let raw = input.as_slice();
+        let plain = !raw.is_empty()
+            && memchr::memchr3(b',', b'"', b'\n', raw).is_none()
+            && memchr::memchr(b'\r', raw).is_none();
+        if plain {
+            self.line.clear();
+            for (k, field) in input.iter().enumerate() {
+                if k > 0 {
+                    self.line.push(b',');
+                }
+                self.line.extend_from_slice(field);
+            }
+            for &v in extra {
+                self.line.push(b',');
+                if !v.is_nan() {
+                    shortest(v, &mut self.line);
+                }
+            }
+            self.line.push(b'\n');
+            return self
+                .out
+                .write_all(&self.line)
+                .map_err(|e| LogError::io(&self.name, e));
+        }
+        let mut record = std::mem::take(&mut self.record);
+        record.clone_from(input);
+        record.set_position(None);
         for &v in extra {
             self.number.clear();
             if !v.is_nan() {
                 shortest(v, &mut self.number);
             }
-            self.record.push_field(&self.number);
+            record.push_field(&self.number);
         }
+        let written = self.encode(&record);
+        self.record = record;
+        written
+    }
+
+    /// Writes `record` through csv's writer.
+    fn encode(&mut self, record: &ByteRecord) -> Result<(), LogError> {
+        self.encoded.clear();
+        let mut csv = csv::Writer::from_writer(&mut self.encoded);
+        csv.write_byte_record(record)
+            .and_then(|()| Ok(csv.flush()?))
+            .map_err(|e| csv_error(&self.name, e))?;
+        drop(csv);
         self.out
-            .write_byte_record(&self.record)
-            .map_err(|e| csv_error(&self.name, e))
+            .write_all(&self.encoded)
+            .map_err(|e| LogError::io(&self.name, e))
     }
 
     /// Flushes what was written so far (a live writer does after each row).
@@ -306,7 +362,54 @@ impl<'a> CalibratedWriter<'a> {
 
 #[cfg(test)]
 mod tests {
-    use super::shortest;
+    use super::{shortest, RecordWriter};
+    use csv::ByteRecord;
+
+    #[test]
+    fn records_are_written_as_csv_writes_them() {
+        let records: &[&[&str]] = &[
+            &["0.5", "1", "2"],
+            &["", "", ""],
+            &["", "x", ""],
+            &["a,b", "c", "d"],
+            &["say \"hi\"", "", "e"],
+            &["two\nlines", "cr\r", "f"],
+            &[" padded ", "#", "\u{e9}"],
+        ];
+        let extras: &[&[f64]] = &[&[0.1, -2.5], &[f64::NAN, f64::NAN], &[1e-7, f64::NAN]];
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.csv");
+        let header = ByteRecord::from(vec!["h1", "h,2", "h3"]);
+        let mut w = RecordWriter::create(&path, "in.csv", &header, &["e1", "e2"]).unwrap();
+        let mut expected = csv::Writer::from_writer(Vec::new());
+        expected
+            .write_record(["h1", "h,2", "h3", "e1", "e2"])
+            .unwrap();
+        for (k, fields) in records.iter().enumerate() {
+            let input = ByteRecord::from(fields.to_vec());
+            let extra = extras[k % extras.len()];
+            w.write(&input, extra).unwrap();
+            let mut full = input.clone();
+            for &v in extra {
+                let mut text = Vec::new();
+                if !v.is_nan() {
+                    shortest(v, &mut text);
+                }
+                full.push_field(&text);
+            }
+            expected.write_byte_record(&full).unwrap();
+        }
+        // A record of the wrong length is refused.
+        assert!(w
+            .write(&ByteRecord::from(vec!["1", "2"]), &[1.0, 2.0])
+            .is_err());
+        w.finish().unwrap();
+        let expected = expected.into_inner().unwrap();
+        assert_eq!(
+            String::from_utf8(std::fs::read(&path).unwrap()).unwrap(),
+            String::from_utf8(expected).unwrap()
+        );
+    }
 
     fn check(v: f64) {
         let mut out = Vec::new();
