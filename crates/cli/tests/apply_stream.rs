@@ -68,7 +68,10 @@ fn same_summary(calibrate: &Path, apply: &Path) {
         let o = v.as_object_mut().unwrap();
         o.remove("method");
         o.remove("method_reason");
-        o["thresholds"].as_object_mut().unwrap().remove("fit_limits");
+        o["thresholds"]
+            .as_object_mut()
+            .unwrap()
+            .remove("fit_limits");
     }
     assert_eq!(a, b);
 }
