@@ -86,19 +86,9 @@ fn one_point_json_has_the_csv_names() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["model"], "wmm2025");
-    for k in [
-        "X_nT",
-        "Y_nT",
-        "Z_nT",
-        "F_nT",
-        "H_nT",
-        "D_deg",
-        "I_deg",
-        "dX_nT_per_yr",
-        "dY_nT_per_yr",
-        "dZ_nT_per_yr",
-        "dF_nT_per_yr",
-    ] {
+    // The batch CSV's columns, and the SV of H, D and I.
+    let sv_hdi = ["dH_nT_per_yr", "dD_deg_per_yr", "dI_deg_per_yr"];
+    for k in logio::field_table::OUTPUT_COLUMNS.into_iter().chain(sv_hdi) {
         assert!(v[k].as_f64().is_some_and(f64::is_finite), "{k}: {v}");
     }
 }
