@@ -12,6 +12,8 @@
 //! Derivatives therefore never come from a window narrower than the fix
 //! interval (`batch::gps_rates` at 1 Hz had no second fix within +-0.5 s).
 
+use magtypes::mat3;
+
 use crate::heading::wrap_360;
 
 /// White-jerk spectral density of the motion model, m^2/s^5: a car's
@@ -71,32 +73,10 @@ fn process_noise(dt: f64, q: f64) -> Cov3 {
     ]
 }
 
-fn mat_mul(a: &Cov3, b: &Cov3) -> Cov3 {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-fn transpose(a: &Cov3) -> Cov3 {
-    std::array::from_fn(|i| std::array::from_fn(|j| a[j][i]))
-}
-
-fn mat_vec(a: &Cov3, v: &State3) -> State3 {
-    std::array::from_fn(|i| (0..3).map(|k| a[i][k] * v[k]).sum())
-}
-
-fn add(a: &Cov3, b: &Cov3) -> Cov3 {
-    std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] + b[i][j]))
-}
-
-/// Inverse of a symmetric positive-definite 3x3 matrix by its adjugate.
+/// Inverse of a symmetric positive-definite 3x3 matrix (`None` unless its
+/// determinant is positive).
 fn inverse(m: &Cov3) -> Option<Cov3> {
-    let c = |i: usize, j: usize| {
-        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
-        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
-        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
-    };
-    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
-    (det.is_finite() && det > 0.0)
-        .then(|| std::array::from_fn(|i| std::array::from_fn(|j| c(j, i) / det)))
+    (mat3::det(m) > 0.0).then(|| mat3::inverse(m)).flatten()
 }
 
 /// RTS smoothing of one axis's positions `z` at times `t` (one segment
@@ -116,9 +96,9 @@ fn smooth_axis(t: &[f64], z: &[f64], q: f64, r: f64) -> Vec<State3> {
         } else {
             let f = transition(t[k] - t[k - 1]);
             (
-                mat_vec(&f, &x),
-                add(
-                    &mat_mul(&mat_mul(&f, &p), &transpose(&f)),
+                mat3::mul_mv(&f, x),
+                mat3::add(
+                    &mat3::mul_mm(&mat3::mul_mm(&f, &p), &mat3::transpose(&f)),
                     &process_noise(t[k] - t[k - 1], q),
                 ),
             )
@@ -140,9 +120,9 @@ fn smooth_axis(t: &[f64], z: &[f64], q: f64, r: f64) -> Vec<State3> {
         let Some(ppi) = inverse(&pp_all[k + 1]) else {
             continue;
         };
-        let c = mat_mul(&mat_mul(&pf[k], &transpose(&f)), &ppi);
+        let c = mat3::mul_mm(&mat3::mul_mm(&pf[k], &mat3::transpose(&f)), &ppi);
         let d: State3 = std::array::from_fn(|i| xs[k + 1][i] - xp_all[k + 1][i]);
-        let corr = mat_vec(&c, &d);
+        let corr = mat3::mul_mv(&c, d);
         xs[k] = std::array::from_fn(|i| xf[k][i] + corr[i]);
     }
     xs

@@ -102,10 +102,7 @@ fn same_fit_in_nanotesla() {
     }
     let r = SphereReference::fit(&mag).unwrap().radius;
     // Volume-preserving radius: F / det(W)^(1/3).
-    let w = truth.soft_iron;
-    let det = w[0][0] * (w[1][1] * w[2][2] - w[1][2] * w[2][1])
-        - w[0][1] * (w[1][0] * w[2][2] - w[1][2] * w[2][0])
-        + w[0][2] * (w[1][0] * w[2][1] - w[1][1] * w[2][0]);
+    let det = magtypes::mat3::det(&truth.soft_iron);
     assert!((r / 1e5 - F_G / det.cbrt()).abs() < EXACT_TOL, "{r}");
 }
 

@@ -5,6 +5,7 @@
 //! NED; the accelerometer reads specific force (`az = -9.81` level at rest).
 
 use crate::G_MPS2;
+use magtypes::mat3::mul_mtv as mul_t;
 
 pub(crate) type V3 = [f64; 3];
 pub(crate) type M3 = [[f64; 3]; 3];
@@ -21,41 +22,8 @@ pub(crate) fn sub(a: V3, b: V3) -> V3 {
 pub(crate) fn scale(a: V3, k: f64) -> V3 {
     [a[0] * k, a[1] * k, a[2] * k]
 }
-/// `m v`.
-pub(crate) fn mul(m: &M3, v: V3) -> V3 {
-    [dot(m[0], v), dot(m[1], v), dot(m[2], v)]
-}
-/// `m^T v`.
-pub(crate) fn mul_t(m: &M3, v: V3) -> V3 {
-    [
-        m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
-        m[0][1] * v[0] + m[1][1] * v[1] + m[2][1] * v[2],
-        m[0][2] * v[0] + m[1][2] * v[1] + m[2][2] * v[2],
-    ]
-}
 pub(crate) fn finite(v: V3) -> bool {
     v.iter().all(|x| x.is_finite())
-}
-pub(crate) const IDENTITY: M3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-
-/// The inverse of a 3x3 matrix by its adjugate; None when singular.
-pub(crate) fn inverse(m: &M3) -> Option<M3> {
-    let c = |i: usize, j: usize| {
-        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
-        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
-        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
-    };
-    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
-    if !(det.is_finite() && det != 0.0) {
-        return None;
-    }
-    let mut out = [[0.0; 3]; 3];
-    for (i, row) in out.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = c(j, i) / det;
-        }
-    }
-    Some(out)
 }
 
 /// `x` wrapped to `[-180, 180)` degrees.
@@ -413,13 +381,5 @@ mod tests {
         }
         assert!((m.accel[0] - 0.5).abs() < 1e-9 && (m.course_rate_dps - 6.0).abs() < 1e-9);
         assert!(m.accel_at(9.8 + 1.0).1 && !m.accel_at(9.8 + 2.5).1);
-    }
-
-    #[test]
-    fn inverse_undoes() {
-        let a = [[1.1, 0.05, 0.0], [0.05, 0.9, 0.02], [0.0, 0.02, 1.0]];
-        let i = inverse(&a).unwrap();
-        let v = mul(&a, mul(&i, [0.3, -0.2, 0.5]));
-        assert!((v[0] - 0.3).abs() < 1e-12 && (v[2] - 0.5).abs() < 1e-12);
     }
 }

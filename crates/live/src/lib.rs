@@ -1,7 +1,7 @@
 //! Online magnetometer calibration, one sample at a time, for a vehicle or
 //! a device: `push(sample) -> calibrated row`. No allocation, constant
 //! memory (the whole state is [`Live`], a few kilobytes), `no_std` without an
-//! allocator (only `core` and `libm`), causal: a row's output uses that row
+//! allocator (only `core`, `libm` and `magtypes::mat3`), causal: a row's output uses that row
 //! and earlier ones only.
 //!
 //! # The estimator
@@ -68,12 +68,13 @@
 mod kin;
 
 use kin::{
-    dot, finite, heading_deg, inverse, mul, mul_t, ned_to_body, norm, roll_pitch, scale, sub,
-    DelayedGravity, Gravity, Motion, IDENTITY, M3, V3,
+    dot, finite, heading_deg, ned_to_body, norm, roll_pitch, scale, sub, DelayedGravity, Gravity,
+    Motion, M3, V3,
 };
+use magtypes::mat3::{inverse, mul_mm, mul_mtv as mul_t, mul_mv as mul, IDENTITY};
 
 /// Standard gravity, m/s^2.
-pub const G_MPS2: f64 = 9.80665;
+pub const G_MPS2: f64 = magtypes::STANDARD_GRAVITY_MPS2;
 /// The most parameters: hard iron 3, symmetric soft iron 6, mounting 3.
 pub const MAX_PARAMS: usize = 12;
 
@@ -946,16 +947,6 @@ fn dot_n(a: &[f64; MAX_PARAMS], b: &[f64; MAX_PARAMS], n: usize) -> f64 {
         s += a[k] * b[k];
     }
     s
-}
-
-fn mul_mm(a: &M3, b: &M3) -> M3 {
-    let mut out = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            out[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
-        }
-    }
-    out
 }
 
 /// The rotation `exp([e]x)` of a rotation vector (Rodrigues).

@@ -164,7 +164,7 @@ impl Params {
                 "holds a value that is not finite".into(),
             ));
         }
-        let det = det3(&raw.soft_iron);
+        let det = magtypes::mat3::det(&raw.soft_iron);
         if !(det.is_finite() && det.abs() > f64::MIN_POSITIVE) {
             return Err(invalid(
                 "soft_iron",
@@ -259,12 +259,6 @@ impl Params {
     pub fn save(&self, path: &Path) -> Result<(), JsonFileError> {
         write_text(path, &self.to_json())
     }
-}
-
-fn det3(m: &[[f64; 3]; 3]) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
 pub(crate) fn write_text(path: &Path, text: &str) -> Result<(), JsonFileError> {

@@ -1,36 +1,7 @@
-//! The few 3-vector and 3x3-matrix operations the simulation needs.
+//! The few 3-vector and 3x3-matrix operations the simulation needs (the
+//! products from [`magtypes::mat3`]).
 
-pub(crate) type Vec3 = [f64; 3];
-pub(crate) type Mat3 = [[f64; 3]; 3];
-
-pub(crate) const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-
-pub(crate) fn mul_mv(m: &Mat3, v: Vec3) -> Vec3 {
-    [
-        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
-        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
-        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
-    ]
-}
-
-/// `m^T v`: with `m` the body-to-NED matrix, takes an NED vector to the body.
-pub(crate) fn mul_mtv(m: &Mat3, v: Vec3) -> Vec3 {
-    [
-        m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
-        m[0][1] * v[0] + m[1][1] * v[1] + m[2][1] * v[2],
-        m[0][2] * v[0] + m[1][2] * v[1] + m[2][2] * v[2],
-    ]
-}
-
-pub(crate) fn mul_mm(a: &Mat3, b: &Mat3) -> Mat3 {
-    let mut c = [[0.0; 3]; 3];
-    for (i, row) in c.iter_mut().enumerate() {
-        for (j, cell) in row.iter_mut().enumerate() {
-            *cell = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    c
-}
+pub(crate) use magtypes::mat3::{mul_mm, mul_mtv, mul_mv, Mat3, Vec3, IDENTITY};
 
 pub(crate) fn add(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
@@ -44,25 +15,15 @@ pub(crate) fn norm(a: Vec3) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }
 
-/// Inverse by the adjugate; `None` when the matrix is (numerically) singular.
+/// The inverse; `None` when the matrix is (numerically) singular: its
+/// determinant below 1e-12 of its largest entry cubed.
 pub(crate) fn inverse(m: &Mat3) -> Option<Mat3> {
-    let c = |i: usize, j: usize| {
-        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
-        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
-        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
-    };
-    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
     let size = m.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
+    let det = magtypes::mat3::det(m);
     if !det.is_finite() || det.abs() <= 1e-12 * size * size * size {
         return None;
     }
-    let mut inv = [[0.0; 3]; 3];
-    for (i, row) in inv.iter_mut().enumerate() {
-        for (j, cell) in row.iter_mut().enumerate() {
-            *cell = c(j, i) / det; // transpose of the cofactors
-        }
-    }
-    Some(inv)
+    magtypes::mat3::inverse(m)
 }
 
 /// Body-to-NED rotation for the aerospace sequence yaw `psi` about z (down),

@@ -60,6 +60,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::Read;
 use std::path::Path;
 
+use magtypes::mat3;
+
 use super::{
     GpsFix, ImuSeries, MagField, MagFrame, MagSeries, SourceClock, SourceCounts, SourceError,
     SourceFormat, SourceLog, SourceOptions, TimedVec3, DATAFLASH_HEAD,
@@ -613,33 +615,16 @@ impl Correction {
         Some(Correction {
             ofs,
             scale,
-            inverse: invert(&m)?,
+            inverse: mat3::inverse(&m)?,
         })
     }
 
     /// `M^-1 (mag - motor) / scale - ofs`.
     fn raw(&self, mag: [f64; 3], motor: [f64; 3]) -> [f64; 3] {
         let d = [0, 1, 2].map(|i| mag[i] - motor[i]);
-        let w = &self.inverse;
-        [0, 1, 2]
-            .map(|i| (w[i][0] * d[0] + w[i][1] * d[1] + w[i][2] * d[2]) / self.scale - self.ofs[i])
+        let wd = mat3::mul_mv(&self.inverse, d);
+        [0, 1, 2].map(|i| wd[i] / self.scale - self.ofs[i])
     }
-}
-
-/// The inverse of a 3x3 matrix (None if singular or not finite).
-fn invert(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let c =
-        |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
-    let cof = [
-        [c(1, 1, 2, 2), -c(0, 1, 2, 2), c(0, 1, 1, 2)],
-        [-c(1, 0, 2, 2), c(0, 0, 2, 2), -c(0, 0, 1, 2)],
-        [c(1, 0, 2, 1), -c(0, 0, 2, 1), c(0, 0, 1, 1)],
-    ];
-    let det = m[0][0] * cof[0][0] + m[0][1] * cof[1][0] + m[0][2] * cof[2][0];
-    if det == 0.0 || !det.is_finite() {
-        return None;
-    }
-    Some(cof.map(|r| r.map(|x| x / det)))
 }
 
 /// What the record loop keeps.
@@ -1133,14 +1118,14 @@ mod tests {
     #[allow(clippy::needless_range_loop)]
     fn inverse_undoes_the_matrix() {
         let m = [[1.02, 0.01, -0.02], [0.01, 0.97, 0.03], [-0.02, 0.03, 1.05]];
-        let w = invert(&m).unwrap();
+        let w = mat3::inverse(&m).unwrap();
         for (i, row) in w.iter().enumerate() {
             for j in 0..3 {
                 let p: f64 = (0..3).map(|k| row[k] * m[k][j]).sum();
                 assert!((p - f64::from(u8::from(i == j))).abs() < 1e-14);
             }
         }
-        assert!(invert(&[[0.0; 3]; 3]).is_none());
+        assert!(mat3::inverse(&[[0.0; 3]; 3]).is_none());
     }
 
     #[test]

@@ -36,7 +36,7 @@ use super::{
 use crate::MagUnit;
 
 /// Standard gravity, m/s^2: the unit `g` of an accelerometer in g.
-const STANDARD_GRAVITY: f64 = 9.806_65;
+const STANDARD_GRAVITY: f64 = magtypes::STANDARD_GRAVITY_MPS2;
 /// |cos| of the angle between field and accelerometer below which the dip
 /// check cannot tell the sign (near the magnetic equator, or a poor field).
 const DIP_CHECK_MIN_COS: f64 = 0.2;

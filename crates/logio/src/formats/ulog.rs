@@ -24,6 +24,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::Read;
 use std::path::Path;
 
+use magtypes::mat3::{mul_mm, mul_mv, transpose, Mat3};
 use px4_ulog::stream_parser::model::{FlattenedFieldType, FlattenedFormat};
 use px4_ulog::stream_parser::{DataMessage, LogParser, ParameterMessage};
 
@@ -852,7 +853,7 @@ impl Collector {
         let sensor_to_body = mag_rot.filter(|_| options.raw_field);
         if let Some(r) = sensor_to_body {
             for s in &mut mag {
-                s.v = mul(&r, s.v);
+                s.v = mul_mv(&r, s.v);
             }
             frame = MagFrame::Body;
             notes.push(
@@ -876,7 +877,7 @@ impl Collector {
                     body.into_iter()
                         .map(|s| TimedVec3 {
                             t: s.t,
-                            v: mul(&rt, s.v),
+                            v: mul_mv(&rt, s.v),
                         })
                         .collect()
                 }
@@ -904,7 +905,7 @@ impl Collector {
                         .into_iter()
                         .map(|s| TimedVec3 {
                             t: s.t,
-                            v: mul(&r, s.v),
+                            v: mul_mv(&r, s.v),
                         })
                         .collect();
                     (rotated, source)
@@ -981,26 +982,6 @@ fn median_interval_s(samples: &[TimedVec3]) -> Option<f64> {
     }
     let mid = d.len() / 2;
     Some(*d.select_nth_unstable(mid).1 as f64 * 1e-6)
-}
-
-type Mat3 = [[f64; 3]; 3];
-
-fn mul(m: &Mat3, v: [f64; 3]) -> [f64; 3] {
-    [0, 1, 2].map(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
-}
-
-fn matmul(a: &Mat3, b: &Mat3) -> Mat3 {
-    let mut c = [[0.0; 3]; 3];
-    for (i, row) in c.iter_mut().enumerate() {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    c
-}
-
-fn transpose(m: &Mat3) -> Mat3 {
-    [0, 1, 2].map(|i| [m[0][i], m[1][i], m[2][i]])
 }
 
 /// PX4's direction cosine matrix of Euler angles (roll, pitch, yaw in
@@ -1108,7 +1089,7 @@ fn sensor_rotation(
         off("SENS_BOARD_Y_OFF"),
         off("SENS_BOARD_Z_OFF"),
     );
-    let r = matmul(&euler_dcm(xo, yo, zo), &euler_dcm(roll, pitch, yaw));
+    let r = mul_mm(&euler_dcm(xo, yo, zo), &euler_dcm(roll, pitch, yaw));
     (
         r,
         format!(
@@ -1130,7 +1111,7 @@ mod tests {
         let v = [1.0, 2.0, 3.0];
         let r = |i: usize| {
             let (a, b, c) = PX4_ROTATIONS[i];
-            mul(&euler_dcm(a, b, c), v)
+            mul_mv(&euler_dcm(a, b, c), v)
         };
         // From rotate_swap() in PX4's rotation.h.
         assert!(close(r(2), [-2.0, 1.0, 3.0])); // YAW_90: x = -y, y = x
@@ -1151,9 +1132,15 @@ mod tests {
         p.insert("CAL_MAG1_ROT".to_string(), 2.0);
         p.insert("SENS_BOARD_ROT".to_string(), 4.0);
         let (r, how) = sensor_rotation(&p, "CAL_MAG", Some(22));
-        assert!(close(mul(&r, [1.0, 2.0, 3.0]), [-2.0, 1.0, 3.0]), "{how}");
+        assert!(
+            close(mul_mv(&r, [1.0, 2.0, 3.0]), [-2.0, 1.0, 3.0]),
+            "{how}"
+        );
         let (r, how) = sensor_rotation(&p, "CAL_MAG", Some(11));
-        assert!(close(mul(&r, [1.0, 2.0, 3.0]), [-1.0, -2.0, 3.0]), "{how}");
+        assert!(
+            close(mul_mv(&r, [1.0, 2.0, 3.0]), [-1.0, -2.0, 3.0]),
+            "{how}"
+        );
         assert!(how.contains("SENS_BOARD_ROT = 4"));
     }
 

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use logio::autopilot::{AutopilotFormat, AutopilotParams};
 use logio::MagUnit;
+use magtypes::mat3::{mul_mm, mul_mv as mul, transpose};
 use magtypes::Calibration;
 
 /// Parse the file as the ground station would: `NAME,VALUE` (ArduPilot)
@@ -23,14 +24,6 @@ fn load(text: &str) -> BTreeMap<String, f64> {
             (n.to_string(), v.parse().unwrap())
         })
         .collect()
-}
-
-fn mul(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
-    [0, 1, 2].map(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
-}
-
-fn t(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    [0, 1, 2].map(|i| [m[0][i], m[1][i], m[2][i]])
 }
 
 /// `M (scale (raw + Ofs))`, raw in mG, as AP_Compass_Backend::correct_field.
@@ -162,7 +155,7 @@ fn a_rotation_in_w_is_dropped_and_said() {
     let (sn, cs) = 5f64.to_radians().sin_cos();
     let q = [[cs, -sn, 0.0], [sn, cs, 0.0], [0.0, 0.0, 1.0]];
     let pm = symmetric().soft_iron;
-    let w = [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| q[i][k] * pm[k][j]).sum::<f64>()));
+    let w = mul_mm(&q, &pm);
     let cal = Calibration {
         bias: symmetric().bias,
         soft_iron: w,
@@ -180,7 +173,7 @@ fn a_rotation_in_w_is_dropped_and_said() {
         let got = ardupilot(&file, "", m.map(|x| x * 1000.0));
         // Same magnitude; the autopilot's field is the calibrated one turned by Q^T.
         assert!((norm(got) - norm(want)).abs() < 1e-9);
-        let back = mul(&t(&q), want);
+        let back = mul(&transpose(&q), want);
         for a in 0..3 {
             assert!((got[a] - back[a]).abs() < 1e-9);
         }

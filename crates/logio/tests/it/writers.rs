@@ -468,8 +468,8 @@ pub mod dataflash {
         /// ArduPilot's `correct_field`: `M (scale (raw + ofs)) + motor`.
         pub fn corrected(&self, raw: [f64; 3], motor: [f64; 3]) -> [f64; 3] {
             let s = [0, 1, 2].map(|i| (raw[i] + self.ofs[i]) * self.scale);
-            let m = self.matrix();
-            [0, 1, 2].map(|i| m[i][0] * s[0] + m[i][1] * s[1] + m[i][2] * s[2] + motor[i])
+            let ms = magtypes::mat3::mul_mv(&self.matrix(), s);
+            [0, 1, 2].map(|i| ms[i] + motor[i])
         }
 
         /// A bound on |M^-1|_inf / scale, from |M^-1|_inf <= 1 / (1 - |M - I|_inf):

@@ -145,10 +145,9 @@ fn truth_json_round_trips_with_the_interface_keys() {
     let back: sim::Truth = serde_json::from_slice(&out).unwrap();
     assert_eq!(&back, &sim.truth);
     // W S = I
-    let (w, s) = (back.soft_iron, back.s_matrix);
-    for i in 0..3 {
-        for j in 0..3 {
-            let p: f64 = (0..3).map(|k| w[i][k] * s[k][j]).sum();
+    let ws = magtypes::mat3::mul_mm(&back.soft_iron, &back.s_matrix);
+    for (i, row) in ws.iter().enumerate() {
+        for (j, p) in row.iter().enumerate() {
             assert!((p - f64::from(u8::from(i == j))).abs() < 1e-12);
         }
     }

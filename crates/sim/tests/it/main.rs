@@ -27,10 +27,6 @@ pub(crate) fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
-pub(crate) fn mat_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
-    [0, 1, 2].map(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
-}
-
 /// The model field F at a row's true place and time, gauss, computed here
 /// directly (not through the simulation's one-second interpolation).
 pub(crate) fn model_f_gauss(row: &sim::Row) -> f64 {
@@ -48,6 +44,6 @@ pub(crate) fn model_f_gauss(row: &sim::Row) -> f64 {
 /// the ADC (and clipping).
 pub(crate) fn residual(sim: &Simulation, row: &sim::Row) -> [f64; 3] {
     let ext = [0, 1, 2].map(|j| row.true_mag_gauss[j] + row.disturbance_gauss[j]);
-    let model = mat_vec(&sim.truth.s_matrix, ext);
+    let model = magtypes::mat3::mul_mv(&sim.truth.s_matrix, ext);
     [0, 1, 2].map(|j| row.mag_gauss[j] - model[j] - sim.truth.bias[j])
 }

@@ -1,8 +1,9 @@
 //! The route as a phone in a dashboard holder records it.
 
+use magtypes::mat3::{mul_mv as mat_vec, transpose};
 use sim::{Simulation, PHONE};
 
-use crate::{mat_vec, norm, route_1};
+use crate::{norm, route_1};
 
 /// Noise 0.3 uT and 0.15 uT steps (std 0.043 uT) together, gauss.
 const NOISE_STD_GAUSS: (f64, f64) = (0.0028, 0.0033);
@@ -18,10 +19,6 @@ const GPS_STEP_OVER_RMS_MAX: f64 = 0.3;
 fn phone_1() -> &'static Simulation {
     static SIM: std::sync::OnceLock<Simulation> = std::sync::OnceLock::new();
     SIM.get_or_init(|| sim::phone(1).expect("phone simulates"))
-}
-
-fn transpose(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| m[j][i]))
 }
 
 /// Body-to-NED for roll, pitch, yaw in degrees (`Rz Ry Rx`).

@@ -1,0 +1,104 @@
+//! The 3-vector and 3x3-matrix products, transpose, determinant and inverse
+//! that the crates share, on plain row-major arrays (`m[row][column]`), so
+//! that no crate keeps its own copy. Each is written out in one fixed order
+//! of operations, so that its results are reproducible to the bit.
+//!
+//! Only `core`: with magtypes' default feature `std` off this module is all
+//! there is, so that the `no_std` crate `live` uses it too.
+//!
+//! ```
+//! use magtypes::mat3::{inverse, mul_mm, mul_mv, mul_mtv, IDENTITY};
+//! let m = [[2.0, 0.0, 0.0], [0.0, 4.0, 0.0], [1.0, 0.0, 1.0]];
+//! assert_eq!(mul_mv(&m, [1.0, 1.0, 1.0]), [2.0, 4.0, 2.0]);
+//! assert_eq!(mul_mtv(&m, [1.0, 1.0, 1.0]), [3.0, 4.0, 1.0]);
+//! let inv = inverse(&m).unwrap();
+//! assert_eq!(mul_mm(&m, &inv), IDENTITY);
+//! assert!(inverse(&[[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]).is_none());
+//! ```
+
+/// A 3-vector.
+pub type Vec3 = [f64; 3];
+/// A 3x3 matrix, row-major.
+pub type Mat3 = [[f64; 3]; 3];
+
+/// The identity.
+pub const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// `m v`.
+pub fn mul_mv(m: &Mat3, v: Vec3) -> Vec3 {
+    [
+        m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+        m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+        m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
+    ]
+}
+
+/// `m^T v` (with `m` a body-to-NED rotation: an NED vector in the body).
+pub fn mul_mtv(m: &Mat3, v: Vec3) -> Vec3 {
+    [
+        m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
+        m[0][1] * v[0] + m[1][1] * v[1] + m[2][1] * v[2],
+        m[0][2] * v[0] + m[1][2] * v[1] + m[2][2] * v[2],
+    ]
+}
+
+/// `a b`.
+pub fn mul_mm(a: &Mat3, b: &Mat3) -> Mat3 {
+    core::array::from_fn(|i| {
+        core::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j])
+    })
+}
+
+/// `a + b`.
+pub fn add(a: &Mat3, b: &Mat3) -> Mat3 {
+    core::array::from_fn(|i| core::array::from_fn(|j| a[i][j] + b[i][j]))
+}
+
+/// `m^T`.
+pub fn transpose(m: &Mat3) -> Mat3 {
+    core::array::from_fn(|i| core::array::from_fn(|j| m[j][i]))
+}
+
+/// The cofactor of `m[i][j]`.
+fn cofactor(m: &Mat3, i: usize, j: usize) -> f64 {
+    let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
+    let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
+    m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
+}
+
+/// The determinant, expanded along the first row.
+pub fn det(m: &Mat3) -> f64 {
+    m[0][0] * cofactor(m, 0, 0) + m[0][1] * cofactor(m, 0, 1) + m[0][2] * cofactor(m, 0, 2)
+}
+
+/// The inverse by the adjugate; `None` when the determinant is zero or not
+/// finite (a caller with its own idea of "nearly singular" checks [`det`]).
+pub fn inverse(m: &Mat3) -> Option<Mat3> {
+    let d = det(m);
+    if d == 0.0 || !d.is_finite() {
+        return None;
+    }
+    // The transpose of the cofactors.
+    Some(core::array::from_fn(|i| {
+        core::array::from_fn(|j| cofactor(m, j, i) / d)
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_undoes() {
+        let a = [[1.1, 0.05, 0.0], [0.05, 0.9, 0.02], [0.0, 0.02, 1.0]];
+        let i = inverse(&a).unwrap();
+        let v = mul_mv(&a, mul_mv(&i, [0.3, -0.2, 0.5]));
+        assert!((v[0] - 0.3).abs() < 1e-12 && (v[2] - 0.5).abs() < 1e-12);
+        assert_eq!(
+            mul_mtv(&a, [1.0, 0.0, 0.0]),
+            mul_mv(&transpose(&a), [1.0, 0.0, 0.0])
+        );
+        assert!(inverse(&[[0.0; 3]; 3]).is_none());
+        assert!(inverse(&[[f64::NAN; 3]; 3]).is_none());
+    }
+}
