@@ -8,6 +8,8 @@
 //! y right, z down): `dv/dt` forward and `v * d(course)/dt` to the right
 //! (centripetal, positive in a right turn). Subtracting it leaves gravity.
 
+use magtypes::mat3;
+
 use crate::heading::wrap_180;
 
 /// Derivatives are taken over at least this span of GPS samples, seconds:
@@ -333,9 +335,7 @@ impl<'m, T> GravityWindow<'m, T> {
                 if let Some(a) = *accel {
                     let m = self.motion.at(*t);
                     let m = match &self.sensor_to_vehicle {
-                        Some(r) => std::array::from_fn(|k| {
-                            r[0][k] * m[0] + r[1][k] * m[1] + r[2][k] * m[2]
-                        }),
+                        Some(r) => mat3::mul_mtv(r, m),
                         None => m,
                     };
                     let g = gravity_only(a, m);
@@ -362,17 +362,18 @@ impl<'m, T> GravityWindow<'m, T> {
     }
 }
 
-/// [`GravityWindow`] over rows held in memory, as an iterator: each row's
-/// gravity (None where it has no reading), in row order.
+/// [`GravityWindow`] over rows held in memory, as an iterator
+/// ([`GravityWindow::smooth`]): each row's gravity (None where it has no
+/// reading), in row order.
 ///
 /// ```
-/// use calib::motion::{GravitySmoother, MotionTrack};
+/// use calib::motion::{GravityWindow, MotionTrack};
 /// let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
 /// // Alternating vibration of +-1 m/s^2 on x around gravity.
 /// let accel = |k: usize| Some([if k % 2 == 0 { 1.0 } else { -1.0 }, 0.0, -9.8]);
 /// // A vehicle cruising north at 10 m/s.
 /// let track = MotionTrack::from_gps(&t, &vec![10.0; 200], &vec![0.0; 200]);
-/// let g: Vec<_> = GravitySmoother::new(&t, accel, &track, None).collect();
+/// let g: Vec<_> = GravityWindow::new(true, &track, None).smooth(&t, accel).collect();
 /// let mid = g[100].unwrap();
 /// assert!(mid[0].abs() < 0.05 && (mid[2] + 9.8).abs() < 1e-9);
 /// ```
@@ -384,19 +385,18 @@ pub struct GravitySmoother<'a, A> {
     next_in: usize,
 }
 
-impl<'a, A: Fn(usize) -> Option<[f64; 3]>> GravitySmoother<'a, A> {
-    /// Over rows with times `t_s` and the accelerometer reading of a row
-    /// (None where absent).
-    pub fn new(
+impl<'a> GravityWindow<'a, ()> {
+    /// This window over rows held in memory: times `t_s` and the
+    /// accelerometer reading of a row (None where absent).
+    pub fn smooth<A: Fn(usize) -> Option<[f64; 3]>>(
+        self,
         t_s: &'a [f64],
         accel: A,
-        motion: &'a MotionTrack,
-        sensor_to_vehicle: Option<[[f64; 3]; 3]>,
     ) -> GravitySmoother<'a, A> {
         GravitySmoother {
             t_s,
             accel,
-            window: GravityWindow::new(true, motion, sensor_to_vehicle),
+            window: self,
             ready: std::collections::VecDeque::new(),
             next_in: 0,
         }
@@ -501,7 +501,8 @@ mod tests {
         let turned = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
         for (speed, rotation) in [(10.0, None), (10.0, Some(turned)), (0.0, None)] {
             let (t, accel, track) = synthetic(5000, speed);
-            let got: Vec<_> = GravitySmoother::new(&t, |r| accel[r], &track, rotation).collect();
+            let window = GravityWindow::new(true, &track, rotation);
+            let got: Vec<_> = window.smooth(&t, |r| accel[r]).collect();
             let h = if speed > 0.0 {
                 0.5 * GRAVITY_WINDOW_S
             } else {
@@ -511,9 +512,7 @@ mod tests {
             let g: Vec<Option<[f64; 3]>> = (0..t.len())
                 .map(|r| {
                     let m = cursor.at(t[r]);
-                    let m = rotation.map_or(m, |q| {
-                        std::array::from_fn(|k| q[0][k] * m[0] + q[1][k] * m[1] + q[2][k] * m[2])
-                    });
+                    let m = rotation.map_or(m, |q| mat3::mul_mtv(&q, m));
                     accel[r].map(|a| gravity_only(a, m))
                 })
                 .collect();

@@ -1,7 +1,7 @@
 //! Method choice and fit: the rows a fit sees, the methods, and `auto`.
 
 use calib::batch::{self, BatchOptions, Fit};
-use calib::motion::{GravitySmoother, MotionTrack};
+use calib::motion::{GravityWindow, MotionTrack};
 use calib::per_sample::{PerSampleOptions, PerSampleRunner};
 use calib::{Calibration, Inputs};
 use logio::MagUnit;
@@ -188,7 +188,7 @@ impl FitSet {
             }),
             accel: s.has_accel().then(|| {
                 let motion = motion_track(s);
-                let gravity = GravitySmoother::new(t, |r| s.accel(r), &motion, None);
+                let gravity = GravityWindow::new(true, &motion, None).smooth(t, |r| s.accel(r));
                 let mut want = rows.iter().peekable();
                 let mut out = Vec::with_capacity(rows.len());
                 for (r, g) in gravity.enumerate() {

@@ -3,7 +3,7 @@
 //! of the result.
 
 use calib::batch::{Fit, Mounting};
-use calib::motion::GravitySmoother;
+use calib::motion::GravityWindow;
 use calib::per_sample::CHUNK;
 use calib::quality::{Quality, Thresholds, Verdict};
 use calib::Calibration;
@@ -130,7 +130,7 @@ pub fn calibrate_rows(
     let disturbance_limit = rows.disturbance_limit();
     let motion = motion_track(samples);
     let mut gravity =
-        GravitySmoother::new(t, |r| samples.accel(r), &motion, rows.sensor_to_vehicle());
+        GravityWindow::new(true, &motion, rows.sensor_to_vehicle()).smooth(t, |r| samples.accel(r));
     let mut series = Series::default();
     let mut per_sample_params = Vec::new();
     let mut out = Vec::with_capacity(CHUNK);
