@@ -62,6 +62,7 @@ use std::path::Path;
 
 use magtypes::mat3;
 
+use super::window::Window;
 use super::{
     GpsFix, ImuSeries, MagField, MagFrame, MagSeries, SourceClock, SourceCounts, SourceError,
     SourceFormat, SourceLog, SourceOptions, TimedVec3, DATAFLASH_HEAD,
@@ -127,9 +128,7 @@ pub fn gps_to_unix_us(week: i64, ms_of_week: i64) -> i64 {
 /// println!("{} MAG samples", log.mag.samples.len());
 /// ```
 pub fn read_dataflash(path: &Path, options: &SourceOptions) -> Result<SourceLog, SourceError> {
-    let name = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|e| SourceError::io(&name, e))?;
-    read_dataflash_from(&name, file, options)
+    super::read_file(path, options, read_dataflash_from)
 }
 
 /// Read a DataFlash stream (a file, or bytes in memory) under a display name.
@@ -144,7 +143,7 @@ pub fn read_dataflash_from<R: Read>(
     input: R,
     options: &SourceOptions,
 ) -> Result<SourceLog, SourceError> {
-    let mut input = Window::new(input);
+    let mut input = Window::new(input, CHUNK);
     let head = input.fill(3, name)?;
     if head < 3 || input.at(0, 3) != [DATAFLASH_HEAD[0], DATAFLASH_HEAD[1], FMT_TYPE] {
         let shown: Vec<String> = input
@@ -231,69 +230,8 @@ fn resync<R: Read>(
     }
 }
 
-/// A window on the input: read in large chunks, dropped once consumed.
-struct Window<R> {
-    input: R,
-    data: Vec<u8>,
-    start: usize,
-    consumed: u64,
-    eof: bool,
-}
-
+/// How many bytes the reader reads at least at a time.
 const CHUNK: usize = 1 << 16;
-
-impl<R: Read> Window<R> {
-    fn new(input: R) -> Window<R> {
-        Window {
-            input,
-            data: Vec::with_capacity(CHUNK),
-            start: 0,
-            consumed: 0,
-            eof: false,
-        }
-    }
-
-    fn available(&self) -> usize {
-        self.data.len() - self.start
-    }
-
-    /// `n` bytes from `from` on (within what is available).
-    fn at(&self, from: usize, n: usize) -> &[u8] {
-        &self.data[self.start + from..self.start + from + n]
-    }
-
-    /// The file offset of the first unconsumed byte.
-    fn offset(&self) -> u64 {
-        self.consumed + self.start as u64
-    }
-
-    fn consume(&mut self, n: usize) {
-        self.start += n.min(self.available());
-    }
-
-    /// Try to make `n` bytes available; returns how many are.
-    fn fill(&mut self, n: usize, name: &str) -> Result<usize, SourceError> {
-        while self.available() < n && !self.eof {
-            if self.start > 0 {
-                self.data.drain(..self.start);
-                self.consumed += self.start as u64;
-                self.start = 0;
-            }
-            let old = self.data.len();
-            self.data.resize(old + CHUNK.max(n), 0);
-            let got = loop {
-                match self.input.read(&mut self.data[old..]) {
-                    Ok(k) => break k,
-                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                    Err(e) => return Err(SourceError::io(name, e)),
-                }
-            };
-            self.data.truncate(old + got);
-            self.eof = got == 0;
-        }
-        Ok(self.available().min(n))
-    }
-}
 
 /// One column of a message: where it is and how it is stored.
 #[derive(Debug, Clone, Copy)]
@@ -332,7 +270,6 @@ impl Col {
         let v = match self.kind {
             b'f' => f64::from(f32::from_le_bytes(self.bytes(rec))),
             b'd' => f64::from_le_bytes(self.bytes(rec)),
-            b'q' | b'Q' => self.i64(rec) as f64,
             _ => self.i64(rec) as f64,
         };
         v * scale
@@ -440,6 +377,31 @@ impl TimeCol {
     }
 }
 
+/// Which instance a sensor record is of, and when it was taken: what the
+/// MAG, GPS, GPA and IMU records share.
+#[derive(Debug, Clone, Copy)]
+struct Head {
+    /// From the name (`MAG2`) or the `I` column.
+    instance: Instance,
+    t: TimeCol,
+}
+
+impl Head {
+    /// For the messages named `base` (and `base2`, `base3`).
+    fn of(f: &Format, base: &str, old_gps: bool) -> Option<Head> {
+        Some(Head {
+            instance: Instance::of(f, base)?,
+            t: TimeCol::find(f, old_gps)?,
+        })
+    }
+
+    /// Whether the record is of the first instance (the only GPS, GPA and
+    /// IMU read).
+    fn first(self, rec: &[u8]) -> bool {
+        self.instance.get(rec) == 0
+    }
+}
+
 fn xyz(f: &Format, names: [&str; 3]) -> Option<[Col; 3]> {
     Some([f.col(names[0])?, f.col(names[1])?, f.col(names[2])?])
 }
@@ -453,15 +415,12 @@ enum Role {
         value: Col,
     },
     Mag {
-        /// The instance, from the name (`MAG2`) or the `I` column.
-        instance: Instance,
-        t: TimeCol,
+        head: Head,
         v: [Col; 3],
         motor: Option<[Col; 3]>,
     },
     Gps {
-        instance: Instance,
-        t: TimeCol,
+        head: Head,
         status: Option<Col>,
         lat: Col,
         lng: Col,
@@ -472,13 +431,11 @@ enum Role {
         week: Option<(Col, Col)>,
     },
     Gpa {
-        instance: Instance,
-        t: TimeCol,
+        head: Head,
         und: Col,
     },
     Imu {
-        instance: Instance,
-        t: TimeCol,
+        head: Head,
         acc: [Col; 3],
         gyr: Option<[Col; 3]>,
     },
@@ -521,8 +478,7 @@ impl Role {
             }
             if name.starts_with("MAG") {
                 return Some(Role::Mag {
-                    instance: Instance::of(f, "MAG")?,
-                    t: TimeCol::find(f, false)?,
+                    head: Head::of(f, "MAG", false)?,
                     v: xyz(f, ["MagX", "MagY", "MagZ"])?,
                     motor: xyz(f, ["MOX", "MOY", "MOZ"])
                         .or_else(|| xyz(f, ["MOfsX", "MOfsY", "MOfsZ"])),
@@ -535,8 +491,7 @@ impl Role {
                 };
                 let old = f.col("GWk").is_none() && f.col("Week").is_some();
                 return Some(Role::Gps {
-                    instance: Instance::of(f, "GPS")?,
-                    t: TimeCol::find(f, old)?,
+                    head: Head::of(f, "GPS", old)?,
                     status: f.col("Status"),
                     lat: f.col("Lat")?,
                     lng: f.col("Lng")?,
@@ -548,15 +503,13 @@ impl Role {
             }
             if name.starts_with("GPA") {
                 return Some(Role::Gpa {
-                    instance: Instance::of(f, "GPA")?,
-                    t: TimeCol::find(f, false)?,
+                    head: Head::of(f, "GPA", false)?,
                     und: f.col("Und")?,
                 });
             }
             if name.starts_with("IMU") {
                 return Some(Role::Imu {
-                    instance: Instance::of(f, "IMU")?,
-                    t: TimeCol::find(f, false)?,
+                    head: Head::of(f, "IMU", false)?,
                     acc: xyz(f, ["AccX", "AccY", "AccZ"])?,
                     gyr: xyz(f, ["GyrX", "GyrY", "GyrZ"]),
                 });
@@ -728,14 +681,9 @@ impl Reader {
                 }
                 self.params.insert(key, v);
             }
-            Role::Mag {
-                instance,
-                t,
-                v,
-                motor,
-            } => {
-                let inst = instance.get(rec);
-                let Some(us) = t.us(rec) else {
+            Role::Mag { head, v, motor } => {
+                let inst = head.instance.get(rec);
+                let Some(us) = head.t.us(rec) else {
                     return false;
                 };
                 let mut m = v.map(|c| c.f64(rec));
@@ -749,7 +697,7 @@ impl Reader {
                 }
                 if self.mag_type.is_none() {
                     self.mag_type = Some(ty);
-                    self.mag_ms = t.ms;
+                    self.mag_ms = head.t.ms;
                 }
                 if self.raw_field {
                     if self.correction.is_none() {
@@ -767,8 +715,7 @@ impl Reader {
                 self.mag.push(TimedVec3 { t: us, v: m });
             }
             Role::Gps {
-                instance,
-                t,
+                head,
                 status,
                 lat,
                 lng,
@@ -777,12 +724,12 @@ impl Reader {
                 course,
                 week,
             } => {
-                if instance.get(rec) != 0 {
+                if !head.first(rec) {
                     return true;
                 }
                 let status = status.map_or(3, |s| s.i64(rec));
                 let (lat, lon) = (lat.f64(rec), lng.f64(rec));
-                let Some(t) = t.us(rec) else {
+                let Some(t) = head.t.us(rec) else {
                     return false;
                 };
                 if status < 2
@@ -816,14 +763,14 @@ impl Reader {
                 });
                 self.last_fix_t = Some(t);
             }
-            Role::Gpa { instance, t, und } => {
-                if instance.get(rec) != 0 {
+            Role::Gpa { head, und } => {
+                if !head.first(rec) {
                     return true;
                 }
                 let u = und.f64(rec);
                 // The GPA of a fix has the fix's time; 0 means "no undulation".
                 if let (Some(ft), Some(fix)) = (self.last_fix_t, self.fixes.last_mut()) {
-                    if Some(ft) == t.us(rec) && u != 0.0 && u.is_finite() {
+                    if Some(ft) == head.t.us(rec) && u != 0.0 && u.is_finite() {
                         if let Some(h) = fix.height_m.as_mut() {
                             *h -= u;
                             self.undulations += 1;
@@ -832,16 +779,11 @@ impl Reader {
                     }
                 }
             }
-            Role::Imu {
-                instance,
-                t,
-                acc,
-                gyr,
-            } => {
-                if instance.get(rec) != 0 {
+            Role::Imu { head, acc, gyr } => {
+                if !head.first(rec) {
                     return true;
                 }
-                let Some(t) = t.us(rec) else {
+                let Some(t) = head.t.us(rec) else {
                     return false;
                 };
                 self.accel.push(TimedVec3 {

@@ -27,6 +27,7 @@ mod assemble;
 pub mod dataflash;
 pub mod sensor_logger;
 pub mod ulog;
+mod window;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -423,6 +424,18 @@ impl SourceError {
             source,
         }
     }
+}
+
+/// Open the file at `path` and read it with a format's stream reader
+/// (`read_*_from`), under the path's display name (which its errors carry).
+fn read_file(
+    path: &Path,
+    options: &SourceOptions,
+    read_from: fn(&str, std::fs::File, &SourceOptions) -> Result<SourceLog, SourceError>,
+) -> Result<SourceLog, SourceError> {
+    let name = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|e| SourceError::io(&name, e))?;
+    read_from(&name, file, options)
 }
 
 /// Read a vehicle or phone log of any format but the CSV.

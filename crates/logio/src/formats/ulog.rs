@@ -28,6 +28,7 @@ use magtypes::mat3::{mul_mm, mul_mv, transpose, Mat3};
 use px4_ulog::stream_parser::model::{FlattenedFieldType, FlattenedFormat};
 use px4_ulog::stream_parser::{DataMessage, LogParser, ParameterMessage};
 
+use super::window::Window;
 use super::{
     GpsFix, ImuSeries, MagField, MagFrame, MagSeries, SourceClock, SourceCounts, SourceError,
     SourceFormat, SourceLog, SourceOptions, TimedVec3, ULOG_MAGIC,
@@ -50,9 +51,7 @@ const SPARSE_INTERVAL_S: f64 = 0.5;
 /// println!("{} magnetometer samples", log.mag.samples.len());
 /// ```
 pub fn read_ulog(path: &Path, options: &SourceOptions) -> Result<SourceLog, SourceError> {
-    let name = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|e| SourceError::io(&name, e))?;
-    read_ulog_from(&name, file, options)
+    super::read_file(path, options, read_ulog_from)
 }
 
 /// Read a ULog stream (a file, or bytes in memory), under a display name.
@@ -64,17 +63,17 @@ pub fn read_ulog(path: &Path, options: &SourceOptions) -> Result<SourceLog, Sour
 /// ```
 pub fn read_ulog_from<R: Read>(
     name: &str,
-    mut input: R,
+    input: R,
     options: &SourceOptions,
 ) -> Result<SourceLog, SourceError> {
-    let mut buf = Chunks::new();
+    let mut buf = Window::new(input, CHUNK);
     let cut = |offset: u64, what: &str| SourceError::CutHeader {
         file: name.to_string(),
         format: SourceFormat::Ulog,
         offset,
         what: what.to_string(),
     };
-    if !buf.fill_to(&mut input, 16, name)? {
+    if !buf.fill_to(16, name)? {
         if buf.available() >= ULOG_MAGIC.len() && !buf.bytes().starts_with(&ULOG_MAGIC) {
             return Err(wrong_magic(name, buf.bytes()));
         }
@@ -136,18 +135,18 @@ pub fn read_ulog_from<R: Read>(
     buf.consume(16);
     let mut sizes = SeenSizes::default();
     loop {
-        if !buf.fill_to(&mut input, 3, name)? {
+        if !buf.fill_to(3, name)? {
             if buf.available() > 0 {
                 counts.truncated = true;
             }
             break;
         }
         let size = usize::from(u16::from_le_bytes([buf.bytes()[0], buf.bytes()[1]]));
-        buf.fill_to(&mut input, 5, name)?;
+        buf.fill_to(5, name)?;
         // A data record whose length differs from its message's is damaged
         // (its length may point past the end of the file).
         let fits = sizes.fits(&buf.bytes()[..buf.available().min(5)]);
-        if fits && !buf.fill_to(&mut input, 3 + size, name)? {
+        if fits && !buf.fill_to(3 + size, name)? {
             counts.truncated = true;
             break;
         }
@@ -171,7 +170,7 @@ pub fn read_ulog_from<R: Read>(
         // Resynchronise: the record's own length if the next header there
         // looks sound, else the first offset where two sound headers follow.
         buf.consume(1);
-        let skip_to = resync(&mut buf, &mut input, name, &sizes, 2 + size)?;
+        let skip_to = resync(&mut buf, name, &sizes, 2 + size)?;
         buf.consume(skip_to);
     }
     if !parser.in_data() {
@@ -262,13 +261,12 @@ impl SeenSizes {
 /// After a bad record: how many bytes to skip (from the current position,
 /// one past the bad record's start) to the next sound record.
 fn resync<R: Read>(
-    buf: &mut Chunks,
-    input: &mut R,
+    buf: &mut Window<R>,
     name: &str,
     sizes: &SeenSizes,
     own_end: usize,
 ) -> Result<usize, SourceError> {
-    let header_at = |buf: &Chunks, at: usize| -> Option<usize> {
+    let header_at = |buf: &Window<R>, at: usize| -> Option<usize> {
         let b = buf.bytes();
         let h = b.get(at..(at + 5).min(b.len()))?;
         if !sizes.plausible(h) {
@@ -276,17 +274,17 @@ fn resync<R: Read>(
         }
         Some(at + 3 + usize::from(u16::from_le_bytes([h[0], h[1]])))
     };
-    buf.fill_to(input, own_end + 5, name)?;
+    buf.fill_to(own_end + 5, name)?;
     if header_at(buf, own_end).is_some() {
         return Ok(own_end);
     }
     let mut at = 0;
     loop {
-        if !buf.fill_to(input, at + 5, name)? && buf.available() < at + 3 {
+        if !buf.fill_to(at + 5, name)? && buf.available() < at + 3 {
             return Ok(buf.available());
         }
         if let Some(next) = header_at(buf, at) {
-            buf.fill_to(input, next + 5, name)?;
+            buf.fill_to(next + 5, name)?;
             if next >= buf.available() || header_at(buf, next).is_some() {
                 return Ok(at);
             }
@@ -295,74 +293,8 @@ fn resync<R: Read>(
     }
 }
 
-/// A growing window on the input: bytes are read in large chunks and
-/// dropped once consumed.
-struct Chunks {
-    data: Vec<u8>,
-    start: usize,
-    consumed_before: u64,
-    eof: bool,
-}
-
+/// How many bytes the reader reads at least at a time.
 const CHUNK: usize = 1 << 18;
-
-impl Chunks {
-    fn new() -> Chunks {
-        Chunks {
-            data: Vec::with_capacity(CHUNK),
-            start: 0,
-            consumed_before: 0,
-            eof: false,
-        }
-    }
-
-    fn bytes(&self) -> &[u8] {
-        &self.data[self.start..]
-    }
-
-    fn available(&self) -> usize {
-        self.data.len() - self.start
-    }
-
-    /// The file offset of the first unconsumed byte.
-    fn offset(&self) -> u64 {
-        self.consumed_before + self.start as u64
-    }
-
-    fn consume(&mut self, n: usize) {
-        self.start += n.min(self.available());
-    }
-
-    /// Make at least `n` bytes available; false if the input ends first.
-    fn fill_to<R: Read>(
-        &mut self,
-        input: &mut R,
-        n: usize,
-        name: &str,
-    ) -> Result<bool, SourceError> {
-        while self.available() < n && !self.eof {
-            if self.start > 0 {
-                self.data.drain(..self.start);
-                self.consumed_before += self.start as u64;
-                self.start = 0;
-            }
-            let old = self.data.len();
-            self.data.resize(old + CHUNK.max(n), 0);
-            let got = loop {
-                match input.read(&mut self.data[old..]) {
-                    Ok(k) => break k,
-                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                    Err(e) => return Err(SourceError::io(name, e)),
-                }
-            };
-            self.data.truncate(old + got);
-            if got == 0 {
-                self.eof = true;
-            }
-        }
-        Ok(self.available() >= n)
-    }
-}
 
 /// A number field of a flattened definition, by byte offset.
 #[derive(Debug, Clone, Copy)]
