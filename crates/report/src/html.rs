@@ -367,18 +367,15 @@ fn fit_params_table(h: &mut String, rows: &[FitParam]) {
     if priors {
         h.push_str("<th>prior σ</th><th>status</th><th>why</th>");
     }
-    h.push_str("<th>unit</th></tr>\n");
-    for r in rows {
-        let _ = write!(
-            h,
-            "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td>",
-            escape(&r.name),
+    unit_rows(h, rows, |r| {
+        let mut cells = format!(
+            "<td class=\"num\">{}</td><td class=\"num\">{}</td>",
             num(r.value),
             r.sigma.map_or("—".to_string(), num)
         );
         if priors {
             let _ = write!(
-                h,
+                cells,
                 "<td class=\"num\">{}</td><td>{}</td><td>{}</td>",
                 r.prior_sigma.map_or("—".to_string(), num),
                 match r.estimated {
@@ -389,7 +386,22 @@ fn fit_params_table(h: &mut String, rows: &[FitParam]) {
                 escape(&r.why)
             );
         }
-        let _ = writeln!(h, "<td>{}</td></tr>", escape(&r.unit));
+        (&r.name, cells, &r.unit)
+    });
+}
+
+/// The end of a parameter table: its last header cell, the unit; each
+/// row's name, other cells (`<td>`s) and unit; the closing tags.
+fn unit_rows<R>(h: &mut String, rows: &[R], row: impl Fn(&R) -> (&str, String, &str)) {
+    h.push_str("<th>unit</th></tr>\n");
+    for r in rows {
+        let (name, cells, unit) = row(r);
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td>{cells}<td>{}</td></tr>",
+            escape(name),
+            escape(unit)
+        );
     }
     h.push_str("</table></div>\n");
 }
@@ -428,23 +440,19 @@ fn params_table(h: &mut String, rows: &[ParamRow]) {
     if truth {
         h.push_str("<th>truth</th><th>estimate − truth</th>");
     }
-    h.push_str("<th>unit</th></tr>\n");
-    for r in rows {
-        let _ = write!(
-            h,
-            "<tr><td>{}</td><td class=\"num\">{}</td>",
-            escape(&r.name),
-            num(r.estimate)
-        );
+    unit_rows(h, rows, |r| {
+        let mut cells = format!("<td class=\"num\">{}</td>", num(r.estimate));
         if truth {
             let (t, d) = r.truth.map_or(("—".to_string(), "—".to_string()), |t| {
                 (num(t), num(r.estimate - t))
             });
-            let _ = write!(h, "<td class=\"num\">{t}</td><td class=\"num\">{d}</td>");
+            let _ = write!(
+                cells,
+                "<td class=\"num\">{t}</td><td class=\"num\">{d}</td>"
+            );
         }
-        let _ = writeln!(h, "<td>{}</td></tr>", escape(&r.unit));
-    }
-    h.push_str("</table></div>\n");
+        (&r.name, cells, &r.unit)
+    });
 }
 
 /// The `width` attribute of an SVG document's root element, in pixels.
@@ -474,6 +482,29 @@ fn non_finite(run: &RunData) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_parameter_held_at_its_prior_says_so() {
+        let rows = [FitParam {
+            name: "W_zz".into(),
+            value: 1.0,
+            sigma: Some(0.25),
+            prior_sigma: Some(0.25),
+            estimated: Some(false),
+            why: "level <drive>".into(),
+            unit: String::new(),
+        }];
+        let mut h = String::new();
+        fit_params_table(&mut h, &rows);
+        let (_, table) = h.split_once("<table>\n").unwrap();
+        assert_eq!(
+            table,
+            "<tr><th>parameter</th><th>value</th><th>σ</th><th>prior σ</th><th>status</th><th>why</th><th>unit</th></tr>\n\
+             <tr><td>W_zz</td><td class=\"num\">1.000</td><td class=\"num\">0.2500</td>\
+             <td class=\"num\">0.2500</td><td>fixed at prior</td><td>level &lt;drive&gt;</td><td></td></tr>\n\
+             </table></div>\n"
+        );
+    }
 
     #[test]
     fn numbers_have_four_significant_digits() {
