@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 mod common;
-use common::{magswarm, ok, s};
+use common::{calibrate, magswarm, ok, s, simulate};
 
 /// `calibrate --save-params` (with `method` and `extra`) then `apply` (with
 /// `apply_extra`) on the same log: the two outputs and the two summaries.
@@ -19,25 +19,10 @@ fn calibrate_then_apply(
     let [cal, applied, sc, sa] =
         ["cal.csv", "applied.csv", "sc.json", "sa.json"].map(|f| dir.join(f));
     let params = dir.join("params.json");
-    let mut args = vec![
-        "calibrate",
-        "--input",
-        s(log),
-        "--output",
-        s(&cal),
-        "--save-params",
-        s(&params),
-        "--summary",
-        s(&sc),
-    ];
+    let mut args = vec!["--save-params", s(&params), "--summary", s(&sc)];
     args.extend_from_slice(method);
     args.extend_from_slice(extra);
-    let out = magswarm(&args);
-    assert!(
-        matches!(out.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    calibrate(log, &cal, &args);
     let mut args = vec![
         "apply",
         "--params",
@@ -80,14 +65,7 @@ fn same_summary(calibrate: &Path, apply: &Path) {
 fn apply_writes_the_bytes_calibrate_writes_on_the_rotation_log() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("rotation.csv");
-    ok(&magswarm(&[
-        "simulate",
-        "rotation",
-        "--seed",
-        "3",
-        "--output",
-        s(&log),
-    ]));
+    simulate("rotation", 3, &log, &[]);
     let [cal, applied, sc, sa] =
         calibrate_then_apply(dir.path(), &log, &["--method", "batch"], &[], &[]);
     assert_eq!(
@@ -147,14 +125,7 @@ fn apply_derives_motion_from_the_fixes_as_calibrate_does() {
 /// unparsable magnetometer cell.
 fn route_with_gaps(dir: &Path, rows: usize) -> (PathBuf, Vec<String>) {
     let full = dir.join("route_full.csv");
-    ok(&magswarm(&[
-        "simulate",
-        "route",
-        "--seed",
-        "2",
-        "--output",
-        s(&full),
-    ]));
+    simulate("route", 2, &full, &[]);
     let text = std::fs::read_to_string(&full).unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap().to_string();

@@ -4,21 +4,16 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{magswarm, ok, s};
+use common::{answered, calibrate, magswarm, ok, s, simulate};
 
 fn rotation_log(dir: &Path) -> PathBuf {
     let log = dir.join("rotation.csv");
-    let out = magswarm(&[
-        "simulate",
+    simulate(
         "rotation",
-        "--seed",
-        "3",
-        "--output",
-        s(&log),
-        "--truth",
-        s(&dir.join("truth.json")),
-    ]);
-    ok(&out);
+        3,
+        &log,
+        &["--truth", s(&dir.join("truth.json"))],
+    );
     log
 }
 
@@ -44,22 +39,8 @@ fn column(header: &[String], name: &str) -> usize {
 fn simulate_is_deterministic_for_a_seed() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
-    ok(&magswarm(&[
-        "simulate",
-        "rotation",
-        "--seed",
-        "7",
-        "--output",
-        s(&a),
-    ]));
-    ok(&magswarm(&[
-        "simulate",
-        "rotation",
-        "--seed",
-        "7",
-        "--output",
-        s(&b),
-    ]));
+    simulate("rotation", 7, &a, &[]);
+    simulate("rotation", 7, &b, &[]);
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
 
@@ -67,16 +48,7 @@ fn simulate_is_deterministic_for_a_seed() {
 fn simulate_phone_writes_microtesla_position_only_fixes_and_the_mount() {
     let dir = tempfile::tempdir().unwrap();
     let (log, truth) = (dir.path().join("phone.csv"), dir.path().join("truth.json"));
-    ok(&magswarm(&[
-        "simulate",
-        "phone",
-        "--seed",
-        "2",
-        "--output",
-        s(&log),
-        "--truth",
-        s(&truth),
-    ]));
+    simulate("phone", 2, &log, &["--truth", s(&truth)]);
     let (header, rows) = read_csv(&log);
     assert_eq!(header, sim::PHONE_COLUMNS);
     assert_eq!(rows.len(), sim::phone(2).unwrap().rows.len());
@@ -172,11 +144,7 @@ fn per_sample_output_keeps_every_row_and_column_and_is_thread_count_independent(
     let b = run(&all, "2");
     // The per-sample method fails the heading/coverage verdict honestly: exit 0 or 1, never 2.
     for o in [&a, &b] {
-        assert!(
-            matches!(o.status.code(), Some(0 | 1)),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        answered(o);
     }
     assert_eq!(
         std::fs::read(&one).unwrap(),
@@ -221,23 +189,17 @@ fn save_params_then_apply_reproduces_the_calibration() {
     let cal = dir.path().join("cal.csv");
     let params = dir.path().join("params.json");
     let summary = dir.path().join("summary.json");
-    let out = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&log),
-        "--output",
-        s(&cal),
-        "--method",
-        "ellipsoid",
-        "--save-params",
-        s(&params),
-        "--summary",
-        s(&summary),
-    ]);
-    assert!(
-        matches!(out.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    calibrate(
+        &log,
+        &cal,
+        &[
+            "--method",
+            "ellipsoid",
+            "--save-params",
+            s(&params),
+            "--summary",
+            s(&summary),
+        ],
     );
     let p: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&params).unwrap()).unwrap();
@@ -385,21 +347,10 @@ fn real_rotation_held_out_magnitude_error_beats_the_best_baseline() {
     )
     .unwrap();
     let params = dir.path().join("params.json");
-    let out = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&first),
-        "--output",
-        s(&dir.path().join("c1.csv")),
-        "--reference",
-        "sphere",
-        "--save-params",
-        s(&params),
-    ]);
-    assert!(
-        matches!(out.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    calibrate(
+        &first,
+        &dir.path().join("c1.csv"),
+        &["--reference", "sphere", "--save-params", s(&params)],
     );
     let summary = dir.path().join("held_out.json");
     // The held-out half fails apply's verdict (its magnitude RMSE is 3% of
@@ -438,31 +389,18 @@ fn a_phone_in_a_holder_gets_the_vehicle_heading() {
     let dir = tempfile::tempdir().unwrap();
     let (log, cal) = (dir.path().join("phone.csv"), dir.path().join("cal.csv"));
     let (summary, report) = (dir.path().join("summary.json"), dir.path().join("r.html"));
-    ok(&magswarm(&[
-        "simulate",
-        "phone",
-        "--seed",
-        "3",
-        "--output",
-        s(&log),
-    ]));
-    let out = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&log),
-        "--output",
-        s(&cal),
-        "--mag-unit",
-        "uT",
-        "--summary",
-        s(&summary),
-        "--report",
-        s(&report),
-    ]);
-    assert!(
-        matches!(out.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    simulate("phone", 3, &log, &[]);
+    calibrate(
+        &log,
+        &cal,
+        &[
+            "--mag-unit",
+            "uT",
+            "--summary",
+            s(&summary),
+            "--report",
+            s(&report),
+        ],
     );
     let (header, rows) = read_csv(&cal);
     assert_eq!(rows.len(), sim::phone(3).unwrap().rows.len());

@@ -3,34 +3,14 @@
 mod common;
 #[path = "../../engine/examples/embed.rs"]
 mod embed;
-use common::{magswarm, ok, s};
+use common::{calibrate, simulate};
 
 #[test]
 fn the_embedder_example_equals_magswarm_calibrate_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let (log, out) = (dir.path().join("route.csv"), dir.path().join("cal.csv"));
-    ok(&magswarm(&[
-        "simulate",
-        "route",
-        "--seed",
-        "2",
-        "--output",
-        s(&log),
-    ]));
-    let cal = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&log),
-        "--output",
-        s(&out),
-        "--seed",
-        "2",
-    ]);
-    assert!(
-        matches!(cal.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&cal.stderr)
-    );
+    simulate("route", 2, &log, &[]);
+    calibrate(&log, &out, &["--seed", "2"]);
 
     // The log's columns as arrays, parsed as the reader parses them.
     let mut r = csv::Reader::from_path(&log).unwrap();

@@ -12,7 +12,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{magswarm, ok, s, sample_ulog};
+use common::{answered, magswarm, ok, s, sample_ulog};
 use writers::dataflash::{write_log, Schema};
 
 /// What a calibration recovered, in uT.
@@ -223,17 +223,8 @@ fn sphere_calibration_runs_straight_from_the_px4_test_log() {
     let Some(input) = sample_ulog() else { return };
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cal.csv");
-    let run = magswarm(&[
-        "calibrate",
-        "--input",
-        s(&input),
-        "--output",
-        s(&out),
-        "--reference",
-        "sphere",
-    ]);
+    let run = common::calibrate(&input, &out, &["--reference", "sphere"]);
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(matches!(run.status.code(), Some(0 | 1)), "{stderr}");
     assert_said(
         &stderr,
         "sample_log_small",
@@ -432,7 +423,7 @@ fn a_fleet_calibrates_each_file_and_exits_with_the_worst() {
         "--seed",
         "4",
     ]);
-    assert!(matches!(run.status.code(), Some(0 | 1)));
+    answered(&run);
     for stem in ["copter", "flight"] {
         let f = format!("{stem}.csv");
         assert_eq!(
