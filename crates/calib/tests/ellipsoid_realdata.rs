@@ -9,7 +9,9 @@ use calib::ellipsoid::fit_quadric;
 use calib::metrics::{error_stats, signed_error};
 use calib::reference::SphereReference;
 
-const DATA: &str = "../../../shared/realdata/rot_xio_fusion/data.csv";
+#[path = "../../logio/tests/it/shared.rs"]
+mod shared;
+
 /// Measured here: 3.29 uT held out (in-sample well below), mostly a mean
 /// offset: the upper hemisphere alone leaves the fit to extrapolate. The
 /// issue's best baseline on this recording (a bounded symmetric fit) is 2.25
@@ -42,12 +44,10 @@ fn read_distinct(path: &Path) -> Vec<[f64; 3]> {
 
 #[test]
 fn ellipsoid_fit_held_out_on_a_real_rotation() {
-    let path = Path::new(DATA);
-    if !path.exists() {
-        eprintln!("skipped: {DATA} not found");
+    let Some(path) = shared::path(shared::ROT_XIO) else {
         return;
-    }
-    let mag = read_distinct(path);
+    };
+    let mag = read_distinct(&path);
     let (fit_half, held_out) = mag.split_at(mag.len() / 2);
     let radius = SphereReference::fit(fit_half).unwrap().radius;
     let cal = fit_quadric(fit_half).unwrap().to_calibration(radius);

@@ -5,7 +5,9 @@
 use calib::batch::{fit_batch, BatchOptions, Model};
 use nalgebra::Vector3;
 
-const PATH: &str = "../../../shared/realdata/rot_xio_fusion/data.csv";
+#[path = "../../logio/tests/it/shared.rs"]
+mod shared;
+
 /// The target: the best baseline measured (a bounded symmetric fit), uT.
 const HELD_OUT_RMSE_MAX_UT: f64 = 2.25;
 
@@ -13,7 +15,7 @@ const HELD_OUT_RMSE_MAX_UT: f64 = 2.25;
 type Log = (Vec<f64>, Vec<[f64; 3]>, Vec<[f64; 3]>);
 
 fn load() -> Option<Log> {
-    let text = std::fs::read_to_string(PATH).ok()?;
+    let text = std::fs::read_to_string(shared::path(shared::ROT_XIO)?).unwrap();
     let (mut t, mut m, mut a) = (vec![], vec![], vec![]);
     for line in text.lines().skip(1) {
         let v: Vec<f64> = line
@@ -35,7 +37,6 @@ fn load() -> Option<Log> {
 #[test]
 fn rot_xio_fusion_held_out_magnitude() {
     let Some((t, m, a)) = load() else {
-        eprintln!("skipped: {PATH} not found");
         return;
     };
     let half = m.len() / 2;

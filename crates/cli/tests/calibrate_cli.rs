@@ -330,12 +330,10 @@ fn demo_reproduces_the_papers_improvement_and_reports_the_heading_honestly() {
 #[test]
 fn real_rotation_held_out_magnitude_error_beats_the_best_baseline() {
     const BEST_BASELINE_RMSE_UT: f64 = 2.25;
-    let data = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/realdata/rot_xio_fusion/data.csv");
-    let Ok(text) = std::fs::read_to_string(&data) else {
-        eprintln!("skipped: {} is absent", data.display());
+    let Some(data) = common::shared::path(common::shared::ROT_XIO) else {
         return;
     };
+    let text = std::fs::read_to_string(&data).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let half = (lines.len() - 1) / 2;

@@ -59,17 +59,10 @@ pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// The shared PX4 test log (`MAGSWARM_SHARED`, else `../shared` beside the
-/// repository), or None, said on stderr, when it is absent.
+#[path = "../../../logio/tests/it/shared.rs"]
+pub mod shared;
+
+/// The shared PX4 test log, or None, said on stderr, when it is absent.
 pub fn sample_ulog() -> Option<PathBuf> {
-    let root = std::env::var_os("MAGSWARM_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    let p = root.join("realdata/px4_ulog_pyulog/sample_log_small.ulg");
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent", p.display());
-        None
-    }
+    shared::path(shared::PX4_ULOG)
 }

@@ -8,6 +8,7 @@ mod fuzz;
 mod params_summary;
 mod realdata;
 mod sensor_logger;
+mod shared;
 mod ulog;
 mod units;
 mod writer;

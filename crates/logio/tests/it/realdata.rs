@@ -1,17 +1,15 @@
 //! The real recording in shared/realdata (skipped when absent: users have no shared/).
 
-use std::path::Path;
-
 use logio::{MagUnit, ReadOptions, SensorLog};
+
+use crate::shared;
 
 #[test]
 fn rot_xio_fusion_parses_and_infers_microtesla() {
-    let path = Path::new("../../../shared/realdata/rot_xio_fusion/data.csv");
-    if !path.exists() {
-        eprintln!("skipped: {} is absent", path.display());
+    let Some(path) = shared::path(shared::ROT_XIO) else {
         return;
-    }
-    let log = SensorLog::read(path, &ReadOptions::default()).unwrap();
+    };
+    let log = SensorLog::read(&path, &ReadOptions::default()).unwrap();
     assert_eq!(log.len(), 13_514);
     assert_eq!(log.unit, MagUnit::MicroTesla, "{}", log.unit_note);
     assert!(log.fixes.is_empty() && !log.has_location());

@@ -3,27 +3,16 @@
 //! rotations and damage that the test log does not have.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 
 use logio::formats::ulog::{read_ulog, read_ulog_from};
 use logio::formats::{MagField, MagFrame, SourceError, SourceOptions};
+
+use crate::shared;
 
 /// mx..mz agree with pyulog x 100 within this, uT.
 const MAG_TOL_UT: f64 = 1e-6;
 /// t_s agrees with the log's time within this, s.
 const TIME_TOL_S: f64 = 1e-5;
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("MAGSWARM_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("../../../shared"));
-    let p = root.join(rel);
-    if p.exists() {
-        return Some(p);
-    }
-    eprintln!("skipped: {} is absent", p.display());
-    None
-}
 
 /// (topic, instance) -> [(timestamp us, a, b, c)].
 /// (timestamp us, three values) per record.
@@ -44,7 +33,7 @@ fn golden() -> BTreeMap<(String, u8), Records> {
 
 #[test]
 fn sample_log_agrees_with_pyulog_value_by_value() {
-    let Some(path) = shared("realdata/px4_ulog_pyulog/sample_log_small.ulg") else {
+    let Some(path) = shared::path(shared::PX4_ULOG) else {
         return;
     };
     let gold = golden();
@@ -106,7 +95,7 @@ fn sample_log_agrees_with_pyulog_value_by_value() {
 
 #[test]
 fn sample_log_without_a_raw_field_takes_the_denser_magnetometer_by_default() {
-    let Some(path) = shared("realdata/px4_ulog_pyulog/sample_log_small.ulg") else {
+    let Some(path) = shared::path(shared::PX4_ULOG) else {
         return;
     };
     // v1.11: neither topic is raw; sensor_mag is logged at 1 Hz (6 samples).
@@ -130,7 +119,7 @@ fn sample_log_without_a_raw_field_takes_the_denser_magnetometer_by_default() {
 
 #[test]
 fn sample_log_cut_anywhere_reads_to_its_last_record_or_says_the_header_is_cut() {
-    let Some(path) = shared("realdata/px4_ulog_pyulog/sample_log_small.ulg") else {
+    let Some(path) = shared::path(shared::PX4_ULOG) else {
         return;
     };
     let bytes = std::fs::read(path).unwrap();
