@@ -492,14 +492,7 @@ fn the_verdict_passes_good_fits_and_fails_the_per_sample_heading() {
     let mut logs: Vec<(String, PathBuf, &[&str])> = (1..=5)
         .map(|seed| {
             let log = dir.path().join(format!("phone{seed}.csv"));
-            ok(&magswarm(&[
-                "simulate",
-                "phone",
-                "--seed",
-                &seed.to_string(),
-                "--output",
-                s(&log),
-            ]));
+            simulate("phone", seed, &log, &[]);
             (format!("phone seed {seed}"), log, &["--mag-unit", "uT"][..])
         })
         .collect();
