@@ -175,13 +175,11 @@ impl Objective<6> for SampleObjective {
 /// ```
 /// use calib::per_sample::sample_seed;
 /// assert_ne!(sample_seed(1, 0), sample_seed(1, 1));
-/// assert_eq!(sample_seed(7, 42), sample_seed(7, 42));
+/// assert_eq!(sample_seed(7, 42), 7_047_080_995_384_433_728);
+/// assert_eq!(sample_seed(u64::MAX, u64::MAX), 13_029_008_266_876_403_067);
 /// ```
 pub fn sample_seed(seed: u64, index: u64) -> u64 {
-    let mut z = seed.wrapping_add(index.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    swarm::SplitMix64::new(seed).skip(index).next_u64()
 }
 
 /// Runs the method chunk by chunk, keeping what carries from one chunk to the

@@ -45,5 +45,6 @@ mod state;
 
 pub use observer::{Observer, Outcome, Termination};
 pub use problem::{Batch, Objective};
+pub use rng::SplitMix64;
 pub use settings::{Boundary, Bounds, Rule, Settings, Stall, SwarmError};
 pub use state::{Swarm, MAX_PARTICLES};

@@ -8,16 +8,36 @@
 /// tuning knob: changing it changes every seeded result).
 pub(crate) const LANES: usize = 8;
 
-/// SplitMix64 (Steele, Lea & Flood 2014), used only to expand a seed.
+/// SplitMix64 (Steele, Lea & Flood 2014): expands a seed into the
+/// generators' state words; public so that callers that derive seeds (calib's
+/// per-sample seeds) mix them the same way instead of keeping a copy.
+///
+/// ```
+/// use swarm::SplitMix64;
+/// let mut sm = SplitMix64::new(1_234_567);
+/// assert_eq!(sm.next_u64(), 6_457_827_717_110_365_317);
+/// assert_eq!(SplitMix64::new(1_234_567).skip(1).next_u64(), sm.next_u64());
+/// ```
 #[derive(Debug, Clone)]
-pub(crate) struct SplitMix64(u64);
+pub struct SplitMix64(u64);
+
+/// The counter's step, 2^64 / the golden ratio.
+const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
 
 impl SplitMix64 {
-    pub(crate) fn new(seed: u64) -> Self {
+    /// Started at `seed`.
+    pub fn new(seed: u64) -> Self {
         Self(seed)
     }
-    pub(crate) fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+
+    /// Past the next `n` outputs at once (the state is a counter).
+    pub fn skip(self, n: u64) -> Self {
+        Self(self.0.wrapping_add(n.wrapping_mul(GAMMA)))
+    }
+
+    /// The next output.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(GAMMA);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
