@@ -64,6 +64,8 @@ pub struct LiveRow {
     pub state: live::State,
     /// A jump declared at this row.
     pub jump: Option<live::Jump>,
+    /// The causal gravity the heading was levelled with (sensor frame, m/s^2).
+    pub gravity: Option<[f64; 3]>,
 }
 
 /// The extra columns of a live row after [`crate::output_columns`]`(false, false)`:
@@ -377,6 +379,7 @@ impl LiveCalibrator {
             flags: out.flags,
             state: out.state,
             jump: out.jump,
+            gravity: out.gravity,
         })
     }
 

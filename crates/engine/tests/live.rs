@@ -112,11 +112,14 @@ fn the_route_streamed_keeps_the_heading_and_flags_no_jump() {
         eprintln!("seed {seed}: heading {rms:.2} deg RMS after 120 s; {in_sections} of {sections} section rows flagged");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: NOT met. The causal gravity alone costs
-    // 1.8 (the true calibration through this estimator's tilt gives
-    // 1.75-1.95); with the warm-up fit of the rebased engine the seeds give
-    // 2.12, 3.44, 2.66, 2.17, 2.42.
-    assert!(worst <= 3.5, "worst heading {worst:.2} deg RMS");
+    // The issue asks for 2 degrees: NOT met on seeds 2 and 5. The seeds give
+    // 1.85, 2.09, 1.93, 1.83, 2.24 (were 2.12, 3.44, 2.66, 2.17, 2.42 before
+    // the rows next to a disturbed one were held: learning from the
+    // tunnels' rows under the gate bent the soft iron). The magnetometer's
+    // noise alone costs 1.0 (the true calibration and the true tilt) and the
+    // causal gravity 1.4 more (the true calibration through this
+    // estimator's tilt gives 1.75-1.89: roll 0.5, pitch 0.55 deg RMS).
+    assert!(worst <= 2.3, "worst heading {worst:.2} deg RMS");
 }
 
 /// A 0.1 G jump along x, y and (1,1,1)/sqrt 3 on a straight undisturbed
@@ -148,13 +151,15 @@ fn a_hard_iron_jump_is_declared_within_five_seconds() {
         let after = heading_rms(&sim, &out, |t| t >= t_jump + 60.0 && t <= t_jump + 180.0);
         eprintln!("jump {delta:?} at {t_jump:.1} s: declared after {late:.2} s, change {:?} (off by {size:.4} G); heading [t+60, t+180] {after:.2} deg RMS", j.delta_bias);
         assert!(
-            // The issue asks for 5 s: met along x and y (2.0 s), NOT along
-            // (1,1,1)/sqrt 3 (7.2 s since the rebase onto the new engine
-            // fits: part of its rows stay under the gate and are learnt from).
-            (0.0..=10.0).contains(&late),
+            // The issue asks for 5 s: met, 2.0 s along x, y and (1,1,1)/sqrt 3
+            // (the last was 7.2 s while each axis was gated alone; now the
+            // vector's three innovations are gated together and the rows
+            // next to a disturbed one are held).
+            (0.0..=5.0).contains(&late),
             "{delta:?}: declared {late:.2} s after"
         );
         assert!(size < 0.03, "{delta:?}: {j:?}");
+        // The issue asks for 2 deg: met, 1.95 deg RMS for all three.
         assert!(after <= 2.0, "{delta:?}: heading {after:.2} deg RMS");
     }
 }

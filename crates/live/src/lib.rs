@@ -33,8 +33,10 @@
 //!   taught it).
 //!
 //! # Transient against persistent
-//! A row whose innovation exceeds [`Config::gate_k`] predicted sigmas is
-//! *disturbed*: flagged, not learned from. A run of disturbed rows that
+//! A row whose innovation exceeds [`Config::gate_k`] predicted sigmas (the
+//! vector's three together: [`Config::gate_vector_k`]) is
+//! *disturbed*: flagged, not learned from, and so are the rows within
+//! [`Config::disturbed_hold_s`] of it ([`FLAG_HELD`]). A run of disturbed rows that
 //! ends within [`Config::jump_confirm_s`] (a passing truck, a tunnel's
 //! cables) is a transient. A run that lasts [`Config::jump_confirm_s`] with
 //! the vector reference and whose sensor-frame residual is the same vector
@@ -92,6 +94,9 @@ pub const FLAG_MOUNT: u8 = 16;
 pub const FLAG_DISTURBED: u8 = 32;
 /// Row flag: a hard-iron jump was declared at this row.
 pub const FLAG_JUMP: u8 = 64;
+/// Row flag: within [`Config::disturbed_hold_s`] of a disturbed row: under
+/// the gate but not learnt from (the edge of a disturbance).
+pub const FLAG_HELD: u8 = 128;
 
 /// The soft-iron model: which entries of `W` are estimated (the others
 /// keep the seed's values).
@@ -135,6 +140,13 @@ pub struct Config {
     pub sigma_vector: f64,
     /// An innovation beyond this many predicted sigmas is a disturbance.
     pub gate_k: f64,
+    /// The vector reference's three innovations are gated together: the
+    /// root of `sum y_a^2 / s_a` beyond this is a disturbance. 6 has about
+    /// the false-alarm rate of one scalar at 5 sigma (chi-square with 3
+    /// degrees of freedom, 34); gating each axis at 5 instead let half the
+    /// rows of a 0.1 G jump along (1,1,1)/sqrt 3 (0.058 G an axis, at the
+    /// gate) through and its declaration took 7.2 s.
+    pub gate_vector_k: f64,
     /// The references' errors (tilt from the causal gravity, the course)
     /// last about this long, seconds: rows closer than this are not
     /// independent, so each row's noise is inflated by `correlation / dt`
@@ -165,6 +177,12 @@ pub struct Config {
     pub jump_confirm_s: f64,
     /// A disturbed run ends after this long without a disturbed row, seconds.
     pub jump_quiet_s: f64,
+    /// Rows this close to a disturbed row are not learnt from, seconds: a
+    /// disturbance (a tunnel's cables, the start of a jump) that pushes some
+    /// rows beyond the gate leaves its neighbours under it, and learning
+    /// from those bent the soft iron in the route's tunnels (seed 2: the
+    /// heading from 1.2 to 5 deg RMS after the second section).
+    pub disturbed_hold_s: f64,
     /// The residual's spread over the run must be at most this fraction of its mean.
     pub jump_consistency: f64,
     /// Without the vector reference, a disturbed run this long is a jump, seconds.
@@ -192,6 +210,7 @@ impl Config {
             sigma_dip_deg: 1.5,
             sigma_vector: 0.02,
             gate_k: 5.0,
+            gate_vector_k: 6.0,
             noise_correlation_s: 1.0,
             bias_walk: 2e-4,
             soft_iron_walk: 2e-5,
@@ -203,6 +222,7 @@ impl Config {
             min_excitation: 0.01,
             jump_confirm_s: 2.0,
             jump_quiet_s: 1.0,
+            disturbed_hold_s: 3.0,
             jump_consistency: 0.35,
             jump_magnitude_only_s: 120.0,
             jump_sigma: 0.2,
@@ -316,6 +336,9 @@ pub struct Output {
     pub flags: u8,
     /// The jump declared at this row, if any.
     pub jump: Option<Jump>,
+    /// The causal gravity the heading was levelled with (specific force at
+    /// rest, sensor frame, m/s^2), if any.
+    pub gravity: Option<V3>,
 }
 
 /// A starting point: saved parameters and how sure they are.
@@ -381,6 +404,8 @@ pub struct Live {
     jumps: u32,
     last_jump: Option<Jump>,
     jumped: bool,
+    /// The last disturbed row since the last jump, seconds (NaN: none).
+    last_disturbed_t_s: f64,
     rows: u64,
 }
 
@@ -445,6 +470,7 @@ impl Live {
             jumps: 0,
             last_jump: None,
             jumped: false,
+            last_disturbed_t_s: f64::NAN,
             rows: 0,
         }
     }
@@ -691,18 +717,27 @@ impl Live {
                 }
             }
             // The gate, on the prior.
-            let mut s = [0.0; 3];
+            let vector = flags & FLAG_VECTOR != 0;
+            let mut chi2 = 0.0;
             for a in 0..rows.k {
                 let ph = self.p_times(&rows.h[a]);
-                s[a] = dot_n(&rows.h[a], &ph, self.n) + rows.r[a];
-                if rows.y[a] * rows.y[a] > self.config.gate_k * self.config.gate_k * s[a] {
+                let s = dot_n(&rows.h[a], &ph, self.n) + rows.r[a];
+                let d2 = rows.y[a] * rows.y[a] / s;
+                chi2 += d2;
+                if !vector && d2 > self.config.gate_k * self.config.gate_k {
                     disturbed = true;
                 }
             }
+            if vector && chi2 > self.config.gate_vector_k * self.config.gate_vector_k {
+                disturbed = true;
+            }
+            let held = !disturbed && t - self.last_disturbed_t_s < self.config.disturbed_hold_s;
             if disturbed {
                 flags |= FLAG_DISTURBED;
+                self.last_disturbed_t_s = t;
+            } else if held {
+                flags |= FLAG_HELD;
             } else if rows.k > 0 {
-                let vector = flags & FLAG_VECTOR != 0;
                 let mut learns = [false; MAX_PARAMS];
                 learns[..3].fill(true);
                 let entries = self.config.model.entries();
@@ -755,6 +790,7 @@ impl Live {
             state,
             flags,
             jump,
+            gravity,
         }
     }
 
@@ -936,6 +972,7 @@ impl Live {
         self.run = None;
         self.jumps += 1;
         self.jumped = true;
+        self.last_disturbed_t_s = f64::NAN;
         self.last_jump = Some(jump);
         Some(jump)
     }
