@@ -22,6 +22,10 @@ use crate::reference::{RefAt, ReferenceSpec};
 use crate::row::RowOut;
 use crate::EngineError;
 
+/// Fixes further apart than this give no speed and course
+/// ([`LiveSample`]s without them), seconds.
+pub const FIX_MOTION_MAX_GAP_S: f64 = 3.0;
+
 /// One row in: units and frames as [`crate::Samples`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiveSample {
@@ -90,6 +94,9 @@ pub struct LiveCalibrator {
     field: FieldSource,
     /// The field at the last fix, data unit, and its declination and inclination.
     here: Option<([f64; 3], f64, f64)>,
+    /// The last fix of a stream without GPS speed and course (time,
+    /// position), from which [`LiveCalibrator::push`] derives them.
+    last_fix: Option<(f64, Position)>,
     rows: u64,
     warmup: Option<Warmup>,
     /// What the warm-up fit gave, once run: the method, or why it failed.
@@ -151,6 +158,7 @@ impl LiveCalibrator {
             fixed_location,
             field,
             here: None,
+            last_fix: None,
             rows: 0,
             warmup: None,
             warmup_result: None,
@@ -201,9 +209,15 @@ impl LiveCalibrator {
             self.unit,
             col(&|s| s.t_s),
             h.iter().map(|s| s.mag).collect(),
-        )?
-        .with_speed_mps(&col(&|s| s.speed_mps))?
-        .with_course_deg(&col(&|s| s.course_deg))?;
+        )?;
+        // A log without the GPS columns (a phone's positions) keeps them
+        // absent, so that the fit derives them from the smoothed fixes.
+        if h.iter().any(|s| s.speed_mps.is_finite()) {
+            samples = samples.with_speed_mps(&col(&|s| s.speed_mps))?;
+        }
+        if h.iter().any(|s| s.course_deg.is_finite()) {
+            samples = samples.with_course_deg(&col(&|s| s.course_deg))?;
+        }
         if h.iter().any(|s| s.accel.is_some()) {
             let accel: Vec<[f64; 3]> = h.iter().map(|s| s.accel.unwrap_or([f64::NAN; 3])).collect();
             samples = samples.with_accel(&accel)?;
@@ -219,6 +233,7 @@ impl LiveCalibrator {
         if let Some(p) = self.fixed_location {
             samples = samples.with_fixed_location(p)?;
         }
+        samples.derive_motion();
         let reference = crate::Reference::build(&samples, &self.spec)?;
         let (fitted, choice) = crate::fit(&samples, &reference, &w.options)?;
         let crate::Fitted::Set {
@@ -350,12 +365,16 @@ impl LiveCalibrator {
                 },
             ),
         };
+        let (speed_mps, course_deg) = match s.fix {
+            Some(p) if s.speed_mps.is_nan() && s.course_deg.is_nan() => self.fix_motion(s.t_s, p),
+            _ => (s.speed_mps, s.course_deg),
+        };
         let out = self.core.push(&live::Input {
             t_s: s.t_s,
             mag: s.mag,
             accel: s.accel,
-            speed_mps: s.speed_mps,
-            course_deg: s.course_deg,
+            speed_mps,
+            course_deg,
             reference,
         });
         let heading_true_deg = match at.d_deg {
@@ -381,6 +400,32 @@ impl LiveCalibrator {
             jump: out.jump,
             gravity: out.gravity,
         })
+    }
+
+    /// Speed and course from this fix and the last one (a phone's
+    /// position-only log), causal: the mean over the last fix interval,
+    /// given from the second fix on while the fixes are at most
+    /// [`FIX_MOTION_MAX_GAP_S`] apart; NaN otherwise.
+    fn fix_motion(&mut self, t_s: f64, p: Position) -> (f64, f64) {
+        let last = self.last_fix.replace((t_s, p));
+        let Some((t0, p0)) = last else {
+            return (f64::NAN, f64::NAN);
+        };
+        let dt = t_s - t0;
+        if !(dt > 0.0 && dt <= FIX_MOTION_MAX_GAP_S) {
+            return (f64::NAN, f64::NAN);
+        }
+        // Flat earth over one interval (metres per degree at this latitude).
+        let r = 6_371_000.0f64.to_radians();
+        let north = (p.lat_deg - p0.lat_deg) * r;
+        let east = (p.lon_deg - p0.lon_deg) * r * p.lat_deg.to_radians().cos();
+        let speed = north.hypot(east) / dt;
+        let course = if speed >= calib::motion::MIN_TURN_SPEED_MPS {
+            east.atan2(north).to_degrees().rem_euclid(360.0)
+        } else {
+            f64::NAN
+        };
+        (speed, course)
     }
 
     /// Appends the values of [`live_columns`] for the current state.

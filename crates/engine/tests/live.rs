@@ -4,15 +4,33 @@ use engine::live::{LiveCalibrator, LiveRow, LiveSample};
 use engine::ReferenceSpec;
 use logio::MagUnit;
 
+/// The log's unit: the phone's is microtesla.
+fn unit(sim: &sim::Simulation) -> MagUnit {
+    match sim.truth.test {
+        sim::Test::Phone => MagUnit::MicroTesla,
+        _ => MagUnit::Gauss,
+    }
+}
+
+/// The rows as the log has them: the phone's in microtesla, without GPS
+/// speed and course (positions only).
 fn samples(sim: &sim::Simulation) -> Vec<LiveSample> {
+    let phone = sim.truth.test == sim::Test::Phone;
+    let k = if phone { 100.0 } else { 1.0 };
     sim.rows
         .iter()
         .map(|r| LiveSample {
             t_s: r.t_s,
-            mag: r.mag_gauss,
+            mag: r.mag_gauss.map(|v| k * v),
             accel: Some(r.accel_mps2),
-            speed_mps: r.fix.map_or(f64::NAN, |f| f.speed_mps),
-            course_deg: r.fix.and_then(|f| f.course_deg).unwrap_or(f64::NAN),
+            speed_mps: match r.fix {
+                Some(f) if !phone => f.speed_mps,
+                _ => f64::NAN,
+            },
+            course_deg: match r.fix {
+                Some(f) if !phone => f.course_deg.unwrap_or(f64::NAN),
+                _ => f64::NAN,
+            },
             fix: r.fix.map(|f| f.position),
         })
         .collect()
@@ -27,7 +45,7 @@ fn run_with(sim: &sim::Simulation, config: live::Config) -> (Vec<LiveRow>, LiveC
     let mut cal = LiveCalibrator::new(
         "sim",
         &ReferenceSpec::builtin("igrf14").unwrap(),
-        MagUnit::Gauss,
+        unit(sim),
         Some(unix_s0),
         None,
         config,
@@ -36,7 +54,7 @@ fn run_with(sim: &sim::Simulation, config: live::Config) -> (Vec<LiveRow>, LiveC
     .unwrap()
     .with_warmup(
         120.0,
-        engine::Options::new(MagUnit::Gauss).with_method(engine::Method::Vector),
+        engine::Options::new(unit(sim)).with_method(engine::Method::Vector),
     );
     let out = samples(sim).iter().map(|s| cal.push(s).unwrap()).collect();
     (out, cal)
@@ -162,4 +180,53 @@ fn a_hard_iron_jump_is_declared_within_five_seconds() {
         // The issue asks for 2 deg: met, 1.95 deg RMS for all three.
         assert!(after <= 2.0, "{delta:?}: heading {after:.2} deg RMS");
     }
+}
+
+/// `simulate phone` streamed, seeds 1-5: the mount (pitch -50 to -75
+/// degrees) from the warm-up's vector fit on speed and course derived from
+/// the 1 Hz positions, then learnt online with the vector reference on the
+/// speed and course between consecutive fixes; no jump.
+#[test]
+fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
+    let mut worst: f64 = 0.0;
+    for seed in 1..=5 {
+        let sim = sim::phone(seed).unwrap();
+        let config = live::Config {
+            learn_mount: true,
+            ..live::Config::new(live::Model::Sym)
+        };
+        let (out, cal) = run_with(&sim, config);
+        assert_eq!(out.len(), sim.rows.len());
+        assert_eq!(cal.warmup_result(), Some(&Ok("vector".to_string())));
+        assert!(out.iter().all(|o| o.jump.is_none()), "seed {seed}");
+        let mount = out
+            .iter()
+            .filter(|o| o.flags & live::FLAG_MOUNT != 0)
+            .count();
+        assert!(
+            mount * 4 > out.len(),
+            "seed {seed}: the mount learnt on {mount} rows"
+        );
+        let r = cal.core().sensor_to_vehicle();
+        let t = sim.truth.mount.unwrap().sensor_to_vehicle;
+        // The angle between the learnt and the true mount: acos((tr(R^T T) - 1) / 2).
+        let tr: f64 = (0..3)
+            .map(|i| (0..3).map(|k| r[k][i] * t[k][i]).sum::<f64>())
+            .sum();
+        let angle = ((tr - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+        let rms = heading_rms(&sim, &out, |t| t >= 120.0);
+        eprintln!(
+            "phone seed {seed}: heading {rms:.2} deg RMS after 120 s; mount off by {angle:.2} deg"
+        );
+        // The learnt mount is 3.5-7.9 deg from the true one (its yaw is
+        // what turns the heading; roll and pitch turn gravity with it).
+        assert!(angle < 10.0, "seed {seed}: mount off by {angle:.2} deg");
+        worst = worst.max(rms);
+    }
+    // The issue asks for 2 degrees: NOT met, 5.50, 5.46, 5.41, 5.18, 5.29
+    // (before the warm-up fit derived speed and course from the fixes and
+    // the stream derived them between fixes: 31-74 deg, no mount at all).
+    // What is left is the tilt: the vehicle's acceleration from 1 Hz
+    // positions is too noisy to take out of the accelerometer well.
+    assert!(worst <= 6.0, "worst heading {worst:.2} deg RMS");
 }
