@@ -97,6 +97,10 @@ pub struct LiveCalibrator {
     /// The last fix of a stream without GPS speed and course (time,
     /// position), from which [`LiveCalibrator::push`] derives them.
     last_fix: Option<(f64, Position)>,
+    /// The last speed and course derived from them, for their rates.
+    last_motion: Option<(f64, f64)>,
+    /// When the reference's place was last fixed, seconds.
+    fix_t_s: Option<f64>,
     rows: u64,
     warmup: Option<Warmup>,
     /// What the warm-up fit gave, once run: the method, or why it failed.
@@ -159,6 +163,8 @@ impl LiveCalibrator {
             field,
             here: None,
             last_fix: None,
+            last_motion: None,
+            fix_t_s: None,
             rows: 0,
             warmup: None,
             warmup_result: None,
@@ -335,7 +341,13 @@ impl LiveCalibrator {
                     place: format!("row {}", self.rows),
                     source,
                 })?;
+            self.fix_t_s = Some(s.t_s);
         }
+        let reference_age_s = match (&self.field, self.fixed_location, self.fix_t_s) {
+            (FieldSource::Sphere(_), _, _) | (_, Some(_), _) => 0.0,
+            (_, None, Some(t)) => s.t_s - t,
+            (_, None, None) => f64::INFINITY,
+        };
         let (reference, at) = match (&self.field, self.here) {
             (FieldSource::Sphere(r), _) => (
                 live::Reference::Magnitude(*r),
@@ -376,6 +388,7 @@ impl LiveCalibrator {
             speed_mps,
             course_deg,
             reference,
+            reference_age_s,
         });
         let heading_true_deg = match at.d_deg {
             Some(d) if out.heading_deg.is_finite() => {
@@ -404,10 +417,14 @@ impl LiveCalibrator {
 
     /// Speed and course from this fix and the last one (a phone's
     /// position-only log), causal: the mean over the last fix interval,
-    /// given from the second fix on while the fixes are at most
-    /// [`FIX_MOTION_MAX_GAP_S`] apart; NaN otherwise.
+    /// carried forward half an interval to this fix by the change since the
+    /// previous mean (the mean is half an interval late: a turn's course
+    /// lagged 0.5 s at 1 Hz and a false jump was declared entering a
+    /// ramp); given while the fixes are at most [`FIX_MOTION_MAX_GAP_S`]
+    /// apart; NaN otherwise.
     fn fix_motion(&mut self, t_s: f64, p: Position) -> (f64, f64) {
         let last = self.last_fix.replace((t_s, p));
+        let previous = self.last_motion.take();
         let Some((t0, p0)) = last else {
             return (f64::NAN, f64::NAN);
         };
@@ -425,7 +442,15 @@ impl LiveCalibrator {
         } else {
             f64::NAN
         };
-        (speed, course)
+        self.last_motion = Some((speed, course));
+        match previous {
+            Some((v0, c0)) => {
+                let turn = calib::heading::wrap_180(course - c0);
+                let c = course + 0.5 * if turn.is_finite() { turn } else { 0.0 };
+                (speed + 0.5 * (speed - v0), c.rem_euclid(360.0))
+            }
+            None => (speed, course),
+        }
     }
 
     /// Appends the values of [`live_columns`] for the current state.

@@ -130,14 +130,15 @@ fn the_route_streamed_keeps_the_heading_and_flags_no_jump() {
         eprintln!("seed {seed}: heading {rms:.2} deg RMS after 120 s; {in_sections} of {sections} section rows flagged");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: NOT met on seeds 2 and 5. The seeds give
-    // 1.85, 2.09, 1.93, 1.83, 2.24 (were 2.12, 3.44, 2.66, 2.17, 2.42 before
-    // the rows next to a disturbed one were held: learning from the
-    // tunnels' rows under the gate bent the soft iron). The magnetometer's
-    // noise alone costs 1.0 (the true calibration and the true tilt) and the
-    // causal gravity 1.4 more (the true calibration through this
-    // estimator's tilt gives 1.75-1.89: roll 0.5, pitch 0.55 deg RMS).
-    assert!(worst <= 2.3, "worst heading {worst:.2} deg RMS");
+    // The issue asks for 2 degrees: met. The seeds give 1.72, 1.75, 1.78,
+    // 1.69, 1.86 (were 2.12, 3.44, 2.66, 2.17, 2.42: learning from the
+    // tunnels' rows under the gate and without a fix bent the soft iron, and
+    // the delayed gravity tilted by roll 0.5, pitch 0.55 deg RMS, now 0.37
+    // and 0.52). The magnetometer's noise alone costs 1.0 (the true
+    // calibration with the true tilt); the true calibration through this
+    // estimator's tilt gives 1.65-1.75, its calibration with the true tilt
+    // 1.03-1.42.
+    assert!(worst <= 2.0, "worst heading {worst:.2} deg RMS");
 }
 
 /// A 0.1 G jump along x, y and (1,1,1)/sqrt 3 on a straight undisturbed
@@ -177,7 +178,7 @@ fn a_hard_iron_jump_is_declared_within_five_seconds() {
             "{delta:?}: declared {late:.2} s after"
         );
         assert!(size < 0.03, "{delta:?}: {j:?}");
-        // The issue asks for 2 deg: met, 1.95 deg RMS for all three.
+        // The issue asks for 2 deg: met, 1.63 deg RMS for all three.
         assert!(after <= 2.0, "{delta:?}: heading {after:.2} deg RMS");
     }
 }
@@ -218,15 +219,15 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
         eprintln!(
             "phone seed {seed}: heading {rms:.2} deg RMS after 120 s; mount off by {angle:.2} deg"
         );
-        // The learnt mount is 3.5-7.9 deg from the true one (its yaw is
+        // The learnt mount is 0.7-2.6 deg from the true one (its yaw is
         // what turns the heading; roll and pitch turn gravity with it).
-        assert!(angle < 10.0, "seed {seed}: mount off by {angle:.2} deg");
+        assert!(angle < 3.5, "seed {seed}: mount off by {angle:.2} deg");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: NOT met, 5.50, 5.46, 5.41, 5.18, 5.29
+    // The issue asks for 2 degrees: NOT met, 3.50, 3.15, 3.46, 3.23, 3.35
     // (before the warm-up fit derived speed and course from the fixes and
     // the stream derived them between fixes: 31-74 deg, no mount at all).
-    // What is left is the tilt: the vehicle's acceleration from 1 Hz
-    // positions is too noisy to take out of the accelerometer well.
-    assert!(worst <= 6.0, "worst heading {worst:.2} deg RMS");
+    // What is left is mostly the tilt: the vehicle's acceleration from 1 Hz
+    // positions is too noisy and late to take out of the accelerometer well.
+    assert!(worst <= 3.6, "worst heading {worst:.2} deg RMS");
 }

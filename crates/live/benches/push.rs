@@ -27,6 +27,7 @@ fn inputs() -> Vec<Input> {
                 speed_mps: if gps { 15.0 } else { f64::NAN },
                 course_deg: if gps { yaw.to_degrees() } else { f64::NAN },
                 reference: Reference::Vector(ned),
+                reference_age_s: 0.0,
             }
         })
         .collect()

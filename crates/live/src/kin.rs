@@ -5,7 +5,7 @@
 //! NED; the accelerometer reads specific force (`az = -9.81` level at rest).
 
 use crate::G_MPS2;
-use magtypes::mat3::mul_mtv as mul_t;
+use magtypes::mat3::{mul_mtv as mul_t, mul_mv as mul};
 
 pub(crate) type V3 = [f64; 3];
 pub(crate) type M3 = [[f64; 3]; 3];
@@ -106,13 +106,6 @@ pub(crate) struct Motion {
     c: [f64; RING],
     len: usize,
     head: usize,
-    /// Forward and rightward acceleration, m/s^2, at `mid_t_s`: the
-    /// middle of the span of the last difference.
-    pub accel: [f64; 2],
-    /// The time the acceleration is of, seconds (NaN before the first).
-    pub mid_t_s: f64,
-    /// The previous estimate, for interpolation: time and acceleration.
-    prev: (f64, [f64; 2]),
     /// Course rate, deg/s (positive right).
     pub course_rate_dps: f64,
 }
@@ -125,9 +118,6 @@ impl Motion {
             c: [0.0; RING],
             len: 0,
             head: 0,
-            accel: [0.0; 2],
-            mid_t_s: f64::NAN,
-            prev: (f64::NAN, [0.0; 2]),
             course_rate_dps: 0.0,
         }
     }
@@ -159,41 +149,13 @@ impl Motion {
         }
         let (now, old) = (self.at(0), self.at(j));
         let dt = self.t[now] - self.t[old];
-        self.prev = (self.mid_t_s, self.accel);
         if !(dt > 0.0 && dt <= DIFF_SPAN_S + MOTION_STALE_S) {
-            self.accel = [0.0; 2];
-            self.mid_t_s = f64::NAN;
             self.course_rate_dps = 0.0;
             return;
         }
-        self.mid_t_s = 0.5 * (self.t[now] + self.t[old]);
         let (ca, cb) = (self.c[old], self.c[now]);
         let turning = speed_mps > MIN_TURN_SPEED_MPS && ca.is_finite() && cb.is_finite();
         self.course_rate_dps = if turning { wrap_180(cb - ca) / dt } else { 0.0 };
-        let v_mid = 0.5 * (self.v[now] + self.v[old]);
-        self.accel = [
-            (self.v[now] - self.v[old]) / dt,
-            v_mid * self.course_rate_dps.to_radians(),
-        ];
-    }
-
-    /// The vehicle-frame acceleration at `t_s` if known: interpolated
-    /// between the last two mid-span estimates (`t_s` not after the last).
-    fn accel_between(&self, t_s: f64) -> Option<V3> {
-        let (t1, a1) = (self.mid_t_s, self.accel);
-        if !(t1.is_finite() && t_s <= t1) {
-            return None;
-        }
-        let (t0, a0) = self.prev;
-        if !(t0.is_finite() && t0 < t1) || t_s <= t0 {
-            return (t1 - t_s <= MOTION_STALE_S).then_some([a1[0], a1[1], 0.0]);
-        }
-        let u = (t_s - t0) / (t1 - t0);
-        Some([
-            a0[0] + u * (a1[0] - a0[0]),
-            a0[1] + u * (a1[1] - a0[1]),
-            0.0,
-        ])
     }
 
     /// The last GPS sample: time, speed, course (None before the first).
@@ -204,103 +166,195 @@ impl Motion {
         })
     }
 
-    /// The vehicle-frame acceleration at `t_s` (zero once stale) and
-    /// whether it is known.
-    pub(crate) fn accel_at(&self, t_s: f64) -> (V3, bool) {
-        match self.last() {
-            Some((t, _, _)) if t_s - t <= MOTION_STALE_S => {
-                ([self.accel[0], self.accel[1], 0.0], true)
-            }
-            _ => ([0.0; 3], false),
-        }
+    /// The motion is known at `t_s`: a GPS speed within [`MOTION_STALE_S`].
+    pub(crate) fn known_at(&self, t_s: f64) -> bool {
+        matches!(self.last(), Some((t, _, _)) if t_s - t <= MOTION_STALE_S)
     }
 }
 
-/// Accelerometer bins waiting for the vehicle's acceleration at their time.
-const BINS: usize = 64;
-/// Width of a bin, seconds.
-const BIN_S: f64 = 0.1;
+/// Jerk of the vehicle's forward and lateral acceleration, PSD, (m/s^3)^2 s.
+const Q_ACCEL: f64 = 0.1;
+/// Change of the forward specific force of gravity (the pitch), PSD.
+const Q_PITCH: f64 = 0.01;
+/// Change of the course rate, PSD, (rad/s^2)^2 s.
+const Q_TURN: f64 = 0.01;
+/// Change of the lateral specific force of gravity (the roll), PSD.
+const Q_ROLL: f64 = 0.003;
+/// The noises are learnt from the innovations over about this long, seconds.
+const NOISE_TAU_S: f64 = 30.0;
+/// Floors of the learnt noises: accelerometer m/s^2, speed m/s, course rad.
+const ACCEL_NOISE_MIN: f64 = 0.01;
+const SPEED_NOISE_MIN: f64 = 0.02;
+const COURSE_NOISE_MIN: f64 = 0.002;
 
-/// Gravity with the vehicle's acceleration taken out at the right time: the
-/// GPS differences give the acceleration half a span late, so the
-/// accelerometer waits for it in 0.1 s bins (about a second), and gravity
-/// is the low-pass of the matched differences. The attitude is then late by
-/// that second, but it changes slowly; the acceleration does not.
+/// A three-state Kalman filter `[p, p', b]` (`p` integrated from `p'`, `b` a
+/// random walk) with scalar updates: the forward and the lateral channel of
+/// [`KalmanGravity`].
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct DelayedGravity {
-    t: [f64; BINS],
-    f: [V3; BINS],
-    len: usize,
-    head: usize,
-    /// The bin being filled: start time, sum of times, sum of readings, count.
-    open: (f64, f64, V3, u32),
-    pub gravity: Gravity,
-    last: Option<V3>,
+struct Kf3 {
+    x: V3,
+    p: M3,
+    /// Mean square of the two measurements' innovations (accelerometer, GPS).
+    noise: [f64; 2],
 }
 
-impl DelayedGravity {
-    pub(crate) const fn new(tau_s: f64) -> DelayedGravity {
-        DelayedGravity {
-            t: [0.0; BINS],
-            f: [[0.0; 3]; BINS],
-            len: 0,
-            head: 0,
-            open: (f64::NAN, 0.0, [0.0; 3], 0),
-            gravity: Gravity::new(tau_s),
-            last: None,
+impl Kf3 {
+    const fn new() -> Kf3 {
+        Kf3 {
+            x: [0.0; 3],
+            p: [[0.0; 3]; 3],
+            noise: [f64::NAN; 2],
         }
     }
 
-    /// A reading (sensor frame) at `t_s`; `motion` and the mounting give the
-    /// vehicle's acceleration. Returns the latest gravity estimate.
-    pub(crate) fn push(&mut self, t_s: f64, f: V3, motion: &Motion, r0: &M3) -> Option<V3> {
-        let (t0, ts, sum, n) = &mut self.open;
-        if !t0.is_finite() {
-            *t0 = t_s;
-        }
-        *ts += t_s;
-        *n += 1;
+    fn init(&mut self, x: V3, sigma: V3) {
+        self.x = x;
+        self.p = [[0.0; 3]; 3];
         for k in 0..3 {
-            sum[k] += f[k];
+            self.p[k][k] = sigma[k] * sigma[k];
         }
-        if t_s - *t0 >= BIN_S {
-            let k = f64::from(*n);
-            let bin = (*ts / k, scale(*sum, 1.0 / k));
-            self.open = (f64::NAN, 0.0, [0.0; 3], 0);
-            if self.len == BINS {
-                self.consume(motion, r0, true);
-            }
-            let at = (self.head + self.len) % BINS;
-            self.t[at] = bin.0;
-            self.f[at] = bin.1;
-            self.len += 1;
-        }
-        let (_, fresh) = motion.accel_at(t_s);
-        while self.len > 0 {
-            let t_bin = self.t[self.head];
-            let ready = !fresh || motion.accel_between(t_bin).is_some();
-            if !ready {
-                break;
-            }
-            self.consume(motion, r0, false);
-        }
-        if self.last.is_none() && self.len > 0 {
-            // Nothing matched yet: the raw reading, so that the first rows have a tilt.
-            return Some(self.f[self.head]);
-        }
-        self.last
     }
 
-    fn consume(&mut self, motion: &Motion, r0: &M3, forced: bool) {
-        let (t_bin, f) = (self.t[self.head], self.f[self.head]);
-        self.head = (self.head + 1) % BINS;
-        self.len -= 1;
-        let a = match motion.accel_between(t_bin) {
-            Some(a) => a,
-            None if forced => motion.accel_at(t_bin).0,
-            None => [0.0; 3],
+    fn predict(&mut self, dt: f64, q_rate: f64, q_bias: f64) {
+        self.x[0] += dt * self.x[1];
+        let p = &mut self.p;
+        for j in 0..3 {
+            p[0][j] += dt * p[1][j];
+        }
+        for i in 0..3 {
+            p[i][0] += dt * p[i][1];
+        }
+        p[0][0] += q_rate * dt * dt * dt / 3.0;
+        p[0][1] += q_rate * dt * dt / 2.0;
+        p[1][0] += q_rate * dt * dt / 2.0;
+        p[1][1] += q_rate * dt;
+        p[2][2] += q_bias * dt;
+    }
+
+    /// The scalar measurement `h x` with innovation `y`; measurement `k`'s
+    /// noise is learnt from its innovations (at least `floor`).
+    fn update(&mut self, k: usize, h: V3, y: f64, a: f64, floor: f64) {
+        let ph = mul(&self.p, h);
+        let hph = dot(h, ph);
+        let n = &mut self.noise[k];
+        *n = if n.is_finite() {
+            *n + a * (y * y - *n)
+        } else {
+            y * y
         };
-        self.last = Some(self.gravity.push(t_bin, sub(f, mul_t(r0, a))));
+        let r = (*n - hph).max(floor * floor);
+        let s = hph + r;
+        for i in 0..3 {
+            self.x[i] += ph[i] * y / s;
+            for j in 0..3 {
+                self.p[i][j] -= ph[i] * ph[j] / s;
+            }
+        }
+    }
+}
+
+/// Gravity with the vehicle's own acceleration taken out causally, in the
+/// vehicle frame. The accelerometer's forward reading is `a + g_x` and the
+/// GPS speed integrates `a`; its lateral reading is `v w + g_y` and the GPS
+/// course integrates the turn rate `w`: two small Kalman filters (states
+/// speed, acceleration, `g_x`; course, turn rate, `g_y`) split each reading
+/// into the vehicle's part and gravity's, at the row's own time, with the
+/// noises learnt from the innovations. A difference of GPS speeds over a
+/// second is too noisy (0.1 m/s^2 from 0.05 m/s: 0.6 degrees of pitch), and
+/// waiting for a centred one delays the tilt (the route's tilt error was
+/// roll 0.5, pitch 0.55 deg RMS that way). `g_z` is the low-pass of the
+/// vertical reading; without GPS speed the forward and lateral parts keep
+/// their last split.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct KalmanGravity {
+    forward: Kf3,
+    lateral: Kf3,
+    started: (bool, bool),
+    t_s: f64,
+    pub gravity: Gravity,
+}
+
+impl KalmanGravity {
+    pub(crate) const fn new(tau_s: f64) -> KalmanGravity {
+        KalmanGravity {
+            forward: Kf3::new(),
+            lateral: Kf3::new(),
+            started: (false, false),
+            t_s: f64::NAN,
+            gravity: Gravity::new(tau_s),
+        }
+    }
+
+    /// A reading (sensor frame) at `t_s`, with the row's GPS speed and
+    /// course (NaN where absent); `r0` turns the sensor into the vehicle.
+    /// Returns gravity (specific force at rest), sensor frame.
+    pub(crate) fn push(&mut self, t_s: f64, f: V3, speed_mps: f64, course_deg: f64, r0: &M3) -> V3 {
+        let fv = mul(r0, f);
+        let dt = t_s - self.t_s;
+        let fresh = dt > 0.0 && dt <= MOTION_STALE_S;
+        let a = if fresh {
+            1.0 - libm::exp(-dt / NOISE_TAU_S)
+        } else {
+            1.0
+        };
+        self.t_s = t_s;
+        if !fresh {
+            self.started = (false, false);
+        }
+        let (fw, lat) = (&mut self.forward, &mut self.lateral);
+        if self.started.0 {
+            fw.predict(dt, Q_ACCEL, Q_PITCH);
+        } else if speed_mps.is_finite() {
+            fw.init([speed_mps, 0.0, fv[0]], [0.1, 1.0, 1.0]);
+            self.started.0 = true;
+        }
+        let turning = speed_mps > MIN_TURN_SPEED_MPS && course_deg.is_finite();
+        if self.started.1 {
+            lat.predict(dt, Q_TURN, Q_ROLL);
+        } else if turning {
+            lat.init([course_deg.to_radians(), 0.0, fv[1]], [0.01, 0.1, 1.0]);
+            self.started.1 = true;
+        }
+        let v = if self.started.0 {
+            fw.x[0].max(0.0)
+        } else {
+            0.0
+        };
+        if self.started.0 {
+            let y = fv[0] - fw.x[1] - fw.x[2];
+            fw.update(0, [0.0, 1.0, 1.0], y, a, ACCEL_NOISE_MIN);
+            if speed_mps.is_finite() {
+                fw.update(1, [1.0, 0.0, 0.0], speed_mps - fw.x[0], a, SPEED_NOISE_MIN);
+            }
+        }
+        if self.started.1 {
+            let y = fv[1] - v * lat.x[1] - lat.x[2];
+            lat.update(0, [0.0, v, 1.0], y, a, ACCEL_NOISE_MIN);
+            if turning {
+                let y = wrap_180(course_deg - lat.x[0].to_degrees()).to_radians();
+                lat.update(1, [1.0, 0.0, 0.0], y, a, COURSE_NOISE_MIN);
+            }
+        }
+        let low = self.gravity.push(t_s, fv);
+        let g = [
+            if self.started.0 { fw.x[2] } else { low[0] },
+            if self.started.1 { lat.x[2] } else { low[1] },
+            low[2],
+        ];
+        mul_t(r0, g)
+    }
+
+    /// The vehicle's own acceleration now (forward, rightward, 0), vehicle
+    /// frame, if the GPS speed is followed.
+    pub(crate) fn vehicle_accel(&self) -> Option<V3> {
+        self.started.0.then(|| {
+            let lateral = if self.started.1 {
+                self.forward.x[0].max(0.0) * self.lateral.x[1]
+            } else {
+                0.0
+            };
+            [self.forward.x[1], lateral, 0.0]
+        })
     }
 }
 
@@ -355,6 +409,7 @@ impl Gravity {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use magtypes::mat3::IDENTITY;
 
     #[test]
     fn wraps() {
@@ -373,13 +428,43 @@ mod tests {
     }
 
     #[test]
-    fn a_steady_turn_and_acceleration_are_differenced_backwards() {
+    fn a_steady_turn_is_differenced_backwards() {
         let mut m = Motion::new();
         for k in 0..50 {
             let t = k as f64 * 0.2;
             m.push(t, 10.0 + 0.5 * t, wrap_360(6.0 * t));
         }
-        assert!((m.accel[0] - 0.5).abs() < 1e-9 && (m.course_rate_dps - 6.0).abs() < 1e-9);
-        assert!(m.accel_at(9.8 + 1.0).1 && !m.accel_at(9.8 + 2.5).1);
+        assert!((m.course_rate_dps - 6.0).abs() < 1e-9);
+        assert!(m.known_at(9.8 + 1.0) && !m.known_at(9.8 + 2.5));
+    }
+
+    #[test]
+    fn gravity_is_split_from_an_accelerating_turn() {
+        // Speeding up at 0.5 m/s^2 in a 6 deg/s right turn, pitched up 2 deg
+        // and rolled right 1 deg: the reading is the vehicle's acceleration
+        // plus gravity; the filter gives gravity back from GPS speed and course.
+        let (roll, pitch) = (1f64.to_radians(), 2f64.to_radians());
+        let g = ned_to_body(roll, pitch, 0.0, [0.0, 0.0, -G_MPS2]);
+        let mut k = KalmanGravity::new(0.5);
+        let mut out = [0.0; 3];
+        for i in 0..3000 {
+            let t = i as f64 * 0.02;
+            let v = 10.0 + 0.5 * t;
+            let a = [0.5, v * 6f64.to_radians(), 0.0];
+            let f = [g[0] + a[0], g[1] + a[1], g[2]];
+            let gps = i % 10 == 0;
+            let (s, c) = if gps {
+                (v, wrap_360(6.0 * t))
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+            out = k.push(t, f, s, c, &IDENTITY);
+        }
+        assert!(norm(sub(out, g)) < 0.01, "{out:?} against {g:?}");
+        let a = k.vehicle_accel().unwrap();
+        assert!(
+            (a[0] - 0.5).abs() < 0.01 && (a[1] - 40.0 * 6f64.to_radians()).abs() < 0.02,
+            "{a:?}"
+        );
     }
 }

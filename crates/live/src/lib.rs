@@ -70,7 +70,7 @@
 mod kin;
 
 use kin::{
-    dot, finite, heading_deg, ned_to_body, norm, roll_pitch, scale, sub, DelayedGravity, Gravity,
+    dot, finite, heading_deg, ned_to_body, norm, roll_pitch, scale, sub, Gravity, KalmanGravity,
     Motion, M3, V3,
 };
 use magtypes::mat3::{inverse, mul_mm, mul_mtv as mul_t, mul_mv as mul, IDENTITY};
@@ -94,8 +94,9 @@ pub const FLAG_MOUNT: u8 = 16;
 pub const FLAG_DISTURBED: u8 = 32;
 /// Row flag: a hard-iron jump was declared at this row.
 pub const FLAG_JUMP: u8 = 64;
-/// Row flag: within [`Config::disturbed_hold_s`] of a disturbed row: under
-/// the gate but not learnt from (the edge of a disturbance).
+/// Row flag: under the gate but not learnt from: within
+/// [`Config::disturbed_hold_s`] of a disturbed row (the edge of a
+/// disturbance), or a reference older than [`Config::max_reference_age_s`].
 pub const FLAG_HELD: u8 = 128;
 
 /// The soft-iron model: which entries of `W` are estimated (the others
@@ -159,7 +160,8 @@ pub struct Config {
     pub soft_iron_walk: f64,
     /// Random walk of the mounting correction, degrees per sqrt(second).
     pub mount_walk_deg: f64,
-    /// Time constant of the gravity low-pass, seconds.
+    /// Time constant of the low-pass of the accelerometer's vertical
+    /// reading (and of the others before the first GPS speed), seconds.
     pub gravity_tau_s: f64,
     /// The vector reference needs at least this GPS speed, m/s.
     pub min_speed_mps: f64,
@@ -183,6 +185,12 @@ pub struct Config {
     /// from those bent the soft iron in the route's tunnels (seed 2: the
     /// heading from 1.2 to 5 deg RMS after the second section).
     pub disturbed_hold_s: f64,
+    /// Nothing is learnt from a reference whose place was fixed longer ago
+    /// than this, seconds: without a fix (a tunnel, a car park) the place
+    /// is unknown and the field is often disturbed under the gate; the
+    /// route's tunnels moved the hard iron's z by 0.02 G and the soft
+    /// iron's w12 by 0.015 that way (seed 5).
+    pub max_reference_age_s: f64,
     /// The residual's spread over the run must be at most this fraction of its mean.
     pub jump_consistency: f64,
     /// Without the vector reference, a disturbed run this long is a jump, seconds.
@@ -223,6 +231,7 @@ impl Config {
             jump_confirm_s: 2.0,
             jump_quiet_s: 1.0,
             disturbed_hold_s: 3.0,
+            max_reference_age_s: 5.0,
             jump_consistency: 0.35,
             jump_magnitude_only_s: 120.0,
             jump_sigma: 0.2,
@@ -260,6 +269,9 @@ pub struct Input {
     pub course_deg: f64,
     /// The reference at this row.
     pub reference: Reference,
+    /// Seconds since the reference's place was fixed (0 for a fixed place
+    /// or a sphere); beyond [`Config::max_reference_age_s`] nothing is learnt.
+    pub reference_age_s: f64,
 }
 
 impl Input {
@@ -272,6 +284,7 @@ impl Input {
             speed_mps: f64::NAN,
             course_deg: f64::NAN,
             reference,
+            reference_age_s: 0.0,
         }
     }
 }
@@ -396,7 +409,7 @@ pub struct Live {
     dt_row: f64,
     f_last: f64,
     motion: Motion,
-    gravity: DelayedGravity,
+    gravity: KalmanGravity,
     excitation_mean: V3,
     excitation_sq: V3,
     excitation_t: f64,
@@ -462,7 +475,7 @@ impl Live {
             dt_row: f64::NAN,
             f_last: f64::NAN,
             motion: Motion::new(),
-            gravity: DelayedGravity::new(config.gravity_tau_s),
+            gravity: KalmanGravity::new(config.gravity_tau_s),
             excitation_mean: [0.0; 3],
             excitation_sq: [0.0; 3],
             excitation_t: f64::NAN,
@@ -636,11 +649,12 @@ impl Live {
 
         // Motion and gravity, causal.
         self.motion.push(t, input.speed_mps, input.course_deg);
-        let (a_vehicle, motion_known) = self.motion.accel_at(t);
-        let gravity = input
-            .accel
-            .filter(|a| finite(*a))
-            .and_then(|f| self.gravity.push(t, f, &self.motion, &self.r0));
+        let motion_known = self.motion.known_at(t);
+        let gravity = input.accel.filter(|a| finite(*a)).map(|f| {
+            self.gravity
+                .push(t, f, input.speed_mps, input.course_deg, &self.r0)
+        });
+        let a_vehicle = self.gravity.vehicle_accel();
         let tilt = gravity.filter(|g| Gravity::plausible(*g));
 
         let mut flags = 0;
@@ -731,7 +745,9 @@ impl Live {
             if vector && chi2 > self.config.gate_vector_k * self.config.gate_vector_k {
                 disturbed = true;
             }
-            let held = !disturbed && t - self.last_disturbed_t_s < self.config.disturbed_hold_s;
+            let held = !disturbed
+                && (t - self.last_disturbed_t_s < self.config.disturbed_hold_s
+                    || !(input.reference_age_s <= self.config.max_reference_age_s));
             if disturbed {
                 flags |= FLAG_DISTURBED;
                 self.last_disturbed_t_s = t;
@@ -809,10 +825,10 @@ impl Live {
 
     /// Quasi-static: gravity is 1 g, the vehicle's own acceleration (when
     /// known) and the vibration are small.
-    fn quasi_static(&self, g: V3, a_vehicle: V3, known: bool) -> bool {
+    fn quasi_static(&self, g: V3, a_vehicle: Option<V3>, known: bool) -> bool {
         Gravity::plausible(g)
             && (norm(g) - G_MPS2).abs() <= 0.3
-            && (!known || norm(a_vehicle) <= 0.3)
+            && (!known || a_vehicle.is_none_or(|a| norm(a) <= 0.3))
             && self.gravity.gravity.vibration <= 1.0
     }
 
