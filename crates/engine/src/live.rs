@@ -205,41 +205,10 @@ impl LiveCalibrator {
 
     /// The warm-up's batch fit on the held rows, as a seed.
     fn warmup_seed(&self, w: &Warmup) -> Result<(live::Seed, String), EngineError> {
-        let h = &w.held;
-        let col = |f: &dyn Fn(&LiveSample) -> f64| h.iter().map(f).collect::<Vec<f64>>();
-        let fix = |f: &dyn Fn(&Position) -> f64| {
-            col(&|s: &LiveSample| s.fix.as_ref().map_or(f64::NAN, f))
-        };
-        let mut samples = crate::Samples::new(
-            self.name.clone(),
-            self.unit,
-            col(&|s| s.t_s),
-            h.iter().map(|s| s.mag).collect(),
-        )?;
-        // A log without the GPS columns (a phone's positions) keeps them
-        // absent, so that the fit derives them from the smoothed fixes.
-        if h.iter().any(|s| s.speed_mps.is_finite()) {
-            samples = samples.with_speed_mps(&col(&|s| s.speed_mps))?;
-        }
-        if h.iter().any(|s| s.course_deg.is_finite()) {
-            samples = samples.with_course_deg(&col(&|s| s.course_deg))?;
-        }
-        if h.iter().any(|s| s.accel.is_some()) {
-            let accel: Vec<[f64; 3]> = h.iter().map(|s| s.accel.unwrap_or([f64::NAN; 3])).collect();
-            samples = samples.with_accel(&accel)?;
-        }
-        if let Some(u) = self.unix_s0 {
-            samples = samples.with_start_unix_s(u);
-        }
-        samples = samples.with_positions(
-            &fix(&|p| p.lat_deg),
-            &fix(&|p| p.lon_deg),
-            &fix(&|p| p.height_m),
-        )?;
+        let mut samples = samples_of(&self.name, self.unit, self.unix_s0, &w.held)?;
         if let Some(p) = self.fixed_location {
             samples = samples.with_fixed_location(p)?;
         }
-        samples.derive_motion();
         let reference = crate::Reference::build(&samples, &self.spec)?;
         let (fitted, choice) = crate::fit(&samples, &reference, &w.options)?;
         let crate::Fitted::Set {
@@ -499,6 +468,60 @@ impl LiveCalibrator {
         params.extra.insert("online_jumps".into(), json!(c.jumps()));
         params
     }
+}
+
+/// Rows of a stream as batch [`crate::Samples`] (what the warm-up fits,
+/// and what a test compares the online parameters on): a stream without GPS
+/// speed and course gets them from its smoothed fixes
+/// ([`crate::Samples::derive_motion`]).
+///
+/// ```
+/// use engine::live::{samples_of, LiveSample};
+/// let rows: Vec<LiveSample> = (0..10).map(|k| LiveSample::new(k as f64, [0.5, 0.0, 0.0])).collect();
+/// let samples = samples_of("stream", logio::MagUnit::Gauss, None, &rows)?;
+/// assert_eq!(samples.len(), 10);
+/// # Ok::<(), engine::EngineError>(())
+/// ```
+pub fn samples_of(
+    name: &str,
+    unit: MagUnit,
+    unix_s0: Option<f64>,
+    rows: &[LiveSample],
+) -> Result<crate::Samples, EngineError> {
+    let col = |f: &dyn Fn(&LiveSample) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+    let fix =
+        |f: &dyn Fn(&Position) -> f64| col(&|s: &LiveSample| s.fix.as_ref().map_or(f64::NAN, f));
+    let mut samples = crate::Samples::new(
+        name.to_string(),
+        unit,
+        col(&|s| s.t_s),
+        rows.iter().map(|s| s.mag).collect(),
+    )?;
+    // A log without the GPS columns (a phone's positions) keeps them
+    // absent, so that they are derived from the smoothed fixes.
+    if rows.iter().any(|s| s.speed_mps.is_finite()) {
+        samples = samples.with_speed_mps(&col(&|s| s.speed_mps))?;
+    }
+    if rows.iter().any(|s| s.course_deg.is_finite()) {
+        samples = samples.with_course_deg(&col(&|s| s.course_deg))?;
+    }
+    if rows.iter().any(|s| s.accel.is_some()) {
+        let accel: Vec<[f64; 3]> = rows
+            .iter()
+            .map(|s| s.accel.unwrap_or([f64::NAN; 3]))
+            .collect();
+        samples = samples.with_accel(&accel)?;
+    }
+    if let Some(u) = unix_s0 {
+        samples = samples.with_start_unix_s(u);
+    }
+    samples = samples.with_positions(
+        &fix(&|p| p.lat_deg),
+        &fix(&|p| p.lon_deg),
+        &fix(&|p| p.height_m),
+    )?;
+    samples.derive_motion();
+    Ok(samples)
 }
 
 /// The estimator's seed from saved parameters: their calibration, mounting
