@@ -243,11 +243,12 @@ impl Kf3 {
             y * y
         };
         let r = (*n - hph).max(floor * floor);
-        let s = hph + r;
+        let inv_s = 1.0 / (hph + r);
         for i in 0..3 {
-            self.x[i] += ph[i] * y / s;
+            let gain = ph[i] * inv_s;
+            self.x[i] += gain * y;
             for j in 0..3 {
-                self.p[i][j] -= ph[i] * ph[j] / s;
+                self.p[i][j] -= gain * ph[j];
             }
         }
     }

@@ -48,6 +48,33 @@
 //! [`Config::jump_magnitude_only_s`] of disturbed rows, longer than a
 //! tunnel, and then with the hard iron widened to a cold start.
 //!
+//! # Cost on a device
+//! - **RAM**: the whole state is one [`Live`], 2,576 bytes (`size_of` on
+//!   x86-64; a test keeps it there): the 12 x 12 covariance is 1,152 of
+//!   them. No heap, no allocator; `push` uses a few kilobytes of stack.
+//! - **Flash**: this crate's own code for `thumbv7em-none-eabihf` is 37.7 kB
+//!   of `.text` before link-time dead-code removal (every public function
+//!   and the `Debug` impls: `cargo rustc -p live --release --target
+//!   thumbv7em-none-eabihf -- --emit=obj` with `CARGO_PROFILE_RELEASE_LTO=false`,
+//!   then `llvm-size`), plus what it calls of `libm` (sin, cos, atan2,
+//!   exp, sqrt, fmod) and the compiler's software f64 routines.
+//! - **Operations per row**, counted from the code, [`Model::Sym`] (9
+//!   parameters) on a vector-reference row, everything learning: about
+//!   2,500 f64 additions and multiplications (the gate's and the three
+//!   updates' `P h` and `P` downdates are 1,700 of them: O(n^2) each),
+//!   12 divisions, 5 square roots, 5 sine-cosine pairs, 5 `atan2`, 4
+//!   `exp`, 2 `fmod`. A magnitude-and-dip row does two updates instead of
+//!   three (about 1,800); [`Model::Bias`] (3 parameters) about 700. The
+//!   Cortex-M4F's FPU is single precision, so these run in software: at
+//!   some 50-100 cycles an f64 operation, 125,000-250,000 cycles a row,
+//!   about 1-1.5 ms at 168 MHz or 5-8 % of the core at 50 Hz (an estimate,
+//!   not measured on a device). No f32 path yet.
+//! - **On the host** (`cargo bench -p live --bench push -- --warm-up-time 1
+//!   --measurement-time 3`, one core, median of 5,000 vector rows, the
+//!   shared machine at load 6 on 2 cores): `Model::Sym` 0.82 us a row,
+//!   `Model::Bias` 0.40 us, against 0.003 us for the fixed `W (m - b)` in
+//!   the same run (280 times: the filter, not the arithmetic of applying it).
+//!
 //! ```
 //! use live::{Config, Input, Live, Model, Reference};
 //! let mut cal = Live::new(Config::new(Model::Bias));
@@ -745,9 +772,10 @@ impl Live {
             if vector && chi2 > self.config.gate_vector_k * self.config.gate_vector_k {
                 disturbed = true;
             }
+            // A NaN age is an unknown one: stale.
+            let fresh = input.reference_age_s <= self.config.max_reference_age_s;
             let held = !disturbed
-                && (t - self.last_disturbed_t_s < self.config.disturbed_hold_s
-                    || !(input.reference_age_s <= self.config.max_reference_age_s));
+                && (t - self.last_disturbed_t_s < self.config.disturbed_hold_s || !fresh);
             if disturbed {
                 flags |= FLAG_DISTURBED;
                 self.last_disturbed_t_s = t;
@@ -896,13 +924,16 @@ impl Live {
             for k in 0..self.n {
                 y -= h[k] * (self.x[k] - x0[k]);
             }
+            // One division a update: f64 division is costly in software.
+            let inv_s = 1.0 / s;
             for i in 0..self.n {
+                let gain = ph[i] * inv_s;
                 if learns(i) {
-                    self.x[i] += ph[i] * y / s;
+                    self.x[i] += gain * y;
                 }
                 for j in 0..self.n {
                     if learns(i) || learns(j) {
-                        self.p[i][j] -= ph[i] * ph[j] / s;
+                        self.p[i][j] -= gain * ph[j];
                     }
                 }
             }
@@ -1028,4 +1059,18 @@ fn rotation(e: V3) -> M3 {
             c + k[2] * k[2] * v,
         ],
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The whole state is [`Live`]: its size is the RAM the estimator
+    /// needs (2,576 bytes on x86-64; the crate docs quote it).
+    #[test]
+    fn the_state_is_about_two_and_a_half_kilobytes() {
+        let n = core::mem::size_of::<Live>();
+        assert!(n <= 2600, "{n} bytes");
+        assert!(n >= 1152, "the 12 x 12 covariance alone is 1152 bytes; {n}");
+    }
 }
