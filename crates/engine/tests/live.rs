@@ -313,9 +313,12 @@ fn the_final_online_parameters_give_the_batch_heading() {
         worst = worst.max(rms);
     }
     // The issue asks for 0.5 deg: NOT met on seeds 2-4: 0.40, 0.58, 0.70,
-    // 0.56, 0.42 (seeds 1-5). Most of it is a constant offset (0.2-0.5 deg): the
-    // mounting's yaw, the online estimator's from the warm-up's 120 s, the
-    // batch's from the whole log (learning the mounting online, or its yaw
-    // only, moved it further from the batch's: 0.45-0.92 deg apart).
+    // 0.56, 0.42 (seeds 1-5). Most of it is a constant offset (0.2-0.5 deg):
+    // the mounting's yaw, the online estimator's from the warm-up's 120 s
+    // (0.2-0.4 deg above the batch's on every seed), the batch's from the
+    // whole log. With the batch's mounting the online hard and soft iron
+    // give 0.32, 0.43, 0.48, 0.33, 0.30; learning the mounting online (all
+    // three angles, or the yaw only) moved it further from the batch's
+    // (0.45-1.20 deg apart).
     assert!(worst <= 0.75, "worst {worst:.2} deg RMS apart");
 }
