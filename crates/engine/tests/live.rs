@@ -194,14 +194,21 @@ fn a_hard_iron_jump_is_declared_within_five_seconds() {
     }
 }
 
+/// The phone's: the whole mounting learnt, on curves too (its course rate,
+/// from 1 Hz positions, is too noisy to see the default's 0.2 deg/s: the
+/// mounting would learn on 2,000 rows of 60,000).
+fn phone_config() -> live::Config {
+    live::Config {
+        learn_mount: true,
+        mount_max_course_rate_dps: 3.0,
+        ..live::Config::new(live::Model::Sym)
+    }
+}
+
 /// The same jumps on `simulate phone` (10 uT = 0.1 G), the mount learnt online.
 #[test]
 fn a_phone_hard_iron_jump_is_declared_within_five_seconds() {
-    let config = live::Config {
-        learn_mount: true,
-        ..live::Config::new(live::Model::Sym)
-    };
-    for (late, off, after) in jumps(sim::Test::Phone, 10.0, config) {
+    for (late, off, after) in jumps(sim::Test::Phone, 10.0, phone_config()) {
         // The issue asks for 5 s: met, 2.0 s for all three.
         assert!((0.0..=5.0).contains(&late), "declared {late:.2} s after");
         assert!(off < 1.5, "the change off by {off:.2} uT");
@@ -220,11 +227,7 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
     let mut worst: f64 = 0.0;
     for seed in 1..=5 {
         let sim = sim::phone(seed).unwrap();
-        let config = live::Config {
-            learn_mount: true,
-            ..live::Config::new(live::Model::Sym)
-        };
-        let (out, cal) = run_with(&sim, config);
+        let (out, cal) = run_with(&sim, phone_config());
         assert_eq!(out.len(), sim.rows.len());
         assert_eq!(cal.warmup_result(), Some(&Ok("vector".to_string())));
         assert!(out.iter().all(|o| o.jump.is_none()), "seed {seed}");
@@ -262,14 +265,27 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
 
 /// Without a jump, the final online parameters applied to the whole log
 /// (as `apply` applies saved parameters: their mounting, the batch's centred
-/// gravity, the same reference) give the batch fit's heading, seeds 1-3
-/// (a batch fit and two passes a seed: seeds 4 and 5 give 0.56 and 0.42).
+/// gravity, the same reference) give the batch fit's heading, seeds 1-3 (a
+/// batch fit and two passes a seed). The mounting's yaw is learnt online on
+/// straight road ([`live::Config::mount_yaw_only`]); the streamed heading
+/// then stays within 2 deg (1.76, 1.90, 1.85, 1.72, 1.91 on seeds 1-5,
+/// against 1.72-1.86 with the warm-up's mounting held).
 #[test]
 fn the_final_online_parameters_give_the_batch_heading() {
     let mut worst: f64 = 0.0;
     for seed in 1..=3 {
         let sim = sim::route(seed).unwrap();
-        let (_, cal) = run_with(&sim, live::Config::new(live::Model::Sym));
+        let config = live::Config {
+            learn_mount: true,
+            mount_yaw_only: true,
+            ..live::Config::new(live::Model::Sym)
+        };
+        let (out, cal) = run_with(&sim, config);
+        let streamed = heading_rms(&sim, &out, |t| t >= 120.0);
+        assert!(
+            streamed <= 2.0,
+            "seed {seed}: streamed heading {streamed:.2} deg RMS"
+        );
         let unix_s0 = sim.rows[0].unix_ms as f64 / 1000.0;
         let samples =
             engine::live::samples_of("sim", unit(&sim), Some(unix_s0), &samples(&sim)).unwrap();
@@ -312,13 +328,12 @@ fn the_final_online_parameters_give_the_batch_heading() {
         );
         worst = worst.max(rms);
     }
-    // The issue asks for 0.5 deg: NOT met on seeds 2-4: 0.40, 0.58, 0.70,
-    // 0.56, 0.42 (seeds 1-5). Most of it is a constant offset (0.2-0.5 deg):
-    // the mounting's yaw, the online estimator's from the warm-up's 120 s
-    // (0.2-0.4 deg above the batch's on every seed), the batch's from the
-    // whole log. With the batch's mounting the online hard and soft iron
-    // give 0.32, 0.43, 0.48, 0.33, 0.30; learning the mounting online (all
-    // three angles, or the yaw only) moved it further from the batch's
-    // (0.45-1.20 deg apart).
-    assert!(worst <= 0.75, "worst {worst:.2} deg RMS apart");
+    // The issue asks for 0.5 deg: NOT met on seed 2 by a hair: seeds 1-5
+    // give 0.27, 0.51, 0.45, 0.20, 0.34. With the warm-up's mounting held
+    // they gave 0.40, 0.58, 0.70, 0.56, 0.42, most of it a constant offset:
+    // the warm-up's 120 s put the mounting's yaw 0.2-0.4 deg above the
+    // batch's from the whole log on every seed (with the batch's mounting
+    // the online hard and soft iron give 0.30-0.48). Learning all three
+    // angles, or the yaw on curves too, drifted it away (0.45-1.20 apart).
+    assert!(worst <= 0.55, "worst {worst:.2} deg RMS apart");
 }

@@ -49,7 +49,7 @@
 //! tunnel, and then with the hard iron widened to a cold start.
 //!
 //! # Cost on a device
-//! - **RAM**: the whole state is one [`Live`], 2,576 bytes (`size_of` on
+//! - **RAM**: the whole state is one [`Live`], 2,584 bytes (`size_of` on
 //!   x86-64; a test keeps it there): the 12 x 12 covariance is 1,152 of
 //!   them. No heap, no allocator; `push` uses a few kilobytes of stack.
 //! - **Flash**: this crate's own code for `thumbv7em-none-eabihf` is 37.7 kB
@@ -160,6 +160,15 @@ pub struct Config {
     pub model: Model,
     /// Learn a small correction of the mounting (vector reference only).
     pub learn_mount: bool,
+    /// With [`Config::learn_mount`], learn its yaw only: roll and pitch
+    /// trade with the causal gravity's tilt error (learning them moved the
+    /// route's mounting away from the batch fit's).
+    pub mount_yaw_only: bool,
+    /// The mounting learns while the course turns at most this fast, deg/s:
+    /// on curves the causal gravity's roll error (the lateral acceleration
+    /// from a course rate that lags) turns the vector reference, and
+    /// learning there drifted the route's mounting yaw by 0.2-0.5 deg.
+    pub mount_max_course_rate_dps: f64,
     /// Magnitude noise, fraction of F (sensor noise and model error).
     pub sigma_magnitude: f64,
     /// Dip noise, degrees (tilt from a causal gravity estimate).
@@ -241,6 +250,8 @@ impl Config {
         Config {
             model,
             learn_mount: false,
+            mount_yaw_only: false,
+            mount_max_course_rate_dps: 0.2,
             sigma_magnitude: 0.01,
             sigma_dip_deg: 1.5,
             sigma_vector: 0.02,
@@ -791,8 +802,12 @@ impl Live {
                         flags |= FLAG_SOFT_IRON;
                     }
                 }
-                if self.config.learn_mount && vector && (excited[0] || excited[1]) {
-                    learns[3 + entries.len()..self.n].fill(true);
+                let straight =
+                    self.motion.course_rate_dps.abs() <= self.config.mount_max_course_rate_dps;
+                if self.config.learn_mount && vector && straight && (excited[0] || excited[1]) {
+                    let m = 3 + entries.len();
+                    let from = if self.config.mount_yaw_only { m + 2 } else { m };
+                    learns[from..self.n].fill(true);
                     flags |= FLAG_MOUNT;
                 }
                 self.update(&rows, &learns);
@@ -1066,7 +1081,7 @@ mod tests {
     use super::*;
 
     /// The whole state is [`Live`]: its size is the RAM the estimator
-    /// needs (2,576 bytes on x86-64; the crate docs quote it).
+    /// needs (2,584 bytes on x86-64; the crate docs quote it).
     #[test]
     fn the_state_is_about_two_and_a_half_kilobytes() {
         let n = core::mem::size_of::<Live>();
