@@ -149,7 +149,7 @@ impl SourceLog {
                 };
                 SensorRow {
                     t_s: clock.seconds_between(t0, s.t),
-                    utc_us: offset_us.map(|o| clock.to_us(s.t) + o),
+                    utc_us: offset_us.and_then(|o| clock.to_us(s.t).checked_add(o)),
                     mag_ut: s.v.map(|x| x * to_ut),
                     accel: near(&mut accel_at, &mut counts.accel_far_rows),
                     gyro: near(&mut gyro_at, &mut counts.gyro_far_rows),
@@ -207,6 +207,10 @@ impl SourceLog {
 
 /// Microseconds to add to the log's clock (in us) to get UTC: 0 for a Unix
 /// clock, else the median over the fixes that carry UTC.
+/// The UTC a GPS fix can carry, microseconds since the Unix epoch: from the
+/// GPS epoch (1980-01-06) to 2100. Anything else is a damaged or unset field.
+const GPS_UTC_US: std::ops::Range<i64> = 315_964_800_000_000..4_102_444_800_000_000;
+
 fn utc_offset_us(log: &SourceLog) -> Option<i64> {
     if log.clock.epoch == ClockEpoch::Unix {
         return Some(0);
@@ -214,7 +218,10 @@ fn utc_offset_us(log: &SourceLog) -> Option<i64> {
     let mut offsets: Vec<i64> = log
         .fixes
         .iter()
-        .filter_map(|f| Some(f.utc_us? - log.clock.to_us(f.t)))
+        .filter_map(|f| {
+            let utc = f.utc_us.filter(|u| GPS_UTC_US.contains(u))?;
+            utc.checked_sub(log.clock.to_us(f.t))
+        })
         .collect();
     if offsets.is_empty() {
         return None;

@@ -248,3 +248,32 @@ fn cut_definitions_wrong_magic_and_no_magnetometer_are_errors() {
         "{msg}"
     );
 }
+
+/// Found by the fuzz target `ulog_reader`: a fix whose `time_utc_usec` lies
+/// near the end of i64 made the UTC offset overflow on the rows after it
+/// (a panic in debug builds, a wrapped date in release). A UTC outside
+/// 1980-2100 is no GPS time: the fixes' positions stay, and with no other
+/// UTC the rows have none.
+#[test]
+fn a_fix_utc_near_the_end_of_i64_does_not_overflow() {
+    use crate::writers::{gps_record, modern_header, sensor_record};
+    for utc in [i64::MAX as u64 - 10, 1, 4_200_000_000_000_000] {
+        let mut w = modern_header();
+        for k in 0..6u64 {
+            let t = 2_000_000 + 20_000 * k;
+            w.data(0, &sensor_record(t, 77, [0.2, 0.0, 0.4]));
+            if k == 0 {
+                w.data(2, &gps_record(t + 3, [45.5, -73.5, 100.0], utc, 3.0, 0.0));
+            }
+        }
+        let log = read_ulog_from("utc.ulg", &w.0[..], &SourceOptions::default()).unwrap();
+        let rows = log.to_rows();
+        assert_eq!(rows.rows.len(), 6, "utc {utc}");
+        assert!(rows.rows.iter().all(|r| r.utc_us.is_none()), "utc {utc}");
+        assert_eq!(
+            rows.rows.iter().filter(|r| r.fix.is_some()).count(),
+            1,
+            "utc {utc}"
+        );
+    }
+}

@@ -62,7 +62,7 @@ impl Writer {
 /// (external, CAL_MAG0_ROT = 2, yaw 90: body = (-y, x, z)), sensor_accel
 /// (internal, SENS_BOARD_ROT = 4, yaw 180: body = (-x, -y, z)), sensor_gps
 /// (the float layout), subscribed as ids 0, 1, 2.
-fn modern_header() -> Writer {
+pub fn modern_header() -> Writer {
     let mut w = Writer::new();
     w.keyed(
         b'I',
@@ -94,7 +94,7 @@ fn modern_header() -> Writer {
 }
 
 /// A sensor record (sensor_mag, sensor_accel): time, device id, x, y, z.
-fn sensor_record(t_us: u64, device: u32, v: [f32; 3]) -> Vec<u8> {
+pub fn sensor_record(t_us: u64, device: u32, v: [f32; 3]) -> Vec<u8> {
     let mut p = t_us.to_le_bytes().to_vec();
     p.extend_from_slice(&device.to_le_bytes());
     for x in v {
@@ -104,7 +104,13 @@ fn sensor_record(t_us: u64, device: u32, v: [f32; 3]) -> Vec<u8> {
 }
 
 /// A sensor_gps record of [`modern_header`].
-fn gps_record(t_us: u64, lat_lon_h: [f64; 3], utc_us: u64, speed: f32, cog_rad: f32) -> Vec<u8> {
+pub fn gps_record(
+    t_us: u64,
+    lat_lon_h: [f64; 3],
+    utc_us: u64,
+    speed: f32,
+    cog_rad: f32,
+) -> Vec<u8> {
     let mut g = t_us.to_le_bytes().to_vec();
     for v in lat_lon_h {
         g.extend_from_slice(&v.to_le_bytes());
