@@ -2,6 +2,13 @@
 //! 100,000 samples, issue 13 under 1 s for a 1,000,000-row drive, whose
 //! page must stay under about 3 MB), beside a 10,000-sample peer to show
 //! how it scales.
+//!
+//! `cargo bench -p report --bench render -- --warm-up-time 1 --measurement-time 5`
+//!
+//! Measured 2026-12-15 on the shared 2-core machine at a load of about 3,
+//! criterion's central estimates: 10,000 + 10,000 samples 30.2 ms (2.07 MB
+//! of HTML), 100,000 + 100,000 173 ms (2.30 MB), the 1,000,000-row drive
+//! 775 ms (1.31 MB): under issue 13's 1 s.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use report::{render_html, sample::sample_data};
