@@ -433,3 +433,90 @@ fn a_fleet_calibrates_each_file_and_exits_with_the_worst() {
         );
     }
 }
+
+/// Issue 12's bad input, from the command line: a cut log is read to its
+/// last record with a warning and answered; a damaged start, a cut header
+/// and a log without GPS stop with exit 2, each naming what is missing; and
+/// the advice of the no-GPS message works when followed, as it is given
+/// (a ULog without GPS has no date either, so it asks for --start too).
+#[test]
+fn bad_logs_say_what_is_missing_and_the_advice_works() {
+    let sim = sim::rotation(3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("cal.csv");
+    let run = |input: &Path, extra: &[&str]| {
+        let mut args = vec!["calibrate", "--input", s(input), "--output", s(&out)];
+        args.extend_from_slice(extra);
+        magswarm(&args)
+    };
+    let stopped = |input: &Path, wants: &[&str]| -> String {
+        let o = run(input, &[]);
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(2), "{}: {stderr}", input.display());
+        for w in wants {
+            assert!(
+                stderr.contains(w),
+                "{}: {w:?} not in {stderr}",
+                input.display()
+            );
+        }
+        stderr
+    };
+
+    let full = writers::sim_ulog(&sim);
+    let cut = d.join("cut.ulg");
+    std::fs::write(&cut, &full[..full.len() - 37]).unwrap();
+    let o = run(&cut, &[]);
+    answered(&o);
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("the log is cut short (it ends inside a record after byte"));
+
+    let mut damaged = full.clone();
+    damaged[0] = b'X';
+    let damaged_path = d.join("damaged.ulg");
+    std::fs::write(&damaged_path, &damaged).unwrap();
+    stopped(
+        &damaged_path,
+        &["damaged.ulg:1: not UTF-8 text", "damaged at its start"],
+    );
+    let header = d.join("header.ulg");
+    std::fs::write(&header, &full[..60]).unwrap();
+    stopped(
+        &header,
+        &["header.ulg: the PX4 ULog header or format definitions end at byte 59"],
+    );
+
+    let mut no_gps = sim.clone();
+    no_gps.rows.iter_mut().for_each(|r| r.fix = None);
+    let ulg = d.join("no_gps.ulg");
+    std::fs::write(&ulg, writers::sim_ulog(&no_gps)).unwrap();
+    stopped(
+        &ulg,
+        &[
+            "no GPS columns and no fixed location",
+            "--lat --lon --height-m and --start",
+            "--reference sphere",
+        ],
+    );
+    answered(&run(&ulg, &["--reference", "sphere"]));
+    let place = ["--lat", "45.5", "--lon", "-73.6", "--height-m", "50"];
+    let dated: Vec<&str> = place
+        .iter()
+        .copied()
+        .chain(["--start", "2015-05-25T14:00:00Z"])
+        .collect();
+    answered(&run(&ulg, &dated));
+
+    // A phone export is dated by its clock: only the place is asked for.
+    let phone = d.join("android");
+    std::fs::create_dir(&phone).unwrap();
+    writers::android(&sim, &phone);
+    std::fs::remove_file(phone.join("Location.csv")).unwrap();
+    let said = stopped(
+        &phone,
+        &["no GPS columns and no fixed location", "--reference sphere"],
+    );
+    assert!(!said.contains("--start"), "{said}");
+    answered(&run(&phone, &place));
+}

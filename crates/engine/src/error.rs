@@ -17,14 +17,18 @@ pub enum EngineError {
         /// What is wrong, naming the column and the row.
         what: String,
     },
-    /// A model reference without any location.
+    /// A model reference without any location (and perhaps without a date:
+    /// then the message asks for both, so that its advice works at once).
     #[error(
-        "{name}: no GPS columns and no fixed location: give --lat --lon --height-m, \
-         or calibrate to a fitted radius with --reference sphere"
+        "{name}: no GPS columns and no fixed location: give --lat --lon --height-m{}, \
+         or calibrate to a fitted radius with --reference sphere",
+        if *dated { "" } else { " and --start (the UTC time of t_s = 0, e.g. --start 2015-05-25T14:00:00Z: the log has no date either)" }
     )]
     NoLocation {
         /// The samples' name.
         name: String,
+        /// Whether the samples have a date.
+        dated: bool,
     },
     /// A GPS fix the field model does not take (a height out of its range).
     #[error("{name}: {place}: GPS fix")]

@@ -135,7 +135,10 @@ impl Reference {
         (first_t_s, last_t_s): (f64, f64),
     ) -> Result<Reference, EngineError> {
         if positions.fixes.is_empty() && positions.fixed_location.is_none() {
-            return Err(EngineError::NoLocation { name: name.into() });
+            return Err(EngineError::NoLocation {
+                name: name.into(),
+                dated: positions.unix_s0.is_some(),
+            });
         }
         let unix0 = positions.unix_s0.ok_or_else(|| logio::LogError::NoDate {
             file: name.to_string(),

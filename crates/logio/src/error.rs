@@ -32,7 +32,7 @@ pub enum LogError {
         file: String,
     },
     /// The header is not UTF-8 text (a binary file, or another encoding).
-    #[error("{file}:{line}: not UTF-8 text (is this a CSV file? save it as UTF-8)")]
+    #[error("{file}:{line}: not UTF-8 text, and its first bytes are not those of a PX4 ULog, an ArduPilot DataFlash log or a Sensor Logger zip: a log of those kinds is damaged at its start (copy it again from the vehicle or phone); a CSV must be saved as UTF-8")]
     NotText {
         /// The file.
         file: String,

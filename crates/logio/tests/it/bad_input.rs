@@ -190,7 +190,9 @@ fn binary_garbage_is_not_text() {
     assert!(matches!(e, LogError::NotText { line: 1, .. }), "{e}");
     assert_eq!(
         e.to_string(),
-        "log.csv:1: not UTF-8 text (is this a CSV file? save it as UTF-8)"
+        "log.csv:1: not UTF-8 text, and its first bytes are not those of a PX4 ULog, an ArduPilot \
+         DataFlash log or a Sensor Logger zip: a log of those kinds is damaged at its start (copy \
+         it again from the vehicle or phone); a CSV must be saved as UTF-8"
     );
 }
 
