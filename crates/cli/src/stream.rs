@@ -118,19 +118,11 @@ pub fn apply_streaming(
         positions.derived_motion(&times)
     };
     let derived = derivable.map(|d| {
-        notes.push(format!(
-            "{} at every row from the {} fixes, smoothed",
-            match (has_speed, has_course) {
-                (false, false) => "speed and course",
-                (false, true) => "speed",
-                _ => "course",
-            },
-            d.n_fixes
-        ));
+        notes.push(d.note(has_speed, has_course));
         rows_gps
             .iter()
-            .map(|&(t, v, c)| {
-                let (dv, dc) = d.at(t);
+            .zip(&d.rows)
+            .map(|(&(t, v, c), &(dv, dc))| {
                 let gps = (
                     if has_speed { v } else { dv },
                     if has_course { c } else { dc },

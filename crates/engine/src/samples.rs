@@ -46,9 +46,9 @@ impl Positions {
         fixes
     }
 
-    /// The vehicle's motion from the smoothed fixes, for rows at times
-    /// `t_s` (ascending): None with fewer than 3 distinct fixes or fewer
-    /// than a tenth of the rows moving above
+    /// The vehicle's speed and course from the smoothed fixes, for rows at
+    /// times `t_s` (ascending): None with fewer than 3 distinct fixes or
+    /// fewer than a tenth of the rows moving above
     /// [`calib::motion::MIN_TURN_SPEED_MPS`] (a sensor at one place, whose
     /// fixes wander). [`Samples::derive_motion`] and the streaming `apply`
     /// both take their speed and course from here, so they agree.
@@ -57,7 +57,7 @@ impl Positions {
     /// let fix = |k: u32| logio::Fix { row: 10 * k, t_s: k as f64, line: 0, lat_deg: 45.0 + k as f64 * 1e-4, lon_deg: -73.0, height_m: 50.0 };
     /// let p = engine::Positions { fixes: (0..60).map(fix).collect(), ..Default::default() };
     /// let t: Vec<f64> = (0..590).map(|k| k as f64 * 0.1).collect();
-    /// let (v, c) = p.derived_motion(&t).unwrap().at(30.0);
+    /// let (v, c) = p.derived_motion(&t).unwrap().rows[300];
     /// assert!((v - 11.1).abs() < 0.1 && (c < 1.0 || c > 359.0));
     /// ```
     pub fn derived_motion(&self, t_s: &[f64]) -> Option<DerivedMotion> {
@@ -72,13 +72,19 @@ impl Positions {
             &col(|f| f.lon_deg),
             &col(|f| f64::from(f.height_m)),
         );
-        let moving = t_s
+        let mut moving = 0usize;
+        let rows = t_s
             .iter()
-            .filter_map(|&t| track.at(t))
-            .filter(|k| k.speed_mps > calib::motion::MIN_TURN_SPEED_MPS)
-            .count();
+            .map(|&t| match track.at(t) {
+                Some(k) => {
+                    moving += usize::from(k.speed_mps > calib::motion::MIN_TURN_SPEED_MPS);
+                    (k.speed_mps as f32, k.course_deg as f32)
+                }
+                None => (f32::NAN, f32::NAN),
+            })
+            .collect();
         (moving * 10 >= t_s.len()).then_some(DerivedMotion {
-            track,
+            rows,
             n_fixes: fixes.len(),
         })
     }
@@ -102,19 +108,27 @@ impl Positions {
 /// Speed and course from the smoothed fixes ([`Positions::derived_motion`]).
 #[derive(Debug, Clone)]
 pub struct DerivedMotion {
-    track: calib::kinematics::FixTrack,
+    /// Each row's speed (m/s) and course (degrees), rounded to f32 as the
+    /// samples store them; NaN where the fixes give none (a gap, or the
+    /// course below [`calib::kinematics::MIN_COURSE_SPEED_MPS`]).
+    pub rows: Vec<(f32, f32)>,
     /// The distinct fixes smoothed.
     pub n_fixes: usize,
 }
 
 impl DerivedMotion {
-    /// Speed (m/s) and course (degrees) at `t_s`, rounded to f32 as the
-    /// samples store them; NaN where the fixes give none (a gap, or the
-    /// course below [`calib::kinematics::MIN_COURSE_SPEED_MPS`]).
-    pub fn at(&self, t_s: f64) -> (f32, f32) {
-        self.track.at(t_s).map_or((f32::NAN, f32::NAN), |k| {
-            (k.speed_mps as f32, k.course_deg as f32)
-        })
+    /// What was derived, for stderr: the columns the log lacks (`has_speed`,
+    /// `has_course`: the ones it has).
+    pub fn note(&self, has_speed: bool, has_course: bool) -> String {
+        let what = match (has_speed, has_course) {
+            (false, false) => "speed and course",
+            (false, true) => "speed",
+            _ => "course",
+        };
+        format!(
+            "{what} at every row from the {} fixes, smoothed",
+            self.n_fixes
+        )
     }
 }
 
@@ -377,21 +391,11 @@ impl Samples {
             return None;
         }
         let derived = self.positions.derived_motion(&self.t_s)?;
-        let (speed, course): (Vec<f32>, Vec<f32>) = self.t_s.iter().map(|&t| derived.at(t)).unzip();
-        let mut what = vec![];
-        if self.speed_mps.is_none() {
-            self.speed_mps = Some(speed);
-            what.push("speed");
-        }
-        if self.course_deg.is_none() {
-            self.course_deg = Some(course);
-            what.push("course");
-        }
-        Some(format!(
-            "{} at every row from the {} fixes, smoothed",
-            what.join(" and "),
-            derived.n_fixes
-        ))
+        let note = derived.note(self.speed_mps.is_some(), self.course_deg.is_some());
+        let (speed, course): (Vec<f32>, Vec<f32>) = derived.rows.into_iter().unzip();
+        self.speed_mps.get_or_insert(speed);
+        self.course_deg.get_or_insert(course);
+        Some(note)
     }
 
     fn gps_column(&self, column: &str, values: &[f64]) -> Result<Vec<f32>, EngineError> {
