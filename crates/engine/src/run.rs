@@ -73,8 +73,6 @@ pub struct Calibrated {
     pub reference: String,
     /// True for a constant radius (its value is the quality's mean `F_ref`).
     pub sphere: bool,
-    /// The limits the verdict applied.
-    pub thresholds: Thresholds,
 }
 
 /// Calibrates `samples`: the reference, the fit, then every row through
@@ -220,7 +218,6 @@ pub fn calibrate_rows(
     ));
     Ok(Calibrated {
         verdict: calib::quality::verdict(&scores.quality, &thresholds),
-        thresholds,
         choice,
         scores,
         calibration,

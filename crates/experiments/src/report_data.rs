@@ -134,7 +134,7 @@ pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
             .fit
             .as_ref()
             .map_or_else(Vec::new, |f| fit_params(f, log.unit().name())),
-        checks: checks(q, &out.thresholds),
+        checks: checks(q, &out.verdict.thresholds),
     }
 }
 
