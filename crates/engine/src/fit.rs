@@ -73,14 +73,22 @@ impl std::str::FromStr for Method {
     /// assert_eq!("per-sample".parse::<engine::Method>(), Ok(engine::Method::PerSample));
     /// ```
     fn from_str(s: &str) -> Result<Method, String> {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
-                format!("unknown method {s:?}: one of {}", names.join(", "))
-            })
+        from_spelling("method", &Method::ALL, Method::name, s)
     }
+}
+
+/// The one of `all` whose CLI spelling (`name`) is `s`, or a message naming
+/// `what` and every spelling: the parse of each of the settings' enums.
+pub(crate) fn from_spelling<T: Copy>(
+    what: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+    s: &str,
+) -> Result<T, String> {
+    all.iter().copied().find(|&v| name(v) == s).ok_or_else(|| {
+        let names: Vec<_> = all.iter().map(|&v| name(v)).collect();
+        format!("unknown {what} {s:?}: one of {}", names.join(", "))
+    })
 }
 
 /// Everything a calibration needs besides the samples and the reference.

@@ -7,7 +7,7 @@
 use calib::per_sample::{Init, PerSampleOptions, PAPER_BIAS_HALF_WIDTH_GAUSS, PAPER_SCALE_RANGE};
 use logio::MagUnit;
 
-use crate::fit::{units_per_gauss, Method, Options};
+use crate::fit::{from_spelling, units_per_gauss, Method, Options};
 use crate::EngineError;
 
 /// The PSO update rule of the per-sample method (`--pso`).
@@ -21,6 +21,9 @@ pub enum PsoRule {
 }
 
 impl PsoRule {
+    /// Both rules, in the order of `--pso`'s help.
+    pub const ALL: [PsoRule; 2] = [PsoRule::Improved, PsoRule::Standard];
+
     /// The CLI spelling.
     pub fn name(self) -> &'static str {
         match self {
@@ -40,10 +43,7 @@ impl std::str::FromStr for PsoRule {
     /// assert!("fast".parse::<engine::PsoRule>().unwrap_err().contains("improved, standard"));
     /// ```
     fn from_str(s: &str) -> Result<PsoRule, String> {
-        [PsoRule::Improved, PsoRule::Standard]
-            .into_iter()
-            .find(|r| r.name() == s)
-            .ok_or_else(|| format!("unknown pso {s:?}: one of improved, standard"))
+        from_spelling("pso", &PsoRule::ALL, PsoRule::name, s)
     }
 }
 
@@ -59,6 +59,9 @@ pub enum Limits {
 }
 
 impl Limits {
+    /// Both, in the order of `--limits`'s help.
+    pub const ALL: [Limits; 2] = [Limits::Sensor, Limits::Autopilot];
+
     /// The CLI spelling.
     pub fn name(self) -> &'static str {
         match self {
@@ -86,10 +89,7 @@ impl std::str::FromStr for Limits {
     /// assert!("loose".parse::<engine::Limits>().unwrap_err().contains("sensor, autopilot"));
     /// ```
     fn from_str(s: &str) -> Result<Limits, String> {
-        [Limits::Sensor, Limits::Autopilot]
-            .into_iter()
-            .find(|l| l.name() == s)
-            .ok_or_else(|| format!("unknown limits {s:?}: one of sensor, autopilot"))
+        from_spelling("limits", &Limits::ALL, Limits::name, s)
     }
 }
 
