@@ -205,12 +205,12 @@ impl SourceLog {
     }
 }
 
-/// Microseconds to add to the log's clock (in us) to get UTC: 0 for a Unix
-/// clock, else the median over the fixes that carry UTC.
 /// The UTC a GPS fix can carry, microseconds since the Unix epoch: from the
 /// GPS epoch (1980-01-06) to 2100. Anything else is a damaged or unset field.
 const GPS_UTC_US: std::ops::Range<i64> = 315_964_800_000_000..4_102_444_800_000_000;
 
+/// Microseconds to add to the log's clock (in us) to get UTC: 0 for a Unix
+/// clock, else the median over the fixes that carry a UTC in [`GPS_UTC_US`].
 fn utc_offset_us(log: &SourceLog) -> Option<i64> {
     if log.clock.epoch == ClockEpoch::Unix {
         return Some(0);
