@@ -1,7 +1,7 @@
 //! The local polish: iteratively re-weighted Levenberg-Marquardt on the
 //! magnitude, dip and full-vector residuals, with the weak prior on `W`.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
 
 use super::robust::robust_sigma;
 use super::{
@@ -136,6 +136,149 @@ impl Problem for Weighted<'_> {
             }
         }
     }
+    /// The exact Jacobian. The solver's `o = W (mbar - b)` makes the
+    /// calibrated field `u = W (m - mbar) + o` linear in `o` and `W`, so each
+    /// residual's derivatives follow from `du` in closed form; the rotation
+    /// enters through the left Jacobian of the exponential map. Central
+    /// differences took two residual passes per parameter (24 for the
+    /// vector fit's 12) and most of the fit's time.
+    fn jacobian(&self, q: &[f64], jac: &mut DMatrix<f64>) {
+        let x = self.to_x(q);
+        let p = &x[..];
+        let layout = &self.layout;
+        let n_w = layout.n() - 3 - usize::from(layout.free_dip) - 3 * usize::from(layout.mounting);
+        let basis = w_basis(layout);
+        let (b, w) = (layout.b(p), layout.w(p));
+        let dip_col = layout.free_dip.then_some(3 + n_w);
+        let rot_col = layout
+            .mounting
+            .then_some(3 + n_w + usize::from(layout.free_dip));
+        jac.fill(0.0);
+        let mut o = 0;
+        // du / dq for the o and W columns at one sample (the rest are zero).
+        let du = |c: &Vector3<f64>, j: usize| -> Vector3<f64> {
+            if j < 3 {
+                Vector3::ith(j, 1.0)
+            } else {
+                basis[j - 3] * c
+            }
+        };
+        for &(k, s) in &self.mag {
+            let c = self.data.m[k] - self.mbar;
+            let u = w * (self.data.m[k] - b);
+            let a = w.transpose() * u;
+            let (n, na, f) = (u.norm(), a.norm(), self.data.f[k]);
+            for j in 0..3 + n_w {
+                let d = du(&c, j);
+                let dn = u.dot(&d) / n;
+                let dw_t_u = if j < 3 {
+                    Vector3::zeros()
+                } else {
+                    basis[j - 3].transpose() * u
+                };
+                let dna = a.dot(&(dw_t_u + w.transpose() * d)) / na;
+                jac[(o, j)] = s * ((2.0 * n - f) * dn / na - (n - f) * n * dna / (na * na));
+            }
+            o += 1;
+        }
+        for &(k, s) in &self.dip {
+            let c = self.data.m[k] - self.mbar;
+            let u = w * (self.data.m[k] - b);
+            let down = self.data.down[k].unwrap_or_else(Vector3::z);
+            let n = u.norm();
+            let cos = u.dot(&down) / n;
+            if cos.abs() < 1.0 {
+                let scale = s / (1.0 - cos * cos).sqrt();
+                for j in 0..3 + n_w {
+                    let d = du(&c, j);
+                    let dc = down.dot(&d) / n - cos * u.dot(&d) / (n * n);
+                    jac[(o, j)] = scale * dc;
+                }
+            }
+            if let Some(j) = dip_col {
+                jac[(o, j)] = -s;
+            }
+            o += 1;
+        }
+        if !self.vec.is_empty() {
+            let rot = self.rotation(p);
+            let left = layout.rotvec(p).map(|rv| left_jacobian(&rv));
+            for (v, s) in &self.vec {
+                let c = self.data.m[v.k] - self.mbar;
+                let u = w * (self.data.m[v.k] - b);
+                for j in 0..3 + n_w {
+                    let d = *s * (rot * du(&c, j));
+                    jac[(o, j)] = d.x;
+                    jac[(o + 1, j)] = d.y;
+                    jac[(o + 2, j)] = d.z;
+                }
+                if let (Some(col), Some(left)) = (rot_col, &left) {
+                    let d = -*s * (rot * u).cross_matrix() * left;
+                    for i in 0..3 {
+                        for l in 0..3 {
+                            jac[(o + i, col + l)] = d[(i, l)];
+                        }
+                    }
+                }
+                o += 3;
+            }
+        }
+        if let Some(pr) = self.prior {
+            // p = to_x(q): b = mbar - W^-1 o, the rest is q itself.
+            let winv = w.try_inverse();
+            for j in 0..pr.centre.len() {
+                if j < 3 {
+                    let e = Vector3::ith(j, 1.0);
+                    if let Some(winv) = &winv {
+                        let row = -(winv.transpose() * e);
+                        let o_vec = Vector3::new(q[0], q[1], q[2]);
+                        let wo = winv * o_vec;
+                        for l in 0..3 {
+                            jac[(o, l)] = row[l] / pr.sigma[j];
+                        }
+                        for l in 0..n_w {
+                            jac[(o, 3 + l)] = e.dot(&(winv * basis[l] * wo)) / pr.sigma[j];
+                        }
+                    } else {
+                        jac[(o, j)] = -1.0 / pr.sigma[j];
+                    }
+                } else {
+                    jac[(o, j)] = 1.0 / pr.sigma[j];
+                }
+                o += 1;
+            }
+        }
+    }
+}
+
+/// `dW / dq_j` for each of the layout's W parameters, in its order.
+fn w_basis(layout: &Layout) -> Vec<Matrix3<f64>> {
+    let e = |i: usize, j: usize| {
+        let mut m = Matrix3::zeros();
+        m[(i, j)] = 1.0;
+        m[(j, i)] = 1.0;
+        m
+    };
+    match layout.model {
+        Model::Bias if layout.iso => vec![Matrix3::identity()],
+        Model::Bias => vec![],
+        Model::Diag => vec![e(0, 0), e(1, 1), e(2, 2)],
+        Model::Sym => vec![e(0, 0), e(1, 1), e(2, 2), e(0, 1), e(0, 2), e(1, 2)],
+    }
+}
+
+/// The left Jacobian of SO(3)'s exponential map at rotation vector `v`:
+/// `exp(v + dv) = exp(J dv) exp(v)` to first order.
+fn left_jacobian(v: &Vector3<f64>) -> Matrix3<f64> {
+    let t2 = v.norm_squared();
+    let t = t2.sqrt();
+    let k = v.cross_matrix();
+    let (a, b) = if t < 1e-4 {
+        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    } else {
+        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+    };
+    Matrix3::identity() + k * a + k * k * b
 }
 
 /// The polished result on the prepared samples.
@@ -398,4 +541,123 @@ pub(crate) fn polish(
         param_sigma,
         dip_used: raw.dip.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Calibration;
+
+    /// Samples scattered around a sphere, with gravity on every third and a
+    /// model inclination when `inc`.
+    fn data(inc: bool) -> Data {
+        let mut m = vec![];
+        let mut down = vec![];
+        let mut state = 7u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in 0..40 {
+            let v = Vector3::new(next(), next(), next()).normalize();
+            m.push(Vector3::new(300.0, -120.0, 80.0) + 480.0 * v);
+            down.push((k % 3 == 0).then(|| Vector3::new(next(), next(), 3.0).normalize()));
+        }
+        let n = m.len();
+        Data {
+            n_in: n,
+            idx: (0..n).collect(),
+            f: (0..n).map(|k| 500.0 + k as f64).collect(),
+            m_mean: m.iter().sum::<Vector3<f64>>() / n as f64,
+            m,
+            down,
+            inc: inc.then(|| (0..n).map(|k| 1.0 + 0.001 * k as f64).collect()),
+            f_mean: 520.0,
+            t: (0..n).map(|k| k as f64).collect(),
+        }
+    }
+
+    #[test]
+    fn the_jacobian_matches_central_differences_in_every_layout() {
+        for (model, iso, free_dip, mounting, inc) in [
+            (Model::Bias, false, false, false, true),
+            (Model::Bias, true, true, false, false),
+            (Model::Diag, false, true, false, false),
+            (Model::Diag, false, false, true, true),
+            (Model::Sym, false, false, true, true),
+            (Model::Sym, false, true, true, false),
+        ] {
+            let data = data(inc);
+            let layout = Layout {
+                model,
+                iso,
+                free_dip,
+                mounting,
+            };
+            let n = layout.n();
+            let mut x = layout.encode(&Calibration {
+                bias: [290.0, -110.0, 85.0],
+                soft_iron: [[1.05, 0.02, -0.03], [0.02, 0.97, 0.01], [-0.03, 0.01, 1.02]],
+            });
+            if let Some(j) = layout.names().iter().position(|&p| p == "dip") {
+                x[j] = 1.1;
+            }
+            if mounting {
+                x[n - 3..].copy_from_slice(&[0.03, -0.02, 0.05]);
+            }
+            let vec: Vec<(VecRef, f64)> = (0..data.m.len())
+                .step_by(2)
+                .map(|k| {
+                    (
+                        VecRef {
+                            k,
+                            v: Vector3::new(200.0, 10.0, 450.0),
+                        },
+                        0.7,
+                    )
+                })
+                .collect();
+            let prob = Weighted {
+                data: &data,
+                layout,
+                mag: (0..data.m.len())
+                    .map(|k| (k, 1.0 + 0.01 * k as f64))
+                    .collect(),
+                dip: (0..data.m.len())
+                    .filter(|&k| data.down[k].is_some())
+                    .map(|k| (k, 2.0))
+                    .collect(),
+                vec: if mounting { vec } else { vec![] },
+                r0: Rotation3::new(Vector3::new(0.1, 0.2, -0.3)).into_inner(),
+                prior: None,
+                typical: {
+                    let mut t = vec![data.f_mean; 3];
+                    t.resize(n, 1.0);
+                    t
+                },
+                mbar: data.m_mean,
+            };
+            let prior = weak_prior(&data, &layout, &x, 0.25);
+            let prob = Weighted {
+                prior: prior.as_ref(),
+                ..prob
+            };
+            let q = prob.to_q(&x);
+            let m = prob.n_residuals();
+            let (mut exact, mut numeric) = (DMatrix::zeros(m, n), DMatrix::zeros(m, n));
+            prob.jacobian(&q, &mut exact);
+            lm::central_differences(&prob, &q, &mut numeric);
+            for j in 0..n {
+                let scale = numeric.column(j).amax().max(1e-12);
+                let err = (exact.column(j) - numeric.column(j)).amax() / scale;
+                assert!(
+                    err < 1e-6,
+                    "{model:?} iso {iso} dip {free_dip} mounting {mounting}: column {j} ({}) off by {err:e} of its size",
+                    layout.names()[j]
+                );
+            }
+        }
+    }
 }
