@@ -33,7 +33,10 @@ use anyhow::{bail, Context, Result};
 use calib::motion::{GravityWindow, MotionBuilder};
 use csv::ByteRecord;
 use engine::{output_columns, Positions, Reference, ReferenceSpec, RowCalibrator, Sample, Scores};
-use logio::{LogCounts, LogError, LogReader, LogScan, Params, ReadOptions, RecordWriter};
+use logio::{
+    FormattedRows, LogCounts, LogError, LogReader, LogScan, Params, Pending, ReadOptions,
+    RecordWriter,
+};
 
 /// What a streaming `apply` needs besides the input and output paths.
 pub struct StreamOptions {
@@ -162,15 +165,16 @@ pub fn apply_streaming(
     let mut gravity = GravityWindow::new(has_accel, &motion, rows.sensor_to_vehicle());
     let width = columns.len();
     let (read, rows, written) = std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Chunk>(2);
-        let (back, returned) = std::sync::mpsc::channel::<Chunk>();
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(Vec<ByteRecord>, Pending)>(4);
+        let (back, returned) = std::sync::mpsc::channel::<Vec<ByteRecord>>();
         let writing = scope.spawn(move || -> Result<(), LogError> {
-            for chunk in rx {
-                for (record, values) in chunk.records.iter().zip(chunk.values.chunks(width)) {
-                    writer.write(record, values)?;
+            for (records, pending) in rx {
+                let rows = pending.wait();
+                for (k, record) in records.iter().enumerate() {
+                    writer.write_formatted(record, &rows, k)?;
                 }
-                // The reader may be done: then the chunk is not wanted back.
-                let _ = back.send(chunk);
+                // The reader may be done: then the records are not wanted back.
+                let _ = back.send(records);
             }
             writer.finish()
         });
@@ -180,6 +184,7 @@ pub fn apply_streaming(
             chunk: Chunk::default(),
             tx,
             returned,
+            width,
             spare: Vec::new(),
             written: 0,
         };
@@ -247,7 +252,7 @@ pub fn apply_streaming(
 /// Rows pass 2 hands to the writer thread at a time.
 const WRITE_CHUNK_ROWS: usize = 4096;
 
-/// Calibrated rows on their way to the writer: the input records and the
+/// The calibrated rows gathered for the writer: the input records and the
 /// extra columns' values, row after row.
 #[derive(Default)]
 struct Chunk {
@@ -261,9 +266,11 @@ struct Output<'d> {
     /// Each row's speed and course, where the fixes gave what the log lacks.
     derived: Option<&'d [(f32, f32)]>,
     chunk: Chunk,
-    tx: std::sync::mpsc::SyncSender<Chunk>,
+    tx: std::sync::mpsc::SyncSender<(Vec<ByteRecord>, Pending)>,
     /// Chunks the writer is done with, for reuse.
-    returned: std::sync::mpsc::Receiver<Chunk>,
+    returned: std::sync::mpsc::Receiver<Vec<ByteRecord>>,
+    /// Extra columns per row.
+    width: usize,
     /// Records written, for reuse.
     spare: Vec<ByteRecord>,
     written: u64,
@@ -303,12 +310,12 @@ impl Output<'_> {
             return Ok(());
         }
         let mut next = self.returned.try_recv().unwrap_or_default();
-        self.spare.append(&mut next.records);
-        next.values.clear();
-        let chunk = std::mem::replace(&mut self.chunk, next);
+        self.spare.append(&mut next);
+        let records = std::mem::replace(&mut self.chunk.records, next);
+        let values = std::mem::take(&mut self.chunk.values);
         // A closed channel means the writer failed: its error is reported.
         self.tx
-            .send(chunk)
+            .send((records, FormattedRows::spawn(values, self.width)))
             .map_err(|_| anyhow::anyhow!("the writer stopped"))
     }
 }

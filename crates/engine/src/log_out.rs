@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use logio::{CalibratedWriter, SensorLogSource};
+use logio::{CalibratedWriter, FormattedRows, Pending, SensorLogSource};
 
 use crate::fit::{Choice, Fitted};
 use crate::reference::Reference;
@@ -54,23 +54,24 @@ pub fn calibrate_to_log(
     let window = matches!(&fitted, Fitted::Set { fit: Some(f), .. } if f.window.is_some());
     let columns = output_columns(per_sample, window);
     std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<f64>)>(2);
-        let columns = &columns;
+        // Each chunk's numbers are formatted on rayon's pool, the writer
+        // takes the chunks in order.
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Pending)>(4);
+        let (columns, width) = (&columns, columns.len());
         let writer = scope.spawn(move || -> Result<u64, EngineError> {
             let mut w = CalibratedWriter::create(source, output, columns)?;
-            for (first, values) in rx {
-                for (k, row) in values.chunks(columns.len()).enumerate() {
-                    w.write_row(first + k, row)?;
-                }
+            for (first, pending) in rx {
+                w.write_rows(first, &pending.wait())?;
             }
             Ok(w.finish()?)
         });
         let result = calibrate_rows(samples, reference, fitted, choice, |start, rows| {
             on_chunk(start, rows);
-            let mut values = Vec::with_capacity(rows.len() * columns.len());
+            let mut values = Vec::with_capacity(rows.len() * width);
             rows.iter().for_each(|r| r.extend_columns(&mut values));
             // A closed channel means the writer failed: its error is reported.
-            tx.send((start, values)).is_ok()
+            tx.send((start, FormattedRows::spawn(values, width)))
+                .is_ok()
         });
         drop(tx);
         writer.join().expect("the writer thread does not panic")?;

@@ -93,19 +93,44 @@ impl RecordWriter {
     /// Writes `input` unchanged followed by `extra` (one value per extra header).
     pub fn write(&mut self, input: &ByteRecord, extra: &[f64]) -> Result<(), LogError> {
         if extra.len() != self.extra_len {
-            return Err(LogError::WriterMisuse {
-                detail: format!(
-                    "{} extra values for {} extra columns",
-                    extra.len(),
-                    self.extra_len
-                ),
-            });
+            return Err(self.misuse_extra(extra.len()));
         }
-        if input.len() + extra.len() != self.width {
+        let mut suffix = std::mem::take(&mut self.number);
+        suffix.clear();
+        append_row(extra, &mut suffix);
+        let written = self.write_suffix(input, &suffix);
+        self.number = suffix;
+        written
+    }
+
+    /// Writes `input` unchanged followed by row `k` of `rows`, whose numbers
+    /// were formatted ahead (on another thread): the same bytes as
+    /// [`RecordWriter::write`] with those values.
+    pub fn write_formatted(
+        &mut self,
+        input: &ByteRecord,
+        rows: &FormattedRows,
+        k: usize,
+    ) -> Result<(), LogError> {
+        if rows.width != self.extra_len {
+            return Err(self.misuse_extra(rows.width));
+        }
+        self.write_suffix(input, rows.row(k))
+    }
+
+    fn misuse_extra(&self, given: usize) -> LogError {
+        LogError::WriterMisuse {
+            detail: format!("{given} extra values for {} extra columns", self.extra_len),
+        }
+    }
+
+    /// Writes `input` and then `suffix`, the extra cells each after a comma.
+    fn write_suffix(&mut self, input: &ByteRecord, suffix: &[u8]) -> Result<(), LogError> {
+        if input.len() + self.extra_len != self.width {
             return Err(LogError::WriterMisuse {
                 detail: format!(
                     "a record of {} fields for a header of {}",
-                    input.len() + extra.len(),
+                    input.len() + self.extra_len,
                     self.width
                 ),
             });
@@ -124,12 +149,7 @@ impl RecordWriter {
                 }
                 self.line.extend_from_slice(field);
             }
-            for &v in extra {
-                self.line.push(b',');
-                if !v.is_nan() {
-                    shortest(v, &mut self.line);
-                }
-            }
+            self.line.extend_from_slice(suffix);
             self.line.push(b'\n');
             return self
                 .out
@@ -139,12 +159,11 @@ impl RecordWriter {
         let mut record = std::mem::take(&mut self.record);
         record.clone_from(input);
         record.set_position(None);
-        for &v in extra {
-            self.number.clear();
-            if !v.is_nan() {
-                shortest(v, &mut self.number);
+        if self.extra_len > 0 {
+            // Numbers hold no comma: the cells are the pieces after each one.
+            for cell in suffix[1..].split(|&b| b == b',') {
+                record.push_field(cell);
             }
-            record.push_field(&self.number);
         }
         let written = self.encode(&record);
         self.record = record;
@@ -231,6 +250,87 @@ fn shortest(v: f64, out: &mut Vec<u8>) {
     }
 }
 
+/// Appends each of `values` after a comma, NaN as an empty cell.
+fn append_row(values: &[f64], out: &mut Vec<u8>) {
+    for &v in values {
+        out.push(b',');
+        if !v.is_nan() {
+            shortest(v, out);
+        }
+    }
+}
+
+/// The extra columns of a run of rows, formatted ahead of the writer: the
+/// formatting of the numbers is most of a calibrated log's writing, and
+/// runs on other threads while the writer keeps the rows in order.
+///
+/// ```
+/// let rows = logio::FormattedRows::new(&[0.5, f64::NAN, 3.0, 1e-7], 2);
+/// assert_eq!(rows.len(), 2);
+/// assert_eq!(rows.row(0), b",0.5,");
+/// assert_eq!(rows.row(1), b",3,0.0000001");
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct FormattedRows {
+    text: Vec<u8>,
+    ends: Vec<usize>,
+    width: usize,
+}
+
+impl FormattedRows {
+    /// Formats `values`, `width` per row, row after row (a length that is
+    /// not a multiple of `width` leaves the last part out).
+    pub fn new(values: &[f64], width: usize) -> FormattedRows {
+        let rows = values.len().checked_div(width).unwrap_or(0);
+        let mut text = Vec::with_capacity(values.len() * 20);
+        let mut ends = Vec::with_capacity(rows);
+        for row in values.chunks_exact(width.max(1)).take(rows) {
+            append_row(row, &mut text);
+            ends.push(text.len());
+        }
+        FormattedRows { text, ends, width }
+    }
+
+    /// Formats `values` on rayon's pool; [`Pending::wait`] gives the rows.
+    /// Writers take chunks formatted this way in order, so the bytes do
+    /// not depend on the threads.
+    pub fn spawn(values: Vec<f64>, width: usize) -> Pending {
+        let (done, pending) = std::sync::mpsc::sync_channel(1);
+        rayon::spawn(move || {
+            // The writer may have failed and gone: then nobody waits.
+            let _ = done.send(FormattedRows::new(&values, width));
+        });
+        Pending(pending)
+    }
+
+    /// The number of rows.
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    /// True when there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+
+    /// Row `k`'s cells, each after a comma.
+    pub fn row(&self, k: usize) -> &[u8] {
+        let start = if k == 0 { 0 } else { self.ends[k - 1] };
+        &self.text[start..self.ends[k]]
+    }
+}
+
+/// Rows being formatted by [`FormattedRows::spawn`].
+#[derive(Debug)]
+pub struct Pending(std::sync::mpsc::Receiver<FormattedRows>);
+
+impl Pending {
+    /// Waits for the formatted rows.
+    pub fn wait(self) -> FormattedRows {
+        self.0.recv().expect("a formatting task does not panic")
+    }
+}
+
 /// The second pass of `calibrate`: re-reads the input (the rows the first
 /// pass rejected are left out) and appends the computed columns to each kept
 /// row. Memory does not depend on the number of rows.
@@ -294,6 +394,26 @@ impl<'a> CalibratedWriter<'a> {
     /// Writes kept row `row` (0-based, as in the [`crate::SensorLog`] columns)
     /// with `extra` appended. Rows must come in order, each once.
     pub fn write_row(&mut self, row: usize, extra: &[f64]) -> Result<(), LogError> {
+        self.next_kept(row)?;
+        self.out.write(&self.record, extra)?;
+        self.next_row += 1;
+        Ok(())
+    }
+
+    /// Writes kept rows `first..first + rows.len()` with their extra columns
+    /// formatted ahead; the same bytes as [`CalibratedWriter::write_row`]
+    /// on each.
+    pub fn write_rows(&mut self, first: usize, rows: &FormattedRows) -> Result<(), LogError> {
+        for k in 0..rows.len() {
+            self.next_kept(first + k)?;
+            self.out.write_formatted(&self.record, rows, k)?;
+            self.next_row += 1;
+        }
+        Ok(())
+    }
+
+    /// Reads input up to kept row `row`, which must be the next one due.
+    fn next_kept(&mut self, row: usize) -> Result<(), LogError> {
         if row as u64 != self.next_row {
             return Err(LogError::WriterMisuse {
                 detail: format!("row {row} given where row {} was due", self.next_row),
@@ -306,8 +426,6 @@ impl<'a> CalibratedWriter<'a> {
                 self.source.kept_rows()
             )));
         }
-        self.out.write(&self.record, extra)?;
-        self.next_row += 1;
         Ok(())
     }
 
@@ -362,7 +480,7 @@ impl<'a> CalibratedWriter<'a> {
 
 #[cfg(test)]
 mod tests {
-    use super::{shortest, RecordWriter};
+    use super::{shortest, FormattedRows, RecordWriter};
     use csv::ByteRecord;
 
     #[test]
@@ -378,19 +496,14 @@ mod tests {
         ];
         let extras: &[&[f64]] = &[&[0.1, -2.5], &[f64::NAN, f64::NAN], &[1e-7, f64::NAN]];
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("out.csv");
         let header = ByteRecord::from(vec!["h1", "h,2", "h3"]);
-        let mut w = RecordWriter::create(&path, "in.csv", &header, &["e1", "e2"]).unwrap();
         let mut expected = csv::Writer::from_writer(Vec::new());
         expected
             .write_record(["h1", "h,2", "h3", "e1", "e2"])
             .unwrap();
         for (k, fields) in records.iter().enumerate() {
-            let input = ByteRecord::from(fields.to_vec());
-            let extra = extras[k % extras.len()];
-            w.write(&input, extra).unwrap();
-            let mut full = input.clone();
-            for &v in extra {
+            let mut full = ByteRecord::from(fields.to_vec());
+            for &v in extras[k % extras.len()] {
                 let mut text = Vec::new();
                 if !v.is_nan() {
                     shortest(v, &mut text);
@@ -399,16 +512,35 @@ mod tests {
             }
             expected.write_byte_record(&full).unwrap();
         }
-        // A record of the wrong length is refused.
-        assert!(w
-            .write(&ByteRecord::from(vec!["1", "2"]), &[1.0, 2.0])
-            .is_err());
-        w.finish().unwrap();
-        let expected = expected.into_inner().unwrap();
-        assert_eq!(
-            String::from_utf8(std::fs::read(&path).unwrap()).unwrap(),
-            String::from_utf8(expected).unwrap()
-        );
+        let expected = String::from_utf8(expected.into_inner().unwrap()).unwrap();
+        // Each value by itself, and the rows formatted ahead in one chunk.
+        let values: Vec<f64> = (0..records.len())
+            .flat_map(|k| extras[k % extras.len()].iter().copied())
+            .collect();
+        let formatted = FormattedRows::new(&values, 2);
+        for ahead in [false, true] {
+            let path = dir.path().join(format!("out_{ahead}.csv"));
+            let mut w = RecordWriter::create(&path, "in.csv", &header, &["e1", "e2"]).unwrap();
+            for (k, fields) in records.iter().enumerate() {
+                let input = ByteRecord::from(fields.to_vec());
+                if ahead {
+                    w.write_formatted(&input, &formatted, k).unwrap();
+                } else {
+                    w.write(&input, extras[k % extras.len()]).unwrap();
+                }
+            }
+            // A record of the wrong length, or rows of the wrong width, are refused.
+            assert!(w
+                .write(&ByteRecord::from(vec!["1", "2"]), &[1.0, 2.0])
+                .is_err());
+            let narrow = FormattedRows::new(&[1.0], 1);
+            assert!(w
+                .write_formatted(&ByteRecord::from(vec!["1", "2", "3"]), &narrow, 0)
+                .is_err());
+            w.finish().unwrap();
+            let written = String::from_utf8(std::fs::read(&path).unwrap()).unwrap();
+            assert_eq!(written, expected, "formatted ahead: {ahead}");
+        }
     }
 
     fn check(v: f64) {
