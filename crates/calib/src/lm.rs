@@ -36,6 +36,14 @@ pub trait Problem: Sync {
     fn jacobian(&self, x: &[f64], jac: &mut DMatrix<f64>) {
         central_differences(self, x, jac);
     }
+    /// `(J^T J, J^T r)` at `x`, where `r` holds the residuals at `x`. The
+    /// default forms the Jacobian; a problem with many residuals can sum
+    /// its rows without storing them.
+    fn normal_equations(&self, x: &[f64], r: &[f64]) -> (DMatrix<f64>, DVector<f64>) {
+        let mut jac = DMatrix::<f64>::zeros(r.len(), self.n_params());
+        self.jacobian(x, &mut jac);
+        (jac.tr_mul(&jac), jac.tr_mul(&DVector::from_column_slice(r)))
+    }
 }
 
 /// Central-difference Jacobian, step `cbrt(eps) * max(|x_j|, typical_j)`.
@@ -188,7 +196,6 @@ pub fn minimize<P: Problem + ?Sized>(
         });
     }
     let mut cost = cost_of(&r);
-    let mut jac = DMatrix::<f64>::zeros(m, n);
     let mut lambda = settings.lambda_initial;
     let mut trial = vec![0.0; n];
     let mut r_trial = vec![0.0; m];
@@ -200,11 +207,8 @@ pub fn minimize<P: Problem + ?Sized>(
     while iterations < settings.max_iterations {
         iterations += 1;
         if need_jacobian {
-            p.jacobian(&x, &mut jac);
-            jtj = jac.tr_mul(&jac);
-            let rv = DVector::from_column_slice(&r);
-            g = jac.tr_mul(&rv);
-            let rnorm = rv.norm();
+            (jtj, g) = p.normal_equations(&x, &r);
+            let rnorm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
             let scaled = (0..n)
                 .map(|j| {
                     let cn = jtj[(j, j)].sqrt();
@@ -266,8 +270,7 @@ pub fn minimize<P: Problem + ?Sized>(
         }
     }
     if need_jacobian {
-        p.jacobian(&x, &mut jac);
-        jtj = jac.tr_mul(&jac);
+        jtj = p.normal_equations(&x, &r).0;
     }
     Ok(Report {
         x,

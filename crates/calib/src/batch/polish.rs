@@ -1,7 +1,7 @@
 //! The local polish: iteratively re-weighted Levenberg-Marquardt on the
 //! magnitude, dip and full-vector residuals, with the weak prior on `W`.
 
-use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
 use super::robust::robust_sigma;
 use super::{
@@ -143,127 +143,285 @@ impl Problem for Weighted<'_> {
     /// differences took two residual passes per parameter (24 for the
     /// vector fit's 12) and most of the fit's time.
     fn jacobian(&self, q: &[f64], jac: &mut DMatrix<f64>) {
-        let x = self.to_x(q);
-        let p = &x[..];
-        let layout = &self.layout;
-        let n_w = layout.n() - 3 - usize::from(layout.free_dip) - 3 * usize::from(layout.mounting);
-        let basis = w_basis(layout);
-        let (b, w) = (layout.b(p), layout.w(p));
-        let dip_col = layout.free_dip.then_some(3 + n_w);
-        let rot_col = layout
-            .mounting
-            .then_some(3 + n_w + usize::from(layout.free_dip));
-        jac.fill(0.0);
+        let lin = self.linearise(q);
         let mut o = 0;
-        // du / dq for the o and W columns at one sample (the rest are zero).
-        let du = |c: &Vector3<f64>, j: usize| -> Vector3<f64> {
-            if j < 3 {
-                Vector3::ith(j, 1.0)
-            } else {
-                basis[j - 3] * c
-            }
-        };
-        for &(k, s) in &self.mag {
-            let c = self.data.m[k] - self.mbar;
-            let u = w * (self.data.m[k] - b);
-            let a = w.transpose() * u;
-            let (n, na, f) = (u.norm(), a.norm(), self.data.f[k]);
-            for j in 0..3 + n_w {
-                let d = du(&c, j);
-                let dn = u.dot(&d) / n;
-                let dw_t_u = if j < 3 {
-                    Vector3::zeros()
-                } else {
-                    basis[j - 3].transpose() * u
-                };
-                let dna = a.dot(&(dw_t_u + w.transpose() * d)) / na;
-                jac[(o, j)] = s * ((2.0 * n - f) * dn / na - (n - f) * n * dna / (na * na));
-            }
-            o += 1;
-        }
-        for &(k, s) in &self.dip {
-            let c = self.data.m[k] - self.mbar;
-            let u = w * (self.data.m[k] - b);
-            let down = self.data.down[k].unwrap_or_else(Vector3::z);
-            let n = u.norm();
-            let cos = u.dot(&down) / n;
-            if cos.abs() < 1.0 {
-                let scale = s / (1.0 - cos * cos).sqrt();
-                for j in 0..3 + n_w {
-                    let d = du(&c, j);
-                    let dc = down.dot(&d) / n - cos * u.dot(&d) / (n * n);
-                    jac[(o, j)] = scale * dc;
-                }
-            }
-            if let Some(j) = dip_col {
-                jac[(o, j)] = -s;
-            }
-            o += 1;
-        }
-        if !self.vec.is_empty() {
-            let rot = self.rotation(p);
-            let left = layout.rotvec(p).map(|rv| left_jacobian(&rv));
-            for (v, s) in &self.vec {
-                let c = self.data.m[v.k] - self.mbar;
-                let u = w * (self.data.m[v.k] - b);
-                for j in 0..3 + n_w {
-                    let d = *s * (rot * du(&c, j));
-                    jac[(o, j)] = d.x;
-                    jac[(o + 1, j)] = d.y;
-                    jac[(o + 2, j)] = d.z;
-                }
-                if let (Some(col), Some(left)) = (rot_col, &left) {
-                    let d = -*s * (rot * u).cross_matrix() * left;
-                    for i in 0..3 {
-                        for l in 0..3 {
-                            jac[(o + i, col + l)] = d[(i, l)];
-                        }
-                    }
-                }
-                o += 3;
-            }
-        }
-        if let Some(pr) = self.prior {
-            // p = to_x(q): b = mbar - W^-1 o, the rest is q itself.
-            let winv = w.try_inverse();
-            for j in 0..pr.centre.len() {
-                if j < 3 {
-                    let e = Vector3::ith(j, 1.0);
-                    if let Some(winv) = &winv {
-                        let row = -(winv.transpose() * e);
-                        let o_vec = Vector3::new(q[0], q[1], q[2]);
-                        let wo = winv * o_vec;
-                        for l in 0..3 {
-                            jac[(o, l)] = row[l] / pr.sigma[j];
-                        }
-                        for l in 0..n_w {
-                            jac[(o, 3 + l)] = e.dot(&(winv * basis[l] * wo)) / pr.sigma[j];
-                        }
-                    } else {
-                        jac[(o, j)] = -1.0 / pr.sigma[j];
-                    }
-                } else {
-                    jac[(o, j)] = 1.0 / pr.sigma[j];
+        self.for_each_block(&lin, 0..self.blocks(), |_, rows| {
+            for row in rows {
+                for (j, &d) in row[..lin.n].iter().enumerate() {
+                    jac[(o, j)] = d;
                 }
                 o += 1;
+            }
+        });
+    }
+    /// `J^T J` and `J^T r` without the Jacobian: the rows' outer products
+    /// summed over chunks of a fixed size in parallel, and the chunks' sums
+    /// added in order, so the bits do not depend on the threads.
+    fn normal_equations(&self, q: &[f64], r: &[f64]) -> (DMatrix<f64>, DVector<f64>) {
+        use rayon::prelude::*;
+        const CHUNK: usize = 2048;
+        let lin = self.linearise(q);
+        let n = lin.n;
+        let blocks = self.blocks();
+        let partial: Vec<(GradSquare, GradRow)> = (0..blocks.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut jtj = [[0.0; MAX_PARAMS]; MAX_PARAMS];
+                let mut g = [0.0; MAX_PARAMS];
+                let range = c * CHUNK..((c + 1) * CHUNK).min(blocks);
+                self.for_each_block(&lin, range, |first, rows| {
+                    for (k, row) in rows.iter().enumerate() {
+                        let ri = r[first + k];
+                        for a in 0..n {
+                            let ra = row[a];
+                            g[a] += ra * ri;
+                            for (acc, rb) in jtj[a][a..n].iter_mut().zip(&row[a..n]) {
+                                *acc += ra * rb;
+                            }
+                        }
+                    }
+                });
+                (jtj, g)
+            })
+            .collect();
+        let (mut jtj, mut g) = (DMatrix::zeros(n, n), DVector::zeros(n));
+        for (pj, pg) in &partial {
+            for a in 0..n {
+                g[a] += pg[a];
+                for b in a..n {
+                    jtj[(a, b)] += pj[a][b];
+                }
+            }
+        }
+        for a in 0..n {
+            for b in 0..a {
+                jtj[(a, b)] = jtj[(b, a)];
+            }
+        }
+        (jtj, g)
+    }
+}
+
+/// The most parameters a layout has: b, a symmetric W, the dip, the mount.
+const MAX_PARAMS: usize = 13;
+
+/// One residual's derivatives, by parameter.
+type GradRow = [f64; MAX_PARAMS];
+
+/// A sum of the rows' outer products (upper triangle).
+type GradSquare = [[f64; MAX_PARAMS]; MAX_PARAMS];
+
+/// What every residual's derivatives share at one point `q`.
+struct Lin {
+    n: usize,
+    b: Vector3<f64>,
+    w: Matrix3<f64>,
+    basis: Vec<WParam>,
+    dip_col: Option<usize>,
+    rot_col: Option<usize>,
+    rot: Matrix3<f64>,
+    left: Option<Matrix3<f64>>,
+    /// `d b / d q` for the prior on `b`: rows of `-W^-1` and the W columns.
+    db: Option<[GradRow; 3]>,
+}
+
+impl Weighted<'_> {
+    fn linearise(&self, q: &[f64]) -> Lin {
+        let x = self.to_x(q);
+        let layout = &self.layout;
+        let n = layout.n();
+        let n_w = n - 3 - usize::from(layout.free_dip) - 3 * usize::from(layout.mounting);
+        let basis = w_basis(layout);
+        let w = layout.w(&x);
+        // b = mbar - W^-1 o (to_x), so db/do = -W^-1 and
+        // db/dW_l = W^-1 E_l W^-1 o; with W singular to_x takes W^-1 = I.
+        let db = self.prior.map(|_| {
+            let mut rows = [[0.0; MAX_PARAMS]; 3];
+            match w.try_inverse() {
+                Some(winv) => {
+                    let wo = winv * Vector3::new(q[0], q[1], q[2]);
+                    for (i, row) in rows.iter_mut().enumerate() {
+                        for l in 0..3 {
+                            row[l] = -winv[(i, l)];
+                        }
+                        for (l, e) in basis.iter().enumerate() {
+                            row[3 + l] = (winv * e.apply(&wo))[i];
+                        }
+                    }
+                }
+                None => (0..3).for_each(|i| rows[i][i] = -1.0),
+            }
+            rows
+        });
+        Lin {
+            n,
+            b: layout.b(&x),
+            w,
+            basis,
+            dip_col: layout.free_dip.then_some(3 + n_w),
+            rot_col: layout
+                .mounting
+                .then_some(3 + n_w + usize::from(layout.free_dip)),
+            rot: self.rotation(&x),
+            left: layout.rotvec(&x).map(|rv| left_jacobian(&rv)),
+            db,
+        }
+    }
+
+    /// Residual blocks: one per magnitude, dip and vector observation (its
+    /// three axes) and one per prior term.
+    fn blocks(&self) -> usize {
+        self.mag.len() + self.dip.len() + self.vec.len() + self.prior.map_or(0, |p| p.centre.len())
+    }
+
+    /// Calls `f(first_residual, rows)` with the derivative rows of each
+    /// block in `range`, in order.
+    fn for_each_block(
+        &self,
+        lin: &Lin,
+        range: std::ops::Range<usize>,
+        mut f: impl FnMut(usize, &[GradRow]),
+    ) {
+        let (n_mag, n_dip, n_vec) = (self.mag.len(), self.dip.len(), self.vec.len());
+        let mut rows = [[0.0; MAX_PARAMS]; 3];
+        for block in range {
+            rows.iter_mut().for_each(|r| r.fill(0.0));
+            if block < n_mag {
+                self.mag_row(lin, self.mag[block], &mut rows[0]);
+                f(block, &rows[..1]);
+            } else if block < n_mag + n_dip {
+                let i = block - n_mag;
+                self.dip_row(lin, self.dip[i], &mut rows[0]);
+                f(block, &rows[..1]);
+            } else if block < n_mag + n_dip + n_vec {
+                let i = block - n_mag - n_dip;
+                self.vec_rows(lin, &self.vec[i], &mut rows);
+                f(n_mag + n_dip + 3 * i, &rows);
+            } else {
+                let j = block - n_mag - n_dip - n_vec;
+                let sigma = self
+                    .prior
+                    .expect("prior blocks exist only with a prior")
+                    .sigma[j];
+                match (&lin.db, j < 3) {
+                    (Some(db), true) => rows[0] = db[j],
+                    _ => rows[0][j] = 1.0,
+                }
+                rows[0].iter_mut().for_each(|d| *d /= sigma);
+                f(n_mag + n_dip + 3 * n_vec + j, &rows[..1]);
+            }
+        }
+    }
+
+    fn mag_row(&self, lin: &Lin, (k, s): (usize, f64), row: &mut GradRow) {
+        let c = self.data.m[k] - self.mbar;
+        let u = lin.w * (self.data.m[k] - lin.b);
+        let a = lin.w.transpose() * u;
+        let (n, na, f) = (u.norm(), a.norm(), self.data.f[k]);
+        // r = s (n - f) n / |a| with n = |u|, a = W^T u, and du = e_j (o)
+        // or E c (W): dr = gu . du - beta a^T E u.
+        let alpha = s * (2.0 * n - f) / (n * na);
+        let beta = s * (n - f) * n / (na * na * na);
+        let gu = alpha * u - beta * (lin.w * a);
+        row[..3].copy_from_slice(gu.as_slice());
+        for (d, e) in row[3..].iter_mut().zip(&lin.basis) {
+            *d = e.form(&gu, &c) - beta * e.form(&a, &u);
+        }
+    }
+
+    fn dip_row(&self, lin: &Lin, (k, s): (usize, f64), row: &mut GradRow) {
+        let c = self.data.m[k] - self.mbar;
+        let u = lin.w * (self.data.m[k] - lin.b);
+        let down = self.data.down[k].unwrap_or_else(Vector3::z);
+        let n = u.norm();
+        let cos = u.dot(&down) / n;
+        if cos.abs() < 1.0 {
+            // d cos = gu . du.
+            let gu = s / (1.0 - cos * cos).sqrt() * (down / n - cos / (n * n) * u);
+            row[..3].copy_from_slice(gu.as_slice());
+            for (d, e) in row[3..].iter_mut().zip(&lin.basis) {
+                *d = e.form(&gu, &c);
+            }
+        }
+        if let Some(j) = lin.dip_col {
+            row[j] = -s;
+        }
+    }
+
+    fn vec_rows(&self, lin: &Lin, (v, s): &(VecRef, f64), rows: &mut [GradRow; 3]) {
+        let c = self.data.m[v.k] - self.mbar;
+        for j in 0..3 {
+            for i in 0..3 {
+                rows[i][j] = *s * lin.rot[(i, j)];
+            }
+        }
+        for (l, e) in lin.basis.iter().enumerate() {
+            let d = *s * (lin.rot * e.apply(&c));
+            for i in 0..3 {
+                rows[i][3 + l] = d[i];
+            }
+        }
+        if let (Some(col), Some(left)) = (lin.rot_col, &lin.left) {
+            let u = lin.w * (self.data.m[v.k] - lin.b);
+            let d = -*s * (lin.rot * u).cross_matrix() * left;
+            for i in 0..3 {
+                for l in 0..3 {
+                    rows[i][col + l] = d[(i, l)];
+                }
             }
         }
     }
 }
 
-/// `dW / dq_j` for each of the layout's W parameters, in its order.
-fn w_basis(layout: &Layout) -> Vec<Matrix3<f64>> {
-    let e = |i: usize, j: usize| {
-        let mut m = Matrix3::zeros();
-        m[(i, j)] = 1.0;
-        m[(j, i)] = 1.0;
-        m
-    };
+/// `dW / dq_j` for one of the layout's W parameters: the identity (one
+/// isotropic scale), or the symmetric pair `E_ik + E_ki` (a diagonal entry
+/// when `i == k`).
+#[derive(Debug, Clone, Copy)]
+enum WParam {
+    Iso,
+    Pair(usize, usize),
+}
+
+impl WParam {
+    /// `E v`.
+    fn apply(self, v: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            WParam::Iso => *v,
+            WParam::Pair(i, k) => {
+                let mut out = Vector3::zeros();
+                out[i] = v[k];
+                if i != k {
+                    out[k] = v[i];
+                }
+                out
+            }
+        }
+    }
+    /// `x^T E y`.
+    fn form(self, x: &Vector3<f64>, y: &Vector3<f64>) -> f64 {
+        match self {
+            WParam::Iso => x.dot(y),
+            WParam::Pair(i, k) if i == k => x[i] * y[i],
+            WParam::Pair(i, k) => x[i] * y[k] + x[k] * y[i],
+        }
+    }
+}
+
+/// The layout's W parameters, in its order.
+fn w_basis(layout: &Layout) -> Vec<WParam> {
+    use WParam::Pair;
     match layout.model {
-        Model::Bias if layout.iso => vec![Matrix3::identity()],
+        Model::Bias if layout.iso => vec![WParam::Iso],
         Model::Bias => vec![],
-        Model::Diag => vec![e(0, 0), e(1, 1), e(2, 2)],
-        Model::Sym => vec![e(0, 0), e(1, 1), e(2, 2), e(0, 1), e(0, 2), e(1, 2)],
+        Model::Diag => vec![Pair(0, 0), Pair(1, 1), Pair(2, 2)],
+        Model::Sym => vec![
+            Pair(0, 0),
+            Pair(1, 1),
+            Pair(2, 2),
+            Pair(0, 1),
+            Pair(0, 2),
+            Pair(1, 2),
+        ],
     }
 }
 
@@ -658,6 +816,14 @@ mod tests {
                     layout.names()[j]
                 );
             }
+            // The summed normal equations are those of the Jacobian.
+            let mut r = vec![0.0; m];
+            prob.residuals(&q, &mut r);
+            let (jtj, g) = prob.normal_equations(&q, &r);
+            let want_jtj = exact.tr_mul(&exact);
+            let want_g = exact.tr_mul(&DVector::from_column_slice(&r));
+            assert!((&jtj - &want_jtj).amax() <= 1e-12 * want_jtj.amax());
+            assert!((&g - &want_g).amax() <= 1e-12 * want_g.amax());
         }
     }
 }
