@@ -74,7 +74,12 @@ impl ReferenceTrack {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn from_fixes(model: &Model, fixes: &[FixTime]) -> Result<ReferenceTrack, CalibError> {
-        let mut points = Vec::with_capacity(fixes.len());
+        use rayon::prelude::*;
+        // Chunks of points through the model's batch synthesis, in parallel:
+        // each point's bits are those of `Model::field`.
+        const CHUNK: usize = 1024;
+        let validity = model.validity();
+        let mut times = Vec::with_capacity(fixes.len());
         for (index, fix) in fixes.iter().enumerate() {
             if !(fix.t_s.is_finite() && fix.unix_s.is_finite()) {
                 return Err(CalibError::NotFinite {
@@ -82,9 +87,28 @@ impl ReferenceTrack {
                     index,
                 });
             }
-            let field = model.field(&fix.position, DecimalYear::from_unix_seconds(fix.unix_s)?)?;
-            points.push((fix.t_s, ReferencePoint::from_field(&field)));
+            let t = DecimalYear::from_unix_seconds(fix.unix_s)?;
+            if !(validity.0..=validity.1).contains(&t.value()) {
+                // The model's own error for the first date it does not cover.
+                model.field(&fix.position, t)?;
+            }
+            times.push(t);
         }
+        let positions: Vec<Geodetic> = fixes.iter().map(|f| f.position).collect();
+        let mut fields = vec![MagneticField::default(); fixes.len()];
+        fields
+            .par_chunks_mut(CHUNK)
+            .zip(positions.par_chunks(CHUNK).zip(times.par_chunks(CHUNK)))
+            .for_each(|(out, (p, t))| {
+                model
+                    .field_many(p, t, out)
+                    .expect("every date was checked above");
+            });
+        let points: Vec<(f64, ReferencePoint)> = fixes
+            .iter()
+            .zip(&fields)
+            .map(|(fix, field)| (fix.t_s, ReferencePoint::from_field(field)))
+            .collect();
         ReferenceTrack::from_points(&points)
     }
 

@@ -91,3 +91,47 @@ fn date_outside_the_model_is_a_typed_error() {
         Err(CalibError::NotFinite { .. })
     ));
 }
+
+/// The fixes go through the model's batch synthesis in parallel chunks: at
+/// each fix the track holds what `Model::field` gives, to the bit, across
+/// several chunks, and the first date outside the model is the error.
+#[test]
+fn the_track_at_each_fix_is_the_model_to_the_bit() {
+    let model = Model::igrf14();
+    let fixes: Vec<FixTime> = (0..5000)
+        .map(|k| FixTime {
+            t_s: k as f64 * 0.25,
+            unix_s: T0_UNIX_S + k as f64 * 86_400.0,
+            position: Geodetic::new(-80.0 + 0.032 * k as f64, 179.0 - 0.07 * k as f64, 0.05)
+                .unwrap(),
+        })
+        .collect();
+    let track = ReferenceTrack::from_fixes(&model, &fixes).unwrap();
+    for fix in &fixes {
+        let want = model
+            .field(
+                &fix.position,
+                DecimalYear::from_unix_seconds(fix.unix_s).unwrap(),
+            )
+            .unwrap();
+        let got = track.at(fix.t_s);
+        assert_eq!(got.f_nt.to_bits(), want.f_nt.to_bits(), "t {}", fix.t_s);
+        assert_eq!(got.ned_nt, want.ned_nt(), "t {}", fix.t_s);
+    }
+    // 2031 is past IGRF-14's end; the second such fix is not the one named.
+    let mut late = fixes.clone();
+    late[3000].unix_s = 1_925_000_000.0;
+    late[4000].unix_s = 1_990_000_000.0;
+    let direct = CalibError::from(
+        model
+            .field(
+                &late[3000].position,
+                DecimalYear::from_unix_seconds(late[3000].unix_s).unwrap(),
+            )
+            .unwrap_err(),
+    )
+    .to_string();
+    let got = ReferenceTrack::from_fixes(&model, &late).unwrap_err();
+    assert!(matches!(got, CalibError::Model(_)), "{got:?}");
+    assert_eq!(got.to_string(), direct);
+}
