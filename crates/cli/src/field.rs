@@ -190,8 +190,8 @@ fn run_batch(model: &Model, input: &Path, output: &Path) -> anyhow::Result<()> {
         Box::new(File::open(input).with_context(|| format!("cannot open input {file}"))?)
     };
     let to_stdout = output == Path::new("-");
-    let writer: Box<dyn Write> = if to_stdout {
-        Box::new(io::stdout().lock())
+    let writer: Box<dyn Write + Send> = if to_stdout {
+        Box::new(io::stdout())
     } else {
         Box::new(
             File::create(output)

@@ -494,7 +494,7 @@ fn put_fixed_6_or_9(dst: &mut [u8; VALUE_ROOM], v: f64, decimals: u32) -> Option
 /// assert!(e.to_string().starts_with("points.csv: line 2, column 2 (lat_deg): "));
 /// # Ok::<(), logio::field_table::FieldTableError>(())
 /// ```
-pub fn stream<R: Read, W: Write>(
+pub fn stream<R: Read, W: Write + Send>(
     model: &Model,
     file: &str,
     reader: R,
@@ -531,67 +531,92 @@ pub fn stream<R: Read, W: Write>(
     let mut line_base = memchr::memchr_iter(b'\n', &first[..body]).count() as u64;
     slots[0].chunk.drain(..body);
 
-    let mut out = BufWriter::with_capacity(1 << 16, writer);
-    let mut rows = 0u64;
-    let mut first_is_filled = true;
-    loop {
-        let mut used = 0;
-        for slot in &mut slots {
-            if std::mem::take(&mut first_is_filled)
-                || chunks.fill(&mut slot.chunk).map_err(read_error)?
-            {
-                used += 1;
-            } else {
-                break;
+    // The output goes to a thread of its own, a window behind the
+    // computing one, so the kernel's copying of it overlaps the next window.
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(2 * window);
+        let (back, returned) = std::sync::mpsc::channel::<Vec<u8>>();
+        let writing = scope.spawn(move || -> io::Result<()> {
+            let mut out = BufWriter::with_capacity(1 << 16, writer);
+            for bytes in rx {
+                out.write_all(&bytes)?;
+                // The computing side may be done: then it is not wanted back.
+                let _ = back.send(bytes);
             }
-        }
-        if used == 0 {
-            break;
-        }
-        slots[..used]
-            .par_iter_mut()
-            .for_each(|slot| job(model, &cols, &headers, slot));
-        for slot in &mut slots[..used] {
-            if rows == 0 && slot.rows > 0 {
-                // The header goes out with the first good row, so bad input
-                // leaves no output that looks like a start.
-                let mut header = Vec::new();
-                for c in [cols.date, cols.lat, cols.lon, cols.height] {
-                    header.extend_from_slice(headers[c].trim().as_bytes());
-                    header.push(b',');
-                }
-                header.extend_from_slice(OUTPUT_COLUMNS.join(",").as_bytes());
-                header.push(b'\n');
-                out.write_all(&header)?;
-            }
-            out.write_all(&slot.out)?;
-            rows += slot.rows;
-            let line = |at| line_base + line_in(&slot.chunk, at);
-            match slot.fault.take() {
-                None => {}
-                Some(Fault::Csv { at, error }) => {
-                    return Err(csv_error(file, Some(line(at)), error));
-                }
-                Some(Fault::Cell { at, error }) => {
-                    return Err(FieldTableError::Cell {
-                        file: file.to_string(),
-                        line: line(at),
-                        column: error.column + 1,
-                        name: headers.get(error.column).unwrap_or("").trim().to_string(),
-                        message: error.message,
-                    });
-                }
-            }
-            line_base += slot.newlines;
-        }
-    }
-    if rows == 0 {
-        return Err(FieldTableError::NoRows {
-            file: file.to_string(),
+            out.flush()
         });
-    }
-    out.flush()?;
-    Ok(rows)
+        let computed = (|| {
+            let send = |bytes: Vec<u8>| tx.send(bytes).is_ok();
+            let mut rows = 0u64;
+            let mut first_is_filled = true;
+            loop {
+                let mut used = 0;
+                for slot in &mut slots {
+                    if std::mem::take(&mut first_is_filled)
+                        || chunks.fill(&mut slot.chunk).map_err(read_error)?
+                    {
+                        used += 1;
+                    } else {
+                        break;
+                    }
+                }
+                if used == 0 {
+                    break;
+                }
+                slots[..used]
+                    .par_iter_mut()
+                    .for_each(|slot| job(model, &cols, &headers, slot));
+                for slot in &mut slots[..used] {
+                    if rows == 0 && slot.rows > 0 {
+                        // The header goes out with the first good row, so bad
+                        // input leaves no output that looks like a start.
+                        let mut header = Vec::new();
+                        for c in [cols.date, cols.lat, cols.lon, cols.height] {
+                            header.extend_from_slice(headers[c].trim().as_bytes());
+                            header.push(b',');
+                        }
+                        header.extend_from_slice(OUTPUT_COLUMNS.join(",").as_bytes());
+                        header.push(b'\n');
+                        if !send(header) {
+                            return Ok(rows);
+                        }
+                    }
+                    let spare = returned.try_recv().unwrap_or_default();
+                    if !send(std::mem::replace(&mut slot.out, spare)) {
+                        return Ok(rows);
+                    }
+                    rows += slot.rows;
+                    let line = |at| line_base + line_in(&slot.chunk, at);
+                    match slot.fault.take() {
+                        None => {}
+                        Some(Fault::Csv { at, error }) => {
+                            return Err(csv_error(file, Some(line(at)), error));
+                        }
+                        Some(Fault::Cell { at, error }) => {
+                            return Err(FieldTableError::Cell {
+                                file: file.to_string(),
+                                line: line(at),
+                                column: error.column + 1,
+                                name: headers.get(error.column).unwrap_or("").trim().to_string(),
+                                message: error.message,
+                            });
+                        }
+                    }
+                    line_base += slot.newlines;
+                }
+            }
+            if rows == 0 {
+                return Err(FieldTableError::NoRows {
+                    file: file.to_string(),
+                });
+            }
+            Ok(rows)
+        })();
+        drop(tx);
+        // A write error stops the writer first: it is the one to report.
+        writing.join().expect("the writer thread does not panic")?;
+        computed
+    })
 }
 
 /// Bytes a value may take in [`put_fixed`]: sign, 10 integer digits,
