@@ -34,8 +34,7 @@ use calib::motion::{GravityWindow, MotionBuilder};
 use csv::ByteRecord;
 use engine::{output_columns, Positions, Reference, ReferenceSpec, RowCalibrator, Sample, Scores};
 use logio::{
-    FormattedRows, LogCounts, LogError, LogReader, LogScan, Params, Pending, ReadOptions,
-    RecordWriter,
+    FormattedRows, LogCounts, LogError, LogReader, LogScan, Params, ReadOptions, RecordWriter,
 };
 
 /// What a streaming `apply` needs besides the input and output paths.
@@ -165,11 +164,22 @@ pub fn apply_streaming(
     let mut gravity = GravityWindow::new(has_accel, &motion, rows.sensor_to_vehicle());
     let width = columns.len();
     let (read, rows, written) = std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<(Vec<ByteRecord>, Pending)>(4);
+        // The numbers are formatted on a thread between this one and the
+        // writer's (see engine::calibrate_to_log).
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(Vec<ByteRecord>, Vec<f64>)>(2);
+        let (tx_rows, rx_rows) = std::sync::mpsc::sync_channel(2);
         let (back, returned) = std::sync::mpsc::channel::<Vec<ByteRecord>>();
+        scope.spawn(move || {
+            for (records, values) in rx {
+                let rows = FormattedRows::new(&values, width);
+                // A closed channel means the writer failed: it reports.
+                if tx_rows.send((records, rows)).is_err() {
+                    break;
+                }
+            }
+        });
         let writing = scope.spawn(move || -> Result<(), LogError> {
-            for (records, pending) in rx {
-                let rows = pending.wait();
+            for (records, rows) in rx_rows {
                 for (k, record) in records.iter().enumerate() {
                     writer.write_formatted(record, &rows, k)?;
                 }
@@ -184,7 +194,6 @@ pub fn apply_streaming(
             chunk: Chunk::default(),
             tx,
             returned,
-            width,
             spare: Vec::new(),
             written: 0,
         };
@@ -266,11 +275,9 @@ struct Output<'d> {
     /// Each row's speed and course, where the fixes gave what the log lacks.
     derived: Option<&'d [(f32, f32)]>,
     chunk: Chunk,
-    tx: std::sync::mpsc::SyncSender<(Vec<ByteRecord>, Pending)>,
+    tx: std::sync::mpsc::SyncSender<(Vec<ByteRecord>, Vec<f64>)>,
     /// Chunks the writer is done with, for reuse.
     returned: std::sync::mpsc::Receiver<Vec<ByteRecord>>,
-    /// Extra columns per row.
-    width: usize,
     /// Records written, for reuse.
     spare: Vec<ByteRecord>,
     written: u64,
@@ -315,7 +322,7 @@ impl Output<'_> {
         let values = std::mem::take(&mut self.chunk.values);
         // A closed channel means the writer failed: its error is reported.
         self.tx
-            .send((records, FormattedRows::spawn(values, self.width)))
+            .send((records, values))
             .map_err(|_| anyhow::anyhow!("the writer stopped"))
     }
 }

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use logio::{CalibratedWriter, FormattedRows, Pending, SensorLogSource};
+use logio::{CalibratedWriter, FormattedRows, SensorLogSource};
 
 use crate::fit::{Choice, Fitted};
 use crate::reference::Reference;
@@ -54,14 +54,29 @@ pub fn calibrate_to_log(
     let window = matches!(&fitted, Fitted::Set { fit: Some(f), .. } if f.window.is_some());
     let columns = output_columns(per_sample, window);
     std::thread::scope(|scope| {
-        // Each chunk's numbers are formatted on rayon's pool, the writer
-        // takes the chunks in order.
-        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Pending)>(4);
+        // Three stages on threads of their own, in order: the calibration
+        // (here), the numbers' formatting, the writing (which also re-reads
+        // the input). Not rayon tasks: a fleet calibrates logs on rayon's
+        // workers, and a worker blocked on a full channel must not wait for
+        // a task queued behind it.
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<f64>)>(2);
+        let (tx_rows, rx_rows) = std::sync::mpsc::sync_channel::<(usize, FormattedRows)>(2);
         let (columns, width) = (&columns, columns.len());
+        scope.spawn(move || {
+            for (first, values) in rx {
+                // A closed channel means the writer failed: it reports.
+                if tx_rows
+                    .send((first, FormattedRows::new(&values, width)))
+                    .is_err()
+                {
+                    break;
+                }
+            }
+        });
         let writer = scope.spawn(move || -> Result<u64, EngineError> {
             let mut w = CalibratedWriter::create(source, output, columns)?;
-            for (first, pending) in rx {
-                w.write_rows(first, &pending.wait())?;
+            for (first, rows) in rx_rows {
+                w.write_rows(first, &rows)?;
             }
             Ok(w.finish()?)
         });
@@ -70,8 +85,7 @@ pub fn calibrate_to_log(
             let mut values = Vec::with_capacity(rows.len() * width);
             rows.iter().for_each(|r| r.extend_columns(&mut values));
             // A closed channel means the writer failed: its error is reported.
-            tx.send((start, FormattedRows::spawn(values, width)))
-                .is_ok()
+            tx.send((start, values)).is_ok()
         });
         drop(tx);
         writer.join().expect("the writer thread does not panic")?;

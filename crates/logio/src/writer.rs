@@ -261,8 +261,8 @@ fn append_row(values: &[f64], out: &mut Vec<u8>) {
 }
 
 /// The extra columns of a run of rows, formatted ahead of the writer: the
-/// formatting of the numbers is most of a calibrated log's writing, and
-/// runs on other threads while the writer keeps the rows in order.
+/// formatting of the numbers is most of a calibrated log's writing, and can
+/// run on a thread of its own between the calibration and the writer.
 ///
 /// ```
 /// let rows = logio::FormattedRows::new(&[0.5, f64::NAN, 3.0, 1e-7], 2);
@@ -291,18 +291,6 @@ impl FormattedRows {
         FormattedRows { text, ends, width }
     }
 
-    /// Formats `values` on rayon's pool; [`Pending::wait`] gives the rows.
-    /// Writers take chunks formatted this way in order, so the bytes do
-    /// not depend on the threads.
-    pub fn spawn(values: Vec<f64>, width: usize) -> Pending {
-        let (done, pending) = std::sync::mpsc::sync_channel(1);
-        rayon::spawn(move || {
-            // The writer may have failed and gone: then nobody waits.
-            let _ = done.send(FormattedRows::new(&values, width));
-        });
-        Pending(pending)
-    }
-
     /// The number of rows.
     pub fn len(&self) -> usize {
         self.ends.len()
@@ -317,17 +305,6 @@ impl FormattedRows {
     pub fn row(&self, k: usize) -> &[u8] {
         let start = if k == 0 { 0 } else { self.ends[k - 1] };
         &self.text[start..self.ends[k]]
-    }
-}
-
-/// Rows being formatted by [`FormattedRows::spawn`].
-#[derive(Debug)]
-pub struct Pending(std::sync::mpsc::Receiver<FormattedRows>);
-
-impl Pending {
-    /// Waits for the formatted rows.
-    pub fn wait(self) -> FormattedRows {
-        self.0.recv().expect("a formatting task does not panic")
     }
 }
 
