@@ -268,7 +268,7 @@ pub fn fit_auto(inputs: &Inputs, base: &BatchOptions) -> Result<(Choice, Fit), C
         // prior (identity: a sphere reference's radius is already the
         // data's). Only a log without enough finite samples ends here.
         Err(e) if choice.model != Model::Bias => {
-            let fit = fit_batch(
+            let mut fit = fit_batch(
                 inputs,
                 &BatchOptions {
                     model: Model::Bias,
@@ -276,6 +276,12 @@ pub fn fit_auto(inputs: &Inputs, base: &BatchOptions) -> Result<(Choice, Fit), C
                     ..opts
                 },
             )?;
+            for h in &mut fit.held {
+                h.why = format!(
+                    "the {} soft-iron fit failed ({e}): W stays at its prior, the identity",
+                    choice.model.name()
+                );
+            }
             choice.reason = format!(
                 "{}; that fit failed ({e}), so the centre alone was fitted and the soft iron stays at its prior (identity, the sphere's own radius): not observed",
                 choice.reason

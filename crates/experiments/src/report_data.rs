@@ -138,24 +138,29 @@ pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
     }
 }
 
-/// The fit's parameters with their sigmas (the unit of the bias terms is
-/// the data's; the soft-iron terms are dimensionless).
+/// The fit's observability spectrum ([`calib::batch::Fit::observability`]):
+/// each parameter with its sigma and its prior's, pinned by the data or held
+/// at its prior (or by the model), and why. The bias terms are in the data's
+/// unit, the soft-iron terms dimensionless, the dip and the mount's rotation
+/// in radians.
 fn fit_params(fit: &calib::batch::Fit, unit: &str) -> Vec<report::FitParam> {
-    fit.param_names
-        .iter()
-        .zip(&fit.params)
-        .zip(&fit.param_sigma)
-        .map(|((name, &value), &sigma)| report::FitParam {
-            name: (*name).to_string(),
-            value,
-            sigma: sigma.is_finite().then_some(sigma),
-            prior_sigma: None,
-            estimated: None,
-            why: String::new(),
-            unit: if name.starts_with('b') {
-                unit.to_string()
-            } else {
-                String::new()
+    use calib::batch::Determined;
+    fit.observability()
+        .into_iter()
+        .map(|p| report::FitParam {
+            name: p.name.to_string(),
+            value: p.value,
+            sigma: p.sigma,
+            prior_sigma: p.prior_sigma,
+            estimated: Some(matches!(
+                p.determined,
+                Determined::Pinned | Determined::Loose
+            )),
+            why: p.why,
+            unit: match p.name.as_bytes()[0] {
+                b'b' => unit.to_string(),
+                b'w' => String::new(),
+                _ => "rad".to_string(),
             },
         })
         .collect()

@@ -142,7 +142,7 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
     let whole = run.section_labels.is_empty() || run.section.is_empty();
     let (title, caption) = match id {
         "model-field" => ("Model field along the run", format!(
-            "The reference field the model predicts at each GPS fix: north, east and down components and the intensity F, in {unit}. \
+            "The reference field the model predicts at each GPS fix, in the local NED frame: north, east and down components and the intensity F, in {unit}. \
              Over a short route it barely changes; over a long one it does, which is why a model and not a constant is used.")),
         "raw-field" => ("Raw field", format!(
             "The magnetometer as recorded (sensor frame), components and magnitude |m| in {unit}, with the reference F for comparison.{}",
@@ -156,7 +156,7 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
         "section-error" => ("Magnitude error per section", format!(
             "Signed error |m_cal| − F in {unit} over the same windows; the black line is 0. {}",
             "A small magnitude error alone does not prove the direction (and so the heading) is right: see the heading and truth figures.")),
-        "xy-circle" => ("Calibrated X against Y", format!("{}{}", match run.level_span {
+        "xy-circle" => ("Calibrated X against Y (sensor frame)", format!("{}{}", match run.level_span {
             Some([a, b]) => format!("Samples {a} to {b} (sensor level, Z down). A calibrated level sensor turned about Z draws a circle centred on 0 of radius H, the horizontal intensity (black, when the model field is known); raw points in orange for contrast. Equal scales on both axes."),
             None => "All samples. A calibrated level sensor turned about Z draws a circle centred on 0 of radius H, the horizontal intensity (black, when the model field is known); raw points in orange. Equal scales on both axes.".to_string(),
         }, if run.gravity.is_empty() { "" } else {
@@ -165,7 +165,7 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
         "level-circle" => ("Calibrated field, levelled", String::new()),
         "heading-course" => ("Heading against GPS course", String::new()),
         "cloud" => ("3-D cloud before and after", format!(
-            "The field vectors projected on the XY, XZ and YZ planes, raw (top) and calibrated (bottom). Calibrated points should lie on a sphere of radius F centred on 0, whose outline is drawn in black (mean F). Equal scales, in {unit}.")),
+            "The field vectors in the sensor frame, projected on its XY, XZ and YZ planes, raw (top) and calibrated (bottom). Calibrated points should lie on a sphere of radius F centred on 0, whose outline is drawn in black (mean F). Equal scales, in {unit}.")),
         "heading" => ("Heading over time", format!("Heading from the calibrated field (degrees clockwise from north, as the caller computed it{}), beside the true heading and GPS course where known; {}",
             match &run.mount {
                 Some(m) => format!("; the vehicle's heading, through the estimated mount: roll {:.1}°, pitch {:.1}°, yaw {:.1}°", m.roll_pitch_yaw_deg[0], m.roll_pitch_yaw_deg[1], m.roll_pitch_yaw_deg[2]),

@@ -359,7 +359,8 @@ fn fit_params_table(h: &mut String, rows: &[FitParam]) {
         .any(|r| r.prior_sigma.is_some() || r.estimated.is_some());
     h.push_str("<div><h3>What the data pinned: the fit's parameters</h3>\n<p class=\"note\">σ is the posterior standard deviation from the fit's final Jacobian");
     h.push_str(if priors {
-        "; a parameter whose σ is not well below its prior's stays at the prior (not observed)."
+        "; a parameter whose σ is not well below its prior's (under half of it) stays at its prior: the data did not pin it. \
+         A fixed one is not fitted at all: the model holds it."
     } else {
         "; a huge or missing σ is a direction the data left unconstrained."
     });
@@ -378,10 +379,11 @@ fn fit_params_table(h: &mut String, rows: &[FitParam]) {
                 cells,
                 "<td class=\"num\">{}</td><td>{}</td><td>{}</td>",
                 r.prior_sigma.map_or("—".to_string(), num),
-                match r.estimated {
-                    Some(true) => "estimated",
-                    Some(false) => "fixed at prior",
-                    None => "—",
+                match (r.estimated, r.sigma) {
+                    (Some(true), _) => "estimated",
+                    (Some(false), Some(_)) => "at its prior",
+                    (Some(false), None) => "fixed",
+                    (None, _) => "—",
                 },
                 escape(&r.why)
             );
@@ -501,7 +503,7 @@ mod tests {
             table,
             "<tr><th>parameter</th><th>value</th><th>σ</th><th>prior σ</th><th>status</th><th>why</th><th>unit</th></tr>\n\
              <tr><td>W_zz</td><td class=\"num\">1.000</td><td class=\"num\">0.2500</td>\
-             <td class=\"num\">0.2500</td><td>fixed at prior</td><td>level &lt;drive&gt;</td><td></td></tr>\n\
+             <td class=\"num\">0.2500</td><td>at its prior</td><td>level &lt;drive&gt;</td><td></td></tr>\n\
              </table></div>\n"
         );
     }

@@ -113,19 +113,45 @@ fn params() -> Vec<ParamRow> {
     bias.chain(scale).collect()
 }
 
+/// The fit's spectrum as a level drive leaves it (illustrative): the bias
+/// estimated without a prior, the vertical scale held by its prior, the
+/// cross-axis terms fixed by a diagonal model.
 fn fit_params() -> Vec<FitParam> {
     let axes = ["x", "y", "z"];
-    (0..3)
+    let mut rows: Vec<FitParam> = (0..3)
         .map(|k| FitParam {
-            name: format!("b_{}", axes[k]),
+            name: format!("b{}", axes[k]),
             value: BIAS_G[k] + 0.001 * noise(100 + k as u64),
             sigma: Some(0.0004 * (k + 1) as f64),
             prior_sigma: None,
-            estimated: None,
-            why: String::new(),
+            estimated: Some(true),
+            why: "no prior: the data alone".into(),
             unit: "G".into(),
         })
-        .collect()
+        .collect();
+    rows.extend((0..3).map(|k| FitParam {
+        name: format!("w{k}{k}", k = k + 1),
+        value: 1.0 / SCALE[k],
+        sigma: Some(if k < 2 { 0.002 } else { 0.24 }),
+        prior_sigma: Some(0.25),
+        estimated: Some(k < 2),
+        why: if k < 2 {
+            "σ is 0.8% of the prior's".into()
+        } else {
+            "the sensor's z axis barely turns through the field (as on a level drive): the data do not excite w33".into()
+        },
+        unit: String::new(),
+    }));
+    rows.extend(["w12", "w13", "w23"].map(|name| FitParam {
+        name: name.into(),
+        value: 0.0,
+        sigma: None,
+        prior_sigma: None,
+        estimated: Some(false),
+        why: "diag model: no cross-axis terms".into(),
+        unit: String::new(),
+    }));
+    rows
 }
 
 fn comparison(

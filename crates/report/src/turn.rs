@@ -106,7 +106,7 @@ pub(crate) fn figure(run: &RunData, id: &str, unit: &str) -> Option<String> {
          data-cal=\"{cal}\" data-cal-scale=\"{cal_scale:e}\" data-f=\"{}\"></canvas>\n\
          <figcaption><b>3-D cloud, turnable.</b> Drag (or swipe) to turn; the view is also set by the address, e.g. <code>#view=30,20</code> (azimuth, elevation in degrees). \
          Left: raw, about its centre ({}, {}, {}); right: calibrated, with the sphere of radius mean F = {} (wireframe) it should lie on. \
-         Every {}th sample, {unit}; axes X red, Y green, Z blue.</figcaption>\n</figure>\n",
+         Every {}th sample, {unit}, in the sensor frame; its axes X red, Y green, Z blue.</figcaption>\n</figure>\n",
         if f.is_finite() { format!("{f:e}") } else { String::new() },
         num(centre[0]),
         num(centre[1]),

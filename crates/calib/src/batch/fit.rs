@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::Held;
 use crate::Calibration;
 
 /// Sample flag: the calibrated magnitude departs from the reference by more
@@ -96,6 +97,19 @@ pub struct Fit {
     /// One-sigma uncertainty of each parameter from the final Jacobian (huge
     /// for a direction the data leave unconstrained).
     pub param_sigma: Vec<f64>,
+    /// The prior's sigma on each parameter (the weak prior on `W`, see
+    /// [`crate::batch::Robust::w_prior_sigma`]); infinite where there was
+    /// none. A `param_sigma` not well below it means the data did not pin
+    /// the parameter: its value is the prior's (see [`Fit::observability`]).
+    pub param_prior_sigma: Vec<f64>,
+    /// The entries of `W` the model holds fixed instead of fitting, and why.
+    pub held: Vec<Held>,
+    /// How far the raw field turned along each sensor axis: the standard
+    /// deviation of its x, y, z component over the mean reference magnitude
+    /// (a level drive leaves the vertical axis near 0).
+    pub axis_spread: [f64; 3],
+    /// Mean reference magnitude of the fitted samples, data unit.
+    pub mean_f_ref: f64,
     /// Per-sample bit flags (`FLAG_*`), one per input sample.
     pub flags: Vec<u8>,
     /// The mounting (vector method).

@@ -25,6 +25,7 @@
 )]
 
 mod fit;
+mod observe;
 mod plausible;
 mod polish;
 mod prepare;
@@ -35,6 +36,7 @@ pub use fit::{
     Fit, FitMethod, Model, Mounting, WindowTrack, FLAG_DIP, FLAG_MAGNITUDE, FLAG_SKIPPED,
     FLAG_STATIC, FLAG_VECTOR,
 };
+pub use observe::{Determined, Held, ParamStatus};
 pub use plausible::Plausibility;
 pub use prepare::{quasi_static, StaticOptions, G_MPS2};
 pub use robust::{robust_sigma, Loss, Robust};
@@ -166,6 +168,10 @@ pub(crate) fn package(
         param_names: layout.names(),
         params: pol.x,
         param_sigma: pol.param_sigma,
+        param_prior_sigma: pol.prior_sigma,
+        held: observe::held(layout),
+        axis_spread: observe::axis_spread(data),
+        mean_f_ref: data.f_mean,
         flags: to_input_flags(data, &pol.flags),
         mounting: None,
         window: None,

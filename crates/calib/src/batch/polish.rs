@@ -25,6 +25,13 @@ pub(crate) struct Prior {
     pub sigma: Vec<f64>,
 }
 
+/// The sigma the weak prior gives a parameter it leaves free (the prior is
+/// dense, one residual per parameter): a million mean fields, no prior at
+/// all in effect, and reported as none ([`Polished::prior_sigma`]).
+fn free_sigma(data: &Data) -> f64 {
+    1e6 * data.f_mean.max(1.0)
+}
+
 /// Residual kinds, normalised by their own robust sigma.
 struct Weighted<'a> {
     data: &'a Data,
@@ -449,6 +456,8 @@ pub(crate) struct Polished {
     /// Flags per prepared sample.
     pub flags: Vec<u8>,
     pub param_sigma: Vec<f64>,
+    /// The prior's sigma on each parameter; infinite where there was none.
+    pub prior_sigma: Vec<f64>,
     pub dip_used: usize,
 }
 
@@ -532,7 +541,7 @@ fn weak_prior(data: &Data, layout: &Layout, x0: &[f64], sigma: f64) -> Option<Pr
         w0.trace() / 3.0
     };
     let mut centre = x0.to_vec();
-    let mut sig = vec![1e6 * data.f_mean.max(1.0); n];
+    let mut sig = vec![free_sigma(data); n];
     let n_w = match layout.model {
         Model::Bias => usize::from(layout.iso),
         Model::Diag => 3,
@@ -689,6 +698,20 @@ pub(crate) fn polish(
     let param_sigma = (0..layout.n())
         .map(|j| cov[(j, j)].max(0.0).sqrt())
         .collect();
+    let prior_sigma = match prior {
+        Some(p) => p
+            .sigma
+            .iter()
+            .map(|&s| {
+                if s < free_sigma(data) {
+                    s
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect(),
+        None => vec![f64::INFINITY; layout.n()],
+    };
     Ok(Polished {
         x,
         cost: cost / count.max(1) as f64,
@@ -697,6 +720,7 @@ pub(crate) fn polish(
         sigma_dip: (!raw.dip.is_empty()).then_some(sd),
         flags,
         param_sigma,
+        prior_sigma,
         dip_used: raw.dip.len(),
     })
 }
