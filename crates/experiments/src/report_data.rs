@@ -353,3 +353,49 @@ pub fn for_log(log: &Samples, out: &Calibrated, tool_version: &str) -> ReportDat
         notes: Vec::new(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use engine::{calibrate, Method, Options, ReferenceSpec, Samples};
+
+    /// A level drive through the engine: the sensor's z axis never turns, so
+    /// the report says the data did not pin `w33` (at its prior, and why),
+    /// pinned `w11`, and that the diag model fixes the cross-axis terms.
+    #[test]
+    fn a_level_drive_leaves_w33_at_its_prior_in_the_report() {
+        let noise = |k: f64| 0.002 * ((k * 12.9898).sin() * 43758.5453).fract();
+        let (t, mag): (Vec<f64>, Vec<[f64; 3]>) = (0..1500)
+            .map(|i| {
+                let (a, k) = (i as f64 * 0.02, i as f64 * 3.0);
+                let m = [
+                    1.1 * 0.2 * a.cos() + 0.1 + noise(k),
+                    0.9 * 0.2 * a.sin() - 0.05 + noise(k + 1.0),
+                    0.5 + 0.02 + noise(k + 2.0),
+                ];
+                (i as f64 * 0.1, m)
+            })
+            .unzip();
+        let samples = Samples::new("level", logio::MagUnit::Gauss, t, mag).unwrap();
+        let mut options = Options::new(samples.unit()).with_method(Method::Batch);
+        options.model = Some(calib::batch::Model::Diag);
+        let radius = (0.2f64.powi(2) + 0.5f64.powi(2)).sqrt();
+        let out = calibrate(
+            &samples,
+            &ReferenceSpec::Sphere(Some(radius)),
+            &options,
+            |_, _| true,
+        )
+        .unwrap();
+        let data = super::for_log(&samples, &out, "test");
+        let rows = &data.runs[0].fit_params;
+        let of = |name: &str| rows.iter().find(|r| r.name == name).unwrap();
+        let (w11, w33, w12) = (of("w11"), of("w33"), of("w12"));
+        assert_eq!(w11.estimated, Some(true), "{w11:?}");
+        assert_eq!(w33.estimated, Some(false), "{w33:?}");
+        assert!(w33.sigma.unwrap() >= 0.5 * w33.prior_sigma.unwrap());
+        assert!(w33.why.contains("z axis barely turns"), "{}", w33.why);
+        assert_eq!((w12.estimated, w12.sigma), (Some(false), None));
+        let html = report::render_html(&data).unwrap();
+        assert!(html.contains("<td>at its prior</td>") && html.contains("<td>fixed</td>"));
+    }
+}

@@ -177,7 +177,8 @@ fn describe(id: &str, run: &RunData, unit: &str) -> (String, String) {
                 "the lower panel is the difference, wrapped to ±180°."
             })),
         "track" => ("Track coloured by error", format!(
-            "Latitude against longitude (equal ground scale), each point coloured by |error| in {unit}; the scale tops out at the 99th percentile so one spike does not wash out the rest. Grey: the path; the circle marks the start.{}",
+            "Latitude against longitude (equal ground scale), each point coloured by |error| in {unit}; the scale tops out at the 99th percentile so one spike does not wash out the rest. Grey: the path; the circle marks the start.{}{}",
+            if whole { "" } else { " Yellow bands: the labelled sections, named at their start and scored apart in the magnitude table." },
             if run.disturbed.iter().any(|&d| d) { " Red rings: rows the fit flagged as disturbed and scored apart (they are left out of the magnitude and heading checks)." } else { "" })),
         "convergence" => ("PSO convergence", "Best fitness (| |m_cal| − F |, log scale) after each iteration, for a few samples or windows. A curve that flattens early has converged; one still falling at the last iteration wanted more iterations.".to_string()),
         "truth-error" => ("Component error against the truth", format!(
@@ -1004,6 +1005,44 @@ fn track(run: &RunData, unit: &str) -> Result<Result<String, String>, Draw> {
             path,
             RGBColor(0xC8, 0xC8, 0xC8).stroke_width(5),
         ))?;
+        // The labelled sections, scored apart in the magnitude table: wide
+        // bands under the points (the time figures' shading), each stretch
+        // named at its start.
+        let mut stretches: Vec<(u16, Vec<(f64, f64)>)> = Vec::new();
+        let mut prev = None;
+        for (i, &s) in run.section.iter().enumerate() {
+            let p = (run.lon_deg[i], run.lat_deg[i]);
+            let Some(k) = s else {
+                prev = None;
+                continue;
+            };
+            if !(p.0.is_finite() && p.1.is_finite()) {
+                continue;
+            }
+            match stretches.last_mut() {
+                Some(st) if prev == s => st.1.push(p),
+                _ => stretches.push((k, vec![p])),
+            }
+            prev = s;
+        }
+        // At most about 200 vertices a stretch, its ends kept: a band only
+        // has to show where the section lies.
+        c.draw_series(stretches.iter().map(|(_, pts)| {
+            let step = (pts.len() / 200).max(1);
+            let mut band: Vec<(f64, f64)> = pts.iter().copied().step_by(step).collect();
+            if (pts.len() - 1) % step != 0 {
+                band.extend(pts.last());
+            }
+            PathElement::new(band, BAND.stroke_width(14))
+        }))?;
+        c.draw_series(stretches.iter().map(|(k, pts)| {
+            EmptyElement::at(pts[0])
+                + Text::new(
+                    run.section_labels[usize::from(*k)].clone(),
+                    (10, 8),
+                    label_font().pos(Pos::new(HPos::Left, VPos::Top)),
+                )
+        }))?;
         let kept = grid(
             (0..n).map(|i| (run.lon_deg[i], run.lat_deg[i], run.err[i].abs())),
             x,
