@@ -292,3 +292,56 @@ pub fn fit_auto(inputs: &Inputs, base: &BatchOptions) -> Result<(Choice, Fit), C
         Err(e) => Err(e),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::{Determined, Plausibility};
+
+    /// When the soft-iron fit fails (here: a condition-number limit the
+    /// ellipsoid breaks), the centre alone is fitted and every entry of `W`
+    /// says that it is fixed because that fit failed.
+    #[test]
+    fn a_failed_soft_iron_fit_says_why_w_is_fixed() {
+        let (mut mag, mut t) = (vec![], vec![]);
+        for i in 0..800 {
+            let (a, e) = (i as f64 * 0.37, ((i * 7 % 800) as f64 / 800.0 - 0.5) * 3.0);
+            let u = [e.cos() * a.cos(), e.cos() * a.sin(), e.sin()];
+            mag.push([0.5 * u[0] + 0.1, 0.5 * u[1], 1.0 * u[2] - 0.05]);
+            t.push(i as f64 * 0.02);
+        }
+        let f = vec![0.5; mag.len()];
+        let inputs = Inputs {
+            mag: &mag,
+            f_ref: &f,
+            field_ned: None,
+            accel: None,
+            course_deg: None,
+            speed_mps: None,
+            t_s: &t,
+        };
+        let base = BatchOptions {
+            bounds: Plausibility {
+                cond_max: 1.5,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let (choice, fit) = fit_auto(&inputs, &base).unwrap();
+        assert_eq!(choice.model, Model::Bias, "{}", choice.reason);
+        let fixed: Vec<_> = fit
+            .observability()
+            .into_iter()
+            .filter(|p| p.determined == Determined::Fixed)
+            .collect();
+        assert_eq!(fixed.len(), 6, "{fixed:?}");
+        for p in &fixed {
+            assert!(
+                p.why.starts_with("the sym soft-iron fit failed"),
+                "{}: {}",
+                p.name,
+                p.why
+            );
+        }
+    }
+}
