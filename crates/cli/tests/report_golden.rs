@@ -188,6 +188,22 @@ fn assert_golden(name: &str, digest: &str) {
     );
 }
 
+/// `calibrate --input INPUT --mag-unit uT EXTRA --report` run in `cwd`,
+/// its page's digest showing each of `shown` and matching `golden/NAME.txt`.
+fn report_matches(cwd: &Path, input: &str, extra: &[&str], name: &str, shown: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let (cal, html) = (dir.path().join("cal.csv"), dir.path().join("report.html"));
+    let mut args = vec!["calibrate", "--input", input, "--mag-unit", "uT"];
+    args.extend_from_slice(extra);
+    args.extend(["--output", common::s(&cal), "--report", common::s(&html)]);
+    magswarm_in(cwd, &args);
+    let d = digest(&std::fs::read_to_string(&html).unwrap());
+    for shown in shown {
+        assert!(d.contains(shown), "{shown:?} not in the digest:\n{d}");
+    }
+    assert_golden(name, &d);
+}
+
 #[test]
 fn the_phone_drive_report_matches_its_golden_digest() {
     let dir = tempfile::tempdir().unwrap();
@@ -195,36 +211,23 @@ fn the_phone_drive_report_matches_its_golden_digest() {
         dir.path(),
         &["simulate", "phone", "--seed", "3", "--output", "phone.csv"],
     );
-    magswarm_in(
-        dir.path(),
-        &[
-            "calibrate",
-            "--input",
-            "phone.csv",
-            "--mag-unit",
-            "uT",
-            "--output",
-            "cal.csv",
-            "--report",
-            "report.html",
-        ],
-    );
-    let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
-    let d = digest(&html);
     // The digest shows what issue 13 asks of the page: the fit's spectrum
     // with its prior, the mount and the verdict's checks.
-    for shown in [
-        "== figure level-circle",
-        "== figure heading-course",
-        "== figure cloud-3d",
-        "w33 |",
-        "prior σ",
-        "Mount (sensor in the vehicle)",
-        "Verdict checks",
-    ] {
-        assert!(d.contains(shown), "{shown:?} not in the digest:\n{d}");
-    }
-    assert_golden("phone_seed3", &d);
+    report_matches(
+        dir.path(),
+        "phone.csv",
+        &[],
+        "phone_seed3",
+        &[
+            "== figure level-circle",
+            "== figure heading-course",
+            "== figure cloud-3d",
+            "w33 |",
+            "prior σ",
+            "Mount (sensor in the vehicle)",
+            "Verdict checks",
+        ],
+    );
 }
 
 #[test]
@@ -234,36 +237,18 @@ fn the_hand_rotation_report_matches_its_golden_digest() {
     };
     // Run from the shared folder, so the page names the input as
     // `realdata/rot_xio_fusion/data.csv` wherever that folder is.
-    let root = data.ancestors().nth(3).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let out = |f: &str| dir.path().join(f).to_str().unwrap().to_string();
-    magswarm_in(
-        root,
+    report_matches(
+        data.ancestors().nth(3).unwrap(),
+        shared::ROT_XIO,
+        &["--reference", "sphere"],
+        "rot_xio_fusion",
         &[
-            "calibrate",
-            "--input",
-            shared::ROT_XIO,
-            "--mag-unit",
-            "uT",
-            "--reference",
-            "sphere",
-            "--output",
-            &out("cal.csv"),
-            "--report",
-            &out("report.html"),
+            "== figure level-circle",
+            "== figure cloud",
+            "w12 | 0 | — | — | fixed | diag model: no cross-axis terms",
+            "orientation coverage |",
         ],
     );
-    let html = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
-    let d = digest(&html);
-    for shown in [
-        "== figure level-circle",
-        "== figure cloud",
-        "w12 | 0 | — | — | fixed | diag model: no cross-axis terms",
-        "orientation coverage |",
-    ] {
-        assert!(d.contains(shown), "{shown:?} not in the digest:\n{d}");
-    }
-    assert_golden("rot_xio_fusion", &d);
 }
 
 #[test]
