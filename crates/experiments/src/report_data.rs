@@ -134,7 +134,12 @@ pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
             .fit
             .as_ref()
             .map_or_else(Vec::new, |f| fit_params(f, log.unit().name())),
-        checks: checks(q, &out.verdict.thresholds),
+        checks: checks(
+            q,
+            &out.verdict.thresholds,
+            out.disturbance_limit,
+            log.unit().name(),
+        ),
     }
 }
 
@@ -166,20 +171,36 @@ fn fit_params(fit: &calib::batch::Fit, unit: &str) -> Vec<report::FitParam> {
         .collect()
 }
 
-/// Every verdict threshold beside the figure it was checked against.
-fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<report::Check> {
-    let check =
-        |name: &str, measured: Option<f64>, limit: Option<f64>, at_most: bool, unit: &str| {
-            report::Check {
-                name: name.to_string(),
-                measured,
-                limit,
-                at_most,
-                unit: unit.to_string(),
-            }
-        };
+/// Every verdict threshold beside the figure it was checked against, and
+/// over which rows by which rule (`limit`: the fit's disturbance limit on
+/// |err|, in `unit`).
+fn checks(
+    q: &calib::quality::Quality,
+    t: &calib::quality::Thresholds,
+    limit: Option<f64>,
+    unit: &str,
+) -> Vec<report::Check> {
+    use calib::quality as cq;
+    let check = |name: &str,
+                 measured: Option<f64>,
+                 limit: Option<f64>,
+                 at_most: bool,
+                 unit: &str,
+                 basis: String| report::Check {
+        name: name.to_string(),
+        measured,
+        limit,
+        at_most,
+        unit: unit.to_string(),
+        basis,
+    };
     let scored = q.magnitude_undisturbed.or(q.magnitude);
     let rows = q.magnitude.map(|m| (m.n + m.skipped).max(1));
+    // Four significant digits, as the page's numbers.
+    let rule = limit.map_or("no disturbance limit (no fit)".to_string(), |l| {
+        let digits = (3 - l.abs().log10().floor() as i32).max(0) as usize;
+        format!("|err| above {l:.digits$} {unit} (the fit's outlier limit)")
+    });
     vec![
         check(
             "magnitude RMSE / mean F (undisturbed rows)",
@@ -187,6 +208,9 @@ fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<re
             Some(100.0 * t.max_rmse_fraction),
             true,
             "%",
+            scored.map_or(String::new(), |m| {
+                format!("{} rows; those with {rule} left out", m.n)
+            }),
         ),
         check(
             "rows flagged as disturbed",
@@ -194,6 +218,9 @@ fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<re
             Some(100.0 * t.max_disturbed_fraction),
             true,
             "%",
+            rows.map_or(String::new(), |n| {
+                format!("{} of {n} rows have {rule}", q.disturbed_samples)
+            }),
         ),
         check(
             "cond(W)",
@@ -201,6 +228,7 @@ fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<re
             Some(t.max_condition_number),
             true,
             "",
+            "largest over smallest singular value of the fitted W".to_string(),
         ),
         check(
             "heading − GPS course, RMS after the offset",
@@ -208,6 +236,13 @@ fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<re
             Some(t.max_heading_rms_deg),
             true,
             "deg",
+            match q.heading {
+                Some(h) => format!(
+                    "{} rows above {} m/s with the course turning below {} deg/s ({} turning and {} disturbed rows left out); their circular mean, {:.2} deg, removed",
+                    h.n, cq::MIN_COURSE_SPEED_MPS, cq::MAX_COURSE_RATE_DPS, h.turning, h.disturbed, h.offset_deg
+                ),
+                None => format!("needs a GPS course on rows above {} m/s", cq::MIN_COURSE_SPEED_MPS),
+            },
         ),
         check(
             "dip angle spread (quasi-static rows)",
@@ -215,6 +250,13 @@ fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<re
             Some(t.max_dip_std_deg),
             true,
             "deg",
+            match q.dip {
+                Some(d) => format!(
+                    "{} quasi-static rows (|a| within {} m/s² of g)",
+                    d.n, cq::QUASI_STATIC_TOL_MPS2
+                ),
+                None => "needs an accelerometer's quasi-static rows and a field model's inclination".to_string(),
+            },
         ),
         check(
             "orientation coverage",
@@ -222,6 +264,17 @@ fn checks(q: &calib::quality::Quality, t: &calib::quality::Thresholds) -> Vec<re
             t.min_coverage.map(|c| 100.0 * c),
             false,
             "%",
+            format!(
+                "{} of {} direction bins hold at least {}% of the rows{}",
+                q.coverage.bins_visited,
+                q.coverage.bins,
+                100.0 * cq::MIN_BIN_SHARE,
+                if t.min_coverage.is_none() {
+                    "; not required of a fit with the vector, dip or course constraint"
+                } else {
+                    ""
+                }
+            ),
         ),
     ]
 }

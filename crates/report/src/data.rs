@@ -202,6 +202,10 @@ pub struct Check {
     /// Unit of both numbers, e.g. "deg", "%".
     #[serde(default)]
     pub unit: String,
+    /// How the figure was reached: over which rows, by which rule (e.g.
+    /// "42366 rows above 5 m/s, turning below 5 deg/s"); empty: not said.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub basis: String,
 }
 
 impl Check {

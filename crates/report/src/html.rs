@@ -42,6 +42,7 @@ figcaption { font-size: .95rem; color: #333; margin-top: .5em; max-width: 78ch; 
 figcaption b { color: var(--ink); }
 figure.skipped { background: transparent; border-style: dashed; color: var(--muted); }
 figure.turn canvas { display: block; width: 100%; max-width: 1200px; height: auto; cursor: grab; }
+td.basis { text-align: left; font-size: .88rem; color: var(--muted); max-width: 42ch; }
 td.pass { color: var(--pass); font-weight: 600; } td.fail { color: var(--fail); font-weight: 600; }
 .note { color: var(--muted); font-size: .92rem; }
 footer { color: var(--muted); font-size: .85rem; margin-top: 3em; border-top: 1px solid var(--rule); padding-top: .8em; }
@@ -309,7 +310,13 @@ fn checks_table(h: &mut String, rows: &[Check]) {
     if rows.is_empty() {
         return;
     }
-    h.push_str("<div><h3>Verdict checks</h3>\n<table>\n<tr><th>check</th><th>measured</th><th>limit</th><th></th></tr>\n");
+    let basis = rows.iter().any(|c| !c.basis.is_empty());
+    h.push_str("<div><h3>Verdict checks</h3>\n<table>\n<tr><th>check</th><th>measured</th><th>limit</th><th></th>");
+    h.push_str(if basis {
+        "<th>measured over</th></tr>\n"
+    } else {
+        "</tr>\n"
+    });
     for c in rows {
         let (class, word) = match c.pass() {
             Some(true) => ("pass", "pass"),
@@ -324,10 +331,11 @@ fn checks_table(h: &mut String, rows: &[Check]) {
         };
         let _ = writeln!(
             h,
-            "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"{class}\">{word}</td></tr>",
+            "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"{class}\">{word}</td>{}</tr>",
             escape(&c.name),
             c.measured.map_or("—".to_string(), |m| format!("{}{unit}", num(m))),
             c.limit.map_or("—".to_string(), |l| format!("{} {}{unit}", if c.at_most { "≤" } else { "≥" }, num(l))),
+            if basis { format!("<td class=\"basis\">{}</td>", escape(&c.basis)) } else { String::new() },
         );
     }
     h.push_str("</table></div>\n");

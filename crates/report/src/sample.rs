@@ -257,6 +257,7 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
             limit: Some(0.01),
             at_most: true,
             unit: "G".into(),
+            basis: format!("rows with |err| at most {limit} G"),
         },
         Check {
             name: "heading − course RMS".into(),
@@ -264,6 +265,7 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
             limit: Some(5.0),
             at_most: true,
             unit: "deg".into(),
+            basis: format!("{} rows above 5 m/s", run.heading_check.map_or(0, |c| c.n)),
         },
         Check {
             name: "orientation coverage".into(),
@@ -271,6 +273,7 @@ fn route(n: usize) -> (RunData, Vec<ComparisonRow>) {
             limit: None,
             at_most: false,
             unit: "%".into(),
+            basis: String::new(),
         },
     ];
     let sections_of = run.section.clone();
