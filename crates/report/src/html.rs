@@ -42,7 +42,7 @@ figcaption { font-size: .95rem; color: #333; margin-top: .5em; max-width: 78ch; 
 figcaption b { color: var(--ink); }
 figure.skipped { background: transparent; border-style: dashed; color: var(--muted); }
 figure.turn canvas { display: block; width: 100%; max-width: 1200px; height: auto; cursor: grab; }
-td.basis { text-align: left; font-size: .88rem; color: var(--muted); max-width: 42ch; }
+th.text, td.text { text-align: left; } td.text { font-size: .88rem; color: var(--muted); max-width: 42ch; }
 td.pass { color: var(--pass); font-weight: 600; } td.fail { color: var(--fail); font-weight: 600; }
 .note { color: var(--muted); font-size: .92rem; }
 footer { color: var(--muted); font-size: .85rem; margin-top: 3em; border-top: 1px solid var(--rule); padding-top: .8em; }
@@ -313,7 +313,7 @@ fn checks_table(h: &mut String, rows: &[Check]) {
     let basis = rows.iter().any(|c| !c.basis.is_empty());
     h.push_str("<div><h3>Verdict checks</h3>\n<table>\n<tr><th>check</th><th>measured</th><th>limit</th><th></th>");
     h.push_str(if basis {
-        "<th>measured over</th></tr>\n"
+        "<th class=\"text\">measured over</th></tr>\n"
     } else {
         "</tr>\n"
     });
@@ -335,7 +335,7 @@ fn checks_table(h: &mut String, rows: &[Check]) {
             escape(&c.name),
             c.measured.map_or("—".to_string(), |m| format!("{}{unit}", num(m))),
             c.limit.map_or("—".to_string(), |l| format!("{} {}{unit}", if c.at_most { "≤" } else { "≥" }, num(l))),
-            if basis { format!("<td class=\"basis\">{}</td>", escape(&c.basis)) } else { String::new() },
+            if basis { format!("<td class=\"text\">{}</td>", escape(&c.basis)) } else { String::new() },
         );
     }
     h.push_str("</table></div>\n");
@@ -374,7 +374,7 @@ fn fit_params_table(h: &mut String, rows: &[FitParam]) {
     });
     h.push_str("</p>\n<table>\n<tr><th>parameter</th><th>value</th><th>σ</th>");
     if priors {
-        h.push_str("<th>prior σ</th><th>status</th><th>why</th>");
+        h.push_str("<th>prior σ</th><th>status</th><th class=\"text\">why</th>");
     }
     unit_rows(h, rows, |r| {
         let mut cells = format!(
@@ -385,7 +385,7 @@ fn fit_params_table(h: &mut String, rows: &[FitParam]) {
         if priors {
             let _ = write!(
                 cells,
-                "<td class=\"num\">{}</td><td>{}</td><td>{}</td>",
+                "<td class=\"num\">{}</td><td>{}</td><td class=\"text\">{}</td>",
                 r.prior_sigma.map_or("—".to_string(), num),
                 match (r.estimated, r.sigma) {
                     (Some(true), _) => "estimated",
@@ -509,9 +509,9 @@ mod tests {
         let (_, table) = h.split_once("<table>\n").unwrap();
         assert_eq!(
             table,
-            "<tr><th>parameter</th><th>value</th><th>σ</th><th>prior σ</th><th>status</th><th>why</th><th>unit</th></tr>\n\
+            "<tr><th>parameter</th><th>value</th><th>σ</th><th>prior σ</th><th>status</th><th class=\"text\">why</th><th>unit</th></tr>\n\
              <tr><td>W_zz</td><td class=\"num\">1.000</td><td class=\"num\">0.2500</td>\
-             <td class=\"num\">0.2500</td><td>at its prior</td><td>level &lt;drive&gt;</td><td></td></tr>\n\
+             <td class=\"num\">0.2500</td><td>at its prior</td><td class=\"text\">level &lt;drive&gt;</td><td></td></tr>\n\
              </table></div>\n"
         );
     }
