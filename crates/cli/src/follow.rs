@@ -18,7 +18,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use engine::live::{live_columns, seed_from_params, LiveCalibrator, LiveSample};
+use engine::live::{
+    follow_config, live_columns, seed_from_params, LiveCalibrator, LiveSample, StreamKind,
+};
 use engine::{output_columns, ReferenceSpec};
 use logio::{GpsCell, LogReader, Params, Position, RecordWriter};
 
@@ -210,7 +212,14 @@ pub fn run(args: &CalibrateArgs) -> Result<u8> {
         calib::batch::Model::Diag => live::Model::Diag,
         calib::batch::Model::Sym => live::Model::Sym,
     };
-    let config = live::Config::new(model);
+    // What the columns can teach the mounting (see engine::live::follow_config).
+    let kind = StreamKind::of(
+        reader.has_speed() && reader.has_course(),
+        reader.has_gps(),
+        matches!(spec, ReferenceSpec::Model(..)),
+        read.fixed_location.is_none(),
+    );
+    let config = follow_config(model, kind);
     let seed = match &params {
         Some(p) => seed_from_params(p),
         None => live::Seed::COLD,

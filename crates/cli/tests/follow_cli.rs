@@ -98,6 +98,8 @@ fn half_the_log_through_a_pipe_is_calibrated_before_the_rest_is_sent() {
         "bx",
         "sigma_bx",
         "sigma_w23",
+        // A vehicle's log: the mounting's yaw is learnt.
+        "sigma_rot_z",
     ] {
         assert!(header.split(',').any(|h| h == c), "{c} in {header}");
     }
@@ -159,4 +161,13 @@ fn a_growing_file_is_followed_and_the_latest_calibration_saved() {
     let p: serde_json::Value = serde_json::from_slice(&std::fs::read(&params).unwrap()).unwrap();
     assert_eq!(p["method"], "online");
     assert!(p["param_sigma"]["bx"].as_f64().unwrap() > 0.0);
+    // A vehicle's log (GPS speed and course): the mounting's yaw learnt on
+    // straight road, its roll and pitch held at the seed's (the warm-up fit's).
+    let yaw_sigma = p["param_sigma"]["rot_z"].as_f64().unwrap();
+    assert!(
+        yaw_sigma > 0.0 && yaw_sigma < 3f64.to_radians(),
+        "the yaw's sigma {yaw_sigma} rad: learnt from the cold start's 3 deg"
+    );
+    assert_eq!(p["param_sigma"]["rot_x"].as_f64(), Some(0.0));
+    assert!(p["mounting"]["roll_pitch_yaw_deg"].is_array(), "{p}");
 }

@@ -26,6 +26,75 @@ use crate::EngineError;
 /// ([`LiveSample`]s without them), seconds.
 pub const FIX_MOTION_MAX_GAP_S: f64 = 3.0;
 
+/// What a stream can teach the mounting, from its columns: it decides
+/// [`follow_config`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StreamKind {
+    /// A vehicle's receiver gives speed and course, and a field model the
+    /// vector: the sensor is fixed to the vehicle near the seed's mounting.
+    Vehicle,
+    /// Positions only (a phone in a holder): the mount is large and
+    /// unknown, learnt whole from the speed and course between fixes.
+    Positions,
+    /// No vector reference (a sphere, a fixed place, no GPS): nothing can
+    /// teach the mounting.
+    Still,
+}
+
+impl StreamKind {
+    /// The kind of a stream with these columns: GPS speed and course, GPS
+    /// positions; against a field model (not a sphere) and moving (no fixed place).
+    ///
+    /// ```
+    /// use engine::live::StreamKind;
+    /// assert_eq!(StreamKind::of(true, true, true, true), StreamKind::Vehicle);
+    /// assert_eq!(StreamKind::of(false, true, true, true), StreamKind::Positions);
+    /// assert_eq!(StreamKind::of(true, true, false, true), StreamKind::Still);
+    /// ```
+    pub fn of(speed_and_course: bool, positions: bool, model: bool, moving: bool) -> StreamKind {
+        match (model && moving, speed_and_course, positions) {
+            (true, true, _) => StreamKind::Vehicle,
+            (true, false, true) => StreamKind::Positions,
+            _ => StreamKind::Still,
+        }
+    }
+}
+
+/// The estimator's configuration for `model` on a stream of `kind` (what
+/// `calibrate --follow` runs, measured in the `live` tests of this crate):
+/// - [`StreamKind::Vehicle`]: the mounting's yaw learnt on straight road
+///   ([`live::Config::mount_yaw_only`]): the warm-up's first two minutes put
+///   it 0.2-0.4 deg off the whole log's on the route, and the yaw turns the
+///   heading; roll and pitch trade with the causal gravity's tilt error, and
+///   learning them moved the mounting away from the batch fit's.
+/// - [`StreamKind::Positions`]: the whole mount learnt, on curves too (the
+///   course rate from 1 Hz positions is too noisy for the vehicle's 0.2
+///   deg/s limit: the mount would learn on 2,000 rows of 60,000).
+/// - [`StreamKind::Still`]: no mounting.
+///
+/// ```
+/// use engine::live::{follow_config, StreamKind};
+/// let c = follow_config(live::Model::Sym, StreamKind::Vehicle);
+/// assert!(c.learn_mount && c.mount_yaw_only);
+/// assert!(!follow_config(live::Model::Sym, StreamKind::Still).learn_mount);
+/// ```
+pub fn follow_config(model: live::Model, kind: StreamKind) -> live::Config {
+    let base = live::Config::new(model);
+    match kind {
+        StreamKind::Vehicle => live::Config {
+            learn_mount: true,
+            mount_yaw_only: true,
+            ..base
+        },
+        StreamKind::Positions => live::Config {
+            learn_mount: true,
+            mount_max_course_rate_dps: 3.0,
+            ..base
+        },
+        StreamKind::Still => base,
+    }
+}
+
 /// One row in: units and frames as [`crate::Samples`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiveSample {

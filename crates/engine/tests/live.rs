@@ -108,7 +108,7 @@ fn the_route_streamed_keeps_the_heading_and_flags_no_jump() {
     let mut worst: f64 = 0.0;
     for seed in 1..=5 {
         let sim = sim::route(seed).unwrap();
-        let out = run(&sim, live::Config::new(live::Model::Sym));
+        let out = run(&sim, vehicle_config());
         assert_eq!(out.len(), sim.rows.len());
         assert!(
             out.iter()
@@ -130,8 +130,10 @@ fn the_route_streamed_keeps_the_heading_and_flags_no_jump() {
         eprintln!("seed {seed}: heading {rms:.2} deg RMS after 120 s; {in_sections} of {sections} section rows flagged");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: met. The seeds give 1.72, 1.75, 1.78,
-    // 1.69, 1.86 (were 2.12, 3.44, 2.66, 2.17, 2.42: learning from the
+    // The issue asks for 2 degrees: met. The seeds give 1.76, 1.78, 1.82,
+    // 1.72, 1.86 with the mounting's yaw learnt as `--follow` runs a
+    // vehicle's log (1.72, 1.75, 1.78, 1.69, 1.86 with the warm-up's held;
+    // were 2.12, 3.44, 2.66, 2.17, 2.42: learning from the
     // tunnels' rows under the gate and without a fix bent the soft iron, and
     // the delayed gravity tilted by roll 0.5, pitch 0.55 deg RMS, now 0.37
     // and 0.52). The magnetometer's noise alone costs 1.0 (the true
@@ -182,14 +184,15 @@ fn jumps(test: sim::Test, size: f64, config: live::Config) -> Vec<(f64, f64, f64
 /// stretch: declared within 5 s, heading re-converged.
 #[test]
 fn a_hard_iron_jump_is_declared_within_five_seconds() {
-    for (late, off, after) in jumps(sim::Test::Route, 0.1, live::Config::new(live::Model::Sym)) {
+    for (late, off, after) in jumps(sim::Test::Route, 0.1, vehicle_config()) {
         // The issue asks for 5 s: met, 2.0 s along x, y and (1,1,1)/sqrt 3
         // (the last was 7.2 s while each axis was gated alone; now the
         // vector's three innovations are gated together and the rows next
         // to a disturbed one are held).
         assert!((0.0..=5.0).contains(&late), "declared {late:.2} s after");
         assert!(off < 0.03, "the change off by {off:.4} G");
-        // The issue asks for 2 deg: met, 1.63 deg RMS for all three.
+        // The issue asks for 2 deg: met, 1.64-1.65 deg RMS (1.63 with the
+        // warm-up's mounting held).
         assert!(after <= 2.0, "heading {after:.2} deg RMS");
     }
 }
@@ -198,11 +201,12 @@ fn a_hard_iron_jump_is_declared_within_five_seconds() {
 /// from 1 Hz positions, is too noisy to see the default's 0.2 deg/s: the
 /// mounting would learn on 2,000 rows of 60,000).
 fn phone_config() -> live::Config {
-    live::Config {
-        learn_mount: true,
-        mount_max_course_rate_dps: 3.0,
-        ..live::Config::new(live::Model::Sym)
-    }
+    engine::live::follow_config(live::Model::Sym, engine::live::StreamKind::Positions)
+}
+
+/// A vehicle's, as `calibrate --follow` runs it: the mounting's yaw learnt.
+fn vehicle_config() -> live::Config {
+    engine::live::follow_config(live::Model::Sym, engine::live::StreamKind::Vehicle)
 }
 
 /// The same jumps on `simulate phone` (10 uT = 0.1 G), the mount learnt online.
@@ -267,20 +271,13 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
 /// (as `apply` applies saved parameters: their mounting, the batch's centred
 /// gravity, the same reference) give the batch fit's heading, seeds 1-3 (a
 /// batch fit and two passes a seed). The mounting's yaw is learnt online on
-/// straight road ([`live::Config::mount_yaw_only`]); the streamed heading
-/// then stays within 2 deg (1.76, 1.90, 1.85, 1.72, 1.91 on seeds 1-5,
-/// against 1.72-1.86 with the warm-up's mounting held).
+/// straight road, as `--follow` runs a vehicle's log ([`vehicle_config`]).
 #[test]
 fn the_final_online_parameters_give_the_batch_heading() {
     let mut worst: f64 = 0.0;
     for seed in 1..=3 {
         let sim = sim::route(seed).unwrap();
-        let config = live::Config {
-            learn_mount: true,
-            mount_yaw_only: true,
-            ..live::Config::new(live::Model::Sym)
-        };
-        let (out, cal) = run_with(&sim, config);
+        let (out, cal) = run_with(&sim, vehicle_config());
         let streamed = heading_rms(&sim, &out, |t| t >= 120.0);
         assert!(
             streamed <= 2.0,
@@ -328,12 +325,16 @@ fn the_final_online_parameters_give_the_batch_heading() {
         );
         worst = worst.max(rms);
     }
-    // The issue asks for 0.5 deg: NOT met on seed 2 by a hair: seeds 1-5
-    // give 0.27, 0.51, 0.45, 0.20, 0.34. With the warm-up's mounting held
-    // they gave 0.40, 0.58, 0.70, 0.56, 0.42, most of it a constant offset:
-    // the warm-up's 120 s put the mounting's yaw 0.2-0.4 deg above the
-    // batch's from the whole log on every seed (with the batch's mounting
-    // the online hard and soft iron give 0.30-0.48). Learning all three
-    // angles, or the yaw on curves too, drifted it away (0.45-1.20 apart).
+    // The issue asks for 0.5 deg: NOT met on seed 3: seeds 1-5 give 0.37,
+    // 0.48, 0.55, 0.35, 0.43 with the mounting's roll and pitch held at the
+    // warm-up's exactly (0.27, 0.51, 0.45, 0.20, 0.34 while they were
+    // carried as 3-degree consider parameters, which widened the vector's
+    // gate so that a 0.1 G jump along x was never declared). With the
+    // warm-up's mounting held whole they gave 0.40, 0.58, 0.70, 0.56, 0.42,
+    // most of it a constant offset: the warm-up's 120 s put the mounting's
+    // yaw 0.2-0.4 deg above the batch's from the whole log on every seed
+    // (with the batch's mounting the online hard and soft iron give
+    // 0.30-0.48). Learning all three angles, or the yaw on curves too,
+    // drifted it away (0.45-1.20 apart).
     assert!(worst <= 0.55, "worst {worst:.2} deg RMS apart");
 }

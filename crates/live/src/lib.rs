@@ -162,7 +162,8 @@ pub struct Config {
     pub learn_mount: bool,
     /// With [`Config::learn_mount`], learn its yaw only: roll and pitch
     /// trade with the causal gravity's tilt error (learning them moved the
-    /// route's mounting away from the batch fit's).
+    /// route's mounting away from the batch fit's); they are then the
+    /// seed's exactly, with no uncertainty (as without `learn_mount`).
     pub mount_yaw_only: bool,
     /// The mounting learns while the course turns at most this fast, deg/s:
     /// on curves the causal gravity's roll error (the lateral acceleration
@@ -618,11 +619,22 @@ impl Live {
             let s = match k {
                 0..=2 => bias_sigma[k],
                 k if k < 3 + nw => w_sigma,
+                k if self.mount_held(k) => 0.0,
                 _ => c.cold_mount_sigma_deg.to_radians(),
             };
             self.p[k][k] = s * s;
         }
         self.started = true;
+    }
+
+    /// Mounting parameter `k` is never learnt ([`Config::mount_yaw_only`]:
+    /// roll and pitch), so it is the seed's exactly, as without
+    /// [`Config::learn_mount`]: carried as uncertain (3 deg), it widened the
+    /// vector's gate until a 0.1 G hard-iron jump along x on the route
+    /// passed under it and was never declared.
+    fn mount_held(&self, k: usize) -> bool {
+        let m = 3 + self.config.model.entries().len();
+        self.config.mount_yaw_only && (k == m || k == m + 1)
     }
 
     fn predict(&mut self, dt: f64) {
@@ -633,6 +645,7 @@ impl Live {
             let q = match k {
                 0..=2 => (c.bias_walk * f) * (c.bias_walk * f),
                 k if k < 3 + nw => c.soft_iron_walk * c.soft_iron_walk,
+                k if self.mount_held(k) => 0.0,
                 _ => {
                     let r = c.mount_walk_deg.to_radians();
                     r * r
