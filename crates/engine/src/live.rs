@@ -168,6 +168,8 @@ pub struct LiveCalibrator {
     last_fix: Option<(f64, Position)>,
     /// The last speed and course derived from them, for their rates.
     last_motion: Option<(f64, f64)>,
+    /// The last course between fixes while moving, degrees (NaN: none yet).
+    travel_deg: f64,
     /// When the reference's place was last fixed, seconds.
     fix_t_s: Option<f64>,
     rows: u64,
@@ -233,6 +235,7 @@ impl LiveCalibrator {
             here: None,
             last_fix: None,
             last_motion: None,
+            travel_deg: f64::NAN,
             fix_t_s: None,
             rows: 0,
             warmup: None,
@@ -415,9 +418,12 @@ impl LiveCalibrator {
                 },
             ),
         };
-        let (speed_mps, course_deg) = match s.fix {
-            Some(p) if s.speed_mps.is_nan() && s.course_deg.is_nan() => self.fix_motion(s.t_s, p),
-            _ => (s.speed_mps, s.course_deg),
+        let (speed_mps, course_deg, fix_step) = match s.fix {
+            Some(p) if s.speed_mps.is_nan() && s.course_deg.is_nan() => {
+                let (v, c, step) = self.fix_motion(s.t_s, p);
+                (v, c, Some(step))
+            }
+            _ => (s.speed_mps, s.course_deg, None),
         };
         let out = self.core.push(&live::Input {
             t_s: s.t_s,
@@ -425,6 +431,7 @@ impl LiveCalibrator {
             accel: s.accel,
             speed_mps,
             course_deg,
+            fix_step,
             reference,
             reference_age_s,
         });
@@ -459,36 +466,58 @@ impl LiveCalibrator {
     /// previous mean (the mean is half an interval late: a turn's course
     /// lagged 0.5 s at 1 Hz and a false jump was declared entering a
     /// ramp); given while the fixes are at most [`FIX_MOTION_MAX_GAP_S`]
-    /// apart; NaN otherwise.
-    fn fix_motion(&mut self, t_s: f64, p: Position) -> (f64, f64) {
+    /// apart; NaN otherwise. Third, the step from the last fix, for the
+    /// estimator's gravity filter ([`live::FixStep`]).
+    fn fix_motion(&mut self, t_s: f64, p: Position) -> (f64, f64, live::FixStep) {
         let last = self.last_fix.replace((t_s, p));
         let previous = self.last_motion.take();
         let Some((t0, p0)) = last else {
-            return (f64::NAN, f64::NAN);
+            return (f64::NAN, f64::NAN, live::FixStep::UNKNOWN);
         };
         let dt = t_s - t0;
         if !(dt > 0.0 && dt <= FIX_MOTION_MAX_GAP_S) {
-            return (f64::NAN, f64::NAN);
+            return (f64::NAN, f64::NAN, live::FixStep::UNKNOWN);
         }
         // Flat earth over one interval (metres per degree at this latitude).
         let r = 6_371_000.0f64.to_radians();
         let north = (p.lat_deg - p0.lat_deg) * r;
         let east = (p.lon_deg - p0.lon_deg) * r * p.lat_deg.to_radians().cos();
-        let speed = north.hypot(east) / dt;
+        let chord = north.hypot(east);
+        let speed = chord / dt;
         let course = if speed >= calib::motion::MIN_TURN_SPEED_MPS {
             east.atan2(north).to_degrees().rem_euclid(360.0)
         } else {
             f64::NAN
         };
+        // The distance: the chord when moving (shorter than the arc by
+        // 0.1 % in a 200 m curve at 30 m/s); slower, the chord of the noise
+        // alone is a speed (0.5 m/s at rest), so its part along the last
+        // course, signed.
+        let distance = if course.is_finite() {
+            self.travel_deg = course;
+            chord
+        } else if self.travel_deg.is_finite() {
+            let (s, c) = self.travel_deg.to_radians().sin_cos();
+            north * c + east * s
+        } else {
+            chord
+        };
         self.last_motion = Some((speed, course));
-        match previous {
+        let (v, c) = match previous {
             Some((v0, c0)) => {
                 let turn = calib::heading::wrap_180(course - c0);
                 let c = course + 0.5 * if turn.is_finite() { turn } else { 0.0 };
                 (speed + 0.5 * (speed - v0), c.rem_euclid(360.0))
             }
             None => (speed, course),
-        }
+        };
+        let step = live::FixStep {
+            dt_s: dt,
+            distance_m: distance,
+            climb_m: p.height_m - p0.height_m,
+            course_deg: course,
+        };
+        (v, c, step)
     }
 
     /// Appends the values of [`live_columns`] for the current state.

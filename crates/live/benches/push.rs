@@ -26,6 +26,7 @@ fn inputs() -> Vec<Input> {
                 accel: Some([0.0, 15.0 * 2f64.to_radians(), -9.80665]),
                 speed_mps: if gps { 15.0 } else { f64::NAN },
                 course_deg: if gps { yaw.to_degrees() } else { f64::NAN },
+                fix_step: None,
                 reference: Reference::Vector(ned),
                 reference_age_s: 0.0,
             }

@@ -4,7 +4,7 @@
 //! Frames as in `calib::heading`: body (vehicle) x forward, y right, z down;
 //! NED; the accelerometer reads specific force (`az = -9.81` level at rest).
 
-use crate::G_MPS2;
+use crate::{FixStep, G_MPS2};
 use magtypes::mat3::{mul_mtv as mul_t, mul_mv as mul};
 
 pub(crate) type V3 = [f64; 3];
@@ -186,56 +186,103 @@ const NOISE_TAU_S: f64 = 30.0;
 const ACCEL_NOISE_MIN: f64 = 0.01;
 const SPEED_NOISE_MIN: f64 = 0.02;
 const COURSE_NOISE_MIN: f64 = 0.002;
+/// The grade from the climb between fixes over at least this distance, metres.
+const MIN_GRADE_DISTANCE_M: f64 = 5.0;
+/// Floor of the learnt noise of a climb between fixes, metres.
+const CLIMB_NOISE_MIN_M: f64 = 0.1;
+/// Floor of the learnt noise of a distance between fixes, metres.
+const FIX_NOISE_MIN_M: f64 = 0.05;
 
-/// A three-state Kalman filter `[p, p', b]` (`p` integrated from `p'`, `b` a
-/// random walk) with scalar updates: the forward and the lateral channel of
-/// [`KalmanGravity`].
+/// `1 / k` for `k` in `1..=5`, and `1 / k!` for `k` in `0..=2`: the
+/// constants of [`Kf::predict`] for `N <= 4`.
+const INV: [f64; 6] = [f64::NAN, 1.0, 0.5, 1.0 / 3.0, 0.25, 0.2];
+const INV_FACT: [f64; 3] = [1.0, 1.0, 0.5];
+
+/// A small Kalman filter `[p, p', .., p^(N-2), b]`: a chain of integrals
+/// driven by white noise on its last derivative, and `b` a random walk,
+/// with scalar updates: the forward (`N = 4`: distance, speed,
+/// acceleration, `g_x`) and the lateral (`N = 3`: course, turn rate, `g_y`)
+/// channel of [`KalmanGravity`].
 #[derive(Debug, Clone, Copy)]
-struct Kf3 {
-    x: V3,
-    p: M3,
-    /// Mean square of the two measurements' innovations (accelerometer, GPS).
-    noise: [f64; 2],
+struct Kf<const N: usize> {
+    x: [f64; N],
+    p: [[f64; N]; N],
+    /// Mean square of each measurement's innovations (accelerometer, GPS
+    /// speed or course, distance between fixes).
+    noise: [f64; 3],
 }
 
-impl Kf3 {
-    const fn new() -> Kf3 {
-        Kf3 {
-            x: [0.0; 3],
-            p: [[0.0; 3]; 3],
-            noise: [f64::NAN; 2],
+impl<const N: usize> Kf<N> {
+    const fn new() -> Kf<N> {
+        Kf {
+            x: [0.0; N],
+            p: [[0.0; N]; N],
+            noise: [f64::NAN; 3],
         }
     }
 
-    fn init(&mut self, x: V3, sigma: V3) {
+    fn init(&mut self, x: [f64; N], sigma: [f64; N]) {
         self.x = x;
-        self.p = [[0.0; 3]; 3];
-        for k in 0..3 {
+        self.p = [[0.0; N]; N];
+        for k in 0..N {
             self.p[k][k] = sigma[k] * sigma[k];
         }
     }
 
+    /// `q_rate`: the PSD of the chain's last derivative; `q_bias`: of `b`.
+    /// No division (costly in software on a single-precision FPU): the
+    /// constants' reciprocals come from [`INV`] (`N <= 4`).
     fn predict(&mut self, dt: f64, q_rate: f64, q_bias: f64) {
-        self.x[0] += dt * self.x[1];
-        let p = &mut self.p;
-        for j in 0..3 {
-            p[0][j] += dt * p[1][j];
+        // x_i += sum_j x_j dt^(j-i) / (j-i)! over the chain (0..=m).
+        let m = N - 2;
+        let mut f = [[0.0; N]; N];
+        for i in 0..N {
+            f[i][i] = 1.0;
+            let mut term = 1.0;
+            for j in i + 1..=m.max(i) {
+                term *= dt * INV[j - i];
+                f[i][j] = term;
+            }
         }
-        for i in 0..3 {
-            p[i][0] += dt * p[i][1];
+        let mut fx = [0.0; N];
+        let mut fp = [[0.0; N]; N];
+        for i in 0..N {
+            for k in 0..N {
+                fx[i] += f[i][k] * self.x[k];
+                for j in 0..N {
+                    fp[i][j] += f[i][k] * self.p[k][j];
+                }
+            }
         }
-        p[0][0] += q_rate * dt * dt * dt / 3.0;
-        p[0][1] += q_rate * dt * dt / 2.0;
-        p[1][0] += q_rate * dt * dt / 2.0;
-        p[1][1] += q_rate * dt;
-        p[2][2] += q_bias * dt;
+        self.x = fx;
+        // P = F P F^T + Q, Q_ij = q dt^e / ((m-i)! (m-j)! e), e = 2m-i-j+1;
+        for i in 0..N {
+            for j in 0..N {
+                let mut v = 0.0;
+                for k in 0..N {
+                    v += fp[i][k] * f[j][k];
+                }
+                if i <= m && j <= m {
+                    let e = 2 * m - i - j + 1;
+                    let dt_e = (0..e).fold(1.0, |acc, _| acc * dt);
+                    v += q_rate * dt_e * INV_FACT[m - i] * INV_FACT[m - j] * INV[e];
+                }
+                self.p[i][j] = v;
+            }
+        }
+        self.p[N - 1][N - 1] += q_bias * dt;
     }
 
     /// The scalar measurement `h x` with innovation `y`; measurement `k`'s
     /// noise is learnt from its innovations (at least `floor`).
-    fn update(&mut self, k: usize, h: V3, y: f64, a: f64, floor: f64) {
-        let ph = mul(&self.p, h);
-        let hph = dot(h, ph);
+    fn update(&mut self, k: usize, h: [f64; N], y: f64, a: f64, floor: f64) {
+        let mut ph = [0.0; N];
+        for i in 0..N {
+            for j in 0..N {
+                ph[i] += self.p[i][j] * h[j];
+            }
+        }
+        let hph: f64 = (0..N).map(|i| h[i] * ph[i]).sum();
         let n = &mut self.noise[k];
         *n = if n.is_finite() {
             *n + a * (y * y - *n)
@@ -244,13 +291,24 @@ impl Kf3 {
         };
         let r = (*n - hph).max(floor * floor);
         let inv_s = 1.0 / (hph + r);
-        for i in 0..3 {
+        for i in 0..N {
             let gain = ph[i] * inv_s;
             self.x[i] += gain * y;
-            for j in 0..3 {
+            for j in 0..N {
                 self.p[i][j] -= gain * ph[j];
             }
         }
+    }
+
+    /// Forgets state 0 (the distance of a stream that gives none): zero,
+    /// with no uncertainty and no correlation.
+    fn clear_first(&mut self, sigma: f64) {
+        self.x[0] = 0.0;
+        for k in 0..N {
+            self.p[0][k] = 0.0;
+            self.p[k][0] = 0.0;
+        }
+        self.p[0][0] = sigma * sigma;
     }
 }
 
@@ -268,8 +326,11 @@ impl Kf3 {
 /// their last split.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct KalmanGravity {
-    forward: Kf3,
-    lateral: Kf3,
+    forward: Kf<4>,
+    lateral: Kf<3>,
+    /// The forward channel's distance counts from the last fix of a stream
+    /// of distances between fixes.
+    distances: bool,
     started: (bool, bool),
     t_s: f64,
     pub gravity: Gravity,
@@ -278,8 +339,9 @@ pub(crate) struct KalmanGravity {
 impl KalmanGravity {
     pub(crate) const fn new(tau_s: f64) -> KalmanGravity {
         KalmanGravity {
-            forward: Kf3::new(),
-            lateral: Kf3::new(),
+            forward: Kf::new(),
+            lateral: Kf::new(),
+            distances: false,
             started: (false, false),
             t_s: f64::NAN,
             gravity: Gravity::new(tau_s),
@@ -287,9 +349,19 @@ impl KalmanGravity {
     }
 
     /// A reading (sensor frame) at `t_s`, with the row's GPS speed and
-    /// course (NaN where absent); `r0` turns the sensor into the vehicle.
+    /// course (NaN where absent) and, on the fix rows of a positions-only
+    /// stream, the distance from the last fix (`Some(NaN)`: unknown, the
+    /// next counts from here); `r0` turns the sensor into the vehicle.
     /// Returns gravity (specific force at rest), sensor frame.
-    pub(crate) fn push(&mut self, t_s: f64, f: V3, speed_mps: f64, course_deg: f64, r0: &M3) -> V3 {
+    pub(crate) fn push(
+        &mut self,
+        t_s: f64,
+        f: V3,
+        speed_mps: f64,
+        course_deg: f64,
+        step: Option<FixStep>,
+        r0: &M3,
+    ) -> V3 {
         let fv = mul(r0, f);
         let dt = t_s - self.t_s;
         let fresh = dt > 0.0 && dt <= MOTION_STALE_S;
@@ -306,8 +378,9 @@ impl KalmanGravity {
         if self.started.0 {
             fw.predict(dt, Q_ACCEL, Q_PITCH);
         } else if speed_mps.is_finite() {
-            fw.init([speed_mps, 0.0, fv[0]], [0.1, 1.0, 1.0]);
+            fw.init([0.0, speed_mps, 0.0, fv[0]], [0.0, 0.1, 1.0, 1.0]);
             self.started.0 = true;
+            self.distances = false;
         }
         let turning = speed_mps > MIN_TURN_SPEED_MPS && course_deg.is_finite();
         if self.started.1 {
@@ -317,28 +390,62 @@ impl KalmanGravity {
             self.started.1 = true;
         }
         let v = if self.started.0 {
-            fw.x[0].max(0.0)
+            fw.x[1].max(0.0)
         } else {
             0.0
         };
         if self.started.0 {
-            let y = fv[0] - fw.x[1] - fw.x[2];
-            fw.update(0, [0.0, 1.0, 1.0], y, a, ACCEL_NOISE_MIN);
-            if speed_mps.is_finite() {
-                fw.update(1, [1.0, 0.0, 0.0], speed_mps - fw.x[0], a, SPEED_NOISE_MIN);
+            let y = fv[0] - fw.x[2] - fw.x[3];
+            fw.update(0, [0.0, 0.0, 1.0, 1.0], y, a, ACCEL_NOISE_MIN);
+            match step.map(|s| s.distance_m) {
+                Some(d) if d.is_finite() && self.distances => {
+                    let climb_m = step.map_or(f64::NAN, |s| s.climb_m);
+                    fw.update(2, [1.0, 0.0, 0.0, 0.0], d - fw.x[0], a, FIX_NOISE_MIN_M);
+                    if climb_m.is_finite() && d >= MIN_GRADE_DISTANCE_M {
+                        // The climb over the interval is d sin(grade) = d g_x / G.
+                        let k = d / G_MPS2;
+                        let y = climb_m - k * fw.x[3];
+                        fw.update(1, [0.0, 0.0, 0.0, k], y, a, CLIMB_NOISE_MIN_M);
+                    }
+                    // The next distance counts from this fix: a shift.
+                    fw.x[0] -= d;
+                }
+                Some(_) => {
+                    fw.clear_first(FIX_NOISE_MIN_M);
+                    self.distances = true;
+                }
+                None if self.distances => {}
+                None => {
+                    if speed_mps.is_finite() {
+                        let y = speed_mps - fw.x[1];
+                        fw.update(1, [0.0, 1.0, 0.0, 0.0], y, a, SPEED_NOISE_MIN);
+                    }
+                    fw.clear_first(0.0);
+                }
             }
         }
         if self.started.1 {
             let y = fv[1] - v * lat.x[1] - lat.x[2];
             lat.update(0, [0.0, v, 1.0], y, a, ACCEL_NOISE_MIN);
-            if turning {
-                let y = wrap_180(course_deg - lat.x[0].to_degrees()).to_radians();
-                lat.update(1, [1.0, 0.0, 0.0], y, a, COURSE_NOISE_MIN);
+            match step {
+                // The chord's course held half the step ago: psi - w dt / 2.
+                Some(s) if s.course_deg.is_finite() && s.dt_s.is_finite() => {
+                    let lag = 0.5 * s.dt_s;
+                    let then = lat.x[0] - lag * lat.x[1];
+                    let y = wrap_180(s.course_deg - then.to_degrees()).to_radians();
+                    lat.update(1, [1.0, -lag, 0.0], y, a, COURSE_NOISE_MIN);
+                }
+                Some(_) => {}
+                None if turning => {
+                    let y = wrap_180(course_deg - lat.x[0].to_degrees()).to_radians();
+                    lat.update(1, [1.0, 0.0, 0.0], y, a, COURSE_NOISE_MIN);
+                }
+                None => {}
             }
         }
         let low = self.gravity.push(t_s, fv);
         let g = [
-            if self.started.0 { fw.x[2] } else { low[0] },
+            if self.started.0 { fw.x[3] } else { low[0] },
             if self.started.1 { lat.x[2] } else { low[1] },
             low[2],
         ];
@@ -350,11 +457,11 @@ impl KalmanGravity {
     pub(crate) fn vehicle_accel(&self) -> Option<V3> {
         self.started.0.then(|| {
             let lateral = if self.started.1 {
-                self.forward.x[0].max(0.0) * self.lateral.x[1]
+                self.forward.x[1].max(0.0) * self.lateral.x[1]
             } else {
                 0.0
             };
-            [self.forward.x[1], lateral, 0.0]
+            [self.forward.x[2], lateral, 0.0]
         })
     }
 }
@@ -440,6 +547,46 @@ mod tests {
     }
 
     #[test]
+    fn positions_alone_split_gravity_from_an_accelerating_climb() {
+        // Speeding up at 0.5 m/s^2 up a 2 deg grade, a fix a second and no
+        // GPS speed: the distances between fixes give the acceleration, the
+        // climbs the grade.
+        let grade = 2f64.to_radians();
+        let g = ned_to_body(0.0, grade, 0.0, [0.0, 0.0, -G_MPS2]);
+        let mut k = KalmanGravity::new(0.5);
+        let mut out = [0.0; 3];
+        let s_at = |t: f64| 10.0 * t + 0.25 * t * t;
+        for i in 0..3000 {
+            let t = i as f64 * 0.02;
+            let f = [g[0] + 0.5, g[1], g[2]];
+            let fix = i % 50 == 0;
+            let step = fix.then(|| match i {
+                0 => FixStep::UNKNOWN,
+                _ => {
+                    let d = s_at(t) - s_at(t - 1.0);
+                    FixStep {
+                        dt_s: 1.0,
+                        distance_m: d,
+                        climb_m: d * grade.sin(),
+                        course_deg: 0.0,
+                    }
+                }
+            });
+            // The speed a phone's log gives: the mean over the last second.
+            let v = if fix && i > 0 {
+                s_at(t) - s_at(t - 1.0)
+            } else {
+                f64::NAN
+            };
+            let c = if v.is_finite() { 0.0 } else { f64::NAN };
+            out = k.push(t, f, v, c, step, &IDENTITY);
+        }
+        assert!(norm(sub(out, g)) < 0.01, "{out:?} against {g:?}");
+        let a = k.vehicle_accel().unwrap();
+        assert!((a[0] - 0.5).abs() < 0.01, "{a:?}");
+    }
+
+    #[test]
     fn gravity_is_split_from_an_accelerating_turn() {
         // Speeding up at 0.5 m/s^2 in a 6 deg/s right turn, pitched up 2 deg
         // and rolled right 1 deg: the reading is the vehicle's acceleration
@@ -459,7 +606,7 @@ mod tests {
             } else {
                 (f64::NAN, f64::NAN)
             };
-            out = k.push(t, f, s, c, &IDENTITY);
+            out = k.push(t, f, s, c, None, &IDENTITY);
         }
         assert!(norm(sub(out, g)) < 0.01, "{out:?} against {g:?}");
         let a = k.vehicle_accel().unwrap();

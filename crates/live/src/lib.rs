@@ -49,7 +49,7 @@
 //! tunnel, and then with the hard iron widened to a cold start.
 //!
 //! # Cost on a device
-//! - **RAM**: the whole state is one [`Live`], 2,584 bytes (`size_of` on
+//! - **RAM**: the whole state is one [`Live`], 2,664 bytes (`size_of` on
 //!   x86-64; a test keeps it there): the 12 x 12 covariance is 1,152 of
 //!   them. No heap, no allocator; `push` uses a few kilobytes of stack.
 //! - **Flash**: this crate's own code for `thumbv7em-none-eabihf` is 37.7 kB
@@ -60,8 +60,10 @@
 //!   exp, sqrt, fmod) and the compiler's software f64 routines.
 //! - **Operations per row**, counted from the code, [`Model::Sym`] (9
 //!   parameters) on a vector-reference row, everything learning: about
-//!   2,500 f64 additions and multiplications (the gate's and the three
-//!   updates' `P h` and `P` downdates are 1,700 of them: O(n^2) each),
+//!   2,800 f64 additions and multiplications (the gate's and the three
+//!   updates' `P h` and `P` downdates are 1,700 of them: O(n^2) each; the
+//!   gravity filter's two channels, 4 and 3 states with full `F P F^T`
+//!   predictions, about 450),
 //!   12 divisions, 5 square roots, 5 sine-cosine pairs, 5 `atan2`, 4
 //!   `exp`, 2 `fmod`. A magnitude-and-dip row does two updates instead of
 //!   three (about 1,800); [`Model::Bias`] (3 parameters) about 700. The
@@ -306,11 +308,45 @@ pub struct Input {
     pub speed_mps: f64,
     /// GPS course over ground on rows that carry one, else NaN.
     pub course_deg: f64,
+    /// On the fix rows of a stream of positions without GPS speed (a
+    /// phone's): the step from the previous fix; None on other rows.
+    pub fix_step: Option<FixStep>,
     /// The reference at this row.
     pub reference: Reference,
     /// Seconds since the reference's place was fixed (0 for a fixed place
     /// or a sphere); beyond [`Config::max_reference_age_s`] nothing is learnt.
     pub reference_age_s: f64,
+}
+
+/// The step between two fixes of a stream of positions (a phone's, without
+/// GPS speed): the gravity filter measures the distance, whose error is the
+/// fixes' own white noise, rather than a speed differenced from it (whose
+/// error is the difference of two, correlated from fix to fix); the climb,
+/// which gives the road's grade and so the pitch that the accelerometer
+/// alone cannot tell from the vehicle's acceleration; and the chord's
+/// course, which held half the step before the fix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixStep {
+    /// Seconds since the previous fix.
+    pub dt_s: f64,
+    /// Distance along the track, metres; NaN where unknown (the first fix,
+    /// after a gap: the next step counts from this fix).
+    pub distance_m: f64,
+    /// Height gained, metres (NaN where unknown).
+    pub climb_m: f64,
+    /// Direction from the previous fix, degrees (NaN when too slow to tell).
+    pub course_deg: f64,
+}
+
+impl FixStep {
+    /// The first fix of a stream, or the first after a gap: nothing known
+    /// but that the next step counts from here.
+    pub const UNKNOWN: FixStep = FixStep {
+        dt_s: f64::NAN,
+        distance_m: f64::NAN,
+        climb_m: f64::NAN,
+        course_deg: f64::NAN,
+    };
 }
 
 impl Input {
@@ -322,6 +358,7 @@ impl Input {
             accel: None,
             speed_mps: f64::NAN,
             course_deg: f64::NAN,
+            fix_step: None,
             reference,
             reference_age_s: 0.0,
         }
@@ -702,8 +739,14 @@ impl Live {
         self.motion.push(t, input.speed_mps, input.course_deg);
         let motion_known = self.motion.known_at(t);
         let gravity = input.accel.filter(|a| finite(*a)).map(|f| {
-            self.gravity
-                .push(t, f, input.speed_mps, input.course_deg, &self.r0)
+            self.gravity.push(
+                t,
+                f,
+                input.speed_mps,
+                input.course_deg,
+                input.fix_step,
+                &self.r0,
+            )
         });
         let a_vehicle = self.gravity.vehicle_accel();
         let tilt = gravity.filter(|g| Gravity::plausible(*g));
@@ -1094,11 +1137,11 @@ mod tests {
     use super::*;
 
     /// The whole state is [`Live`]: its size is the RAM the estimator
-    /// needs (2,584 bytes on x86-64; the crate docs quote it).
+    /// needs (2,664 bytes on x86-64; the crate docs quote it).
     #[test]
     fn the_state_is_about_two_and_a_half_kilobytes() {
         let n = core::mem::size_of::<Live>();
-        assert!(n <= 2600, "{n} bytes");
+        assert!(n <= 2700, "{n} bytes");
         assert!(n >= 1152, "the 12 x 12 covariance alone is 1152 bytes; {n}");
     }
 }
