@@ -130,9 +130,11 @@ fn the_route_streamed_keeps_the_heading_and_flags_no_jump() {
         eprintln!("seed {seed}: heading {rms:.2} deg RMS after 120 s; {in_sections} of {sections} section rows flagged");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: met. The seeds give 1.76, 1.78, 1.82,
-    // 1.72, 1.86 with the mounting's yaw learnt as `--follow` runs a
-    // vehicle's log (1.72, 1.75, 1.78, 1.69, 1.86 with the warm-up's held;
+    // The issue asks for 2 degrees: met. The seeds give 1.71, 1.75, 1.78,
+    // 1.69, 1.83 with the mounting's yaw learnt as `--follow` runs a
+    // vehicle's log (1.76, 1.78, 1.82, 1.72, 1.86 with the rows' noise
+    // correlated over 1 s, not 2; 1.72, 1.75, 1.78, 1.69, 1.86 with the
+    // warm-up's mounting held;
     // were 2.12, 3.44, 2.66, 2.17, 2.42: learning from the
     // tunnels' rows under the gate and without a fix bent the soft iron, and
     // the delayed gravity tilted by roll 0.5, pitch 0.55 deg RMS, now 0.37
@@ -191,8 +193,8 @@ fn a_hard_iron_jump_is_declared_within_five_seconds() {
         // to a disturbed one are held).
         assert!((0.0..=5.0).contains(&late), "declared {late:.2} s after");
         assert!(off < 0.03, "the change off by {off:.4} G");
-        // The issue asks for 2 deg: met, 1.64-1.65 deg RMS (1.63 with the
-        // warm-up's mounting held).
+        // The issue asks for 2 deg: met, 1.61 deg RMS for all three (1.63
+        // with the warm-up's mounting held).
         assert!(after <= 2.0, "heading {after:.2} deg RMS");
     }
 }
@@ -215,12 +217,12 @@ fn a_phone_hard_iron_jump_is_declared_within_five_seconds() {
     for (late, off, after) in jumps(sim::Test::Phone, 10.0, phone_config()) {
         // The issue asks for 5 s: met, 2.0 s for all three.
         assert!((0.0..=5.0).contains(&late), "declared {late:.2} s after");
-        // 0.39 uT off (1.09 before the gravity filter measured the
+        // 0.28 uT off (1.09 before the gravity filter measured the
         // distances and climbs between fixes).
         assert!(off < 0.6, "the change off by {off:.2} uT");
-        // The issue asks for 2 deg: NOT met, 3.56 deg RMS for all three
-        // (3.75 before the distances and climbs; as without a jump: the
-        // phone's causal tilt).
+        // The issue asks for 2 deg: NOT met, 3.55-3.56 deg RMS (3.75 before
+        // the distances and climbs; as without a jump: the phone's causal
+        // tilt).
         assert!(after <= 3.6, "heading {after:.2} deg RMS");
     }
 }
@@ -257,13 +259,14 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
         eprintln!(
             "phone seed {seed}: heading {rms:.2} deg RMS after 120 s; mount off by {angle:.2} deg"
         );
-        // The learnt mount is 0.7-2.2 deg from the true one (its yaw is
+        // The learnt mount is 0.6-1.8 deg from the true one (its yaw is
         // what turns the heading; roll and pitch turn gravity with it).
         assert!(angle < 3.5, "seed {seed}: mount off by {angle:.2} deg");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: NOT met, 3.46, 3.26, 3.29, 3.30, 3.05
-    // (3.50, 3.15, 3.46, 3.23, 3.35 while the gravity filter took a speed
+    // The issue asks for 2 degrees: NOT met, 3.38, 3.25, 3.23, 3.31, 3.03
+    // (3.46, 3.26, 3.29, 3.30, 3.05 with the rows' noise correlated over
+    // 1 s; 3.50, 3.15, 3.46, 3.23, 3.35 while the gravity filter took a speed
     // differenced from the fixes, not the distance and climb between them;
     // before the warm-up fit derived speed and course from the fixes and
     // the stream derived them between fixes: 31-74 deg, no mount at all).
@@ -278,13 +281,13 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
 
 /// Without a jump, the final online parameters applied to the whole log
 /// (as `apply` applies saved parameters: their mounting, the batch's centred
-/// gravity, the same reference) give the batch fit's heading, seeds 1-3 (a
+/// gravity, the same reference) give the batch fit's heading, seeds 1-5 (a
 /// batch fit and two passes a seed). The mounting's yaw is learnt online on
 /// straight road, as `--follow` runs a vehicle's log ([`vehicle_config`]).
 #[test]
 fn the_final_online_parameters_give_the_batch_heading() {
     let mut worst: f64 = 0.0;
-    for seed in 1..=3 {
+    for seed in 1..=5 {
         let sim = sim::route(seed).unwrap();
         let (out, cal) = run_with(&sim, vehicle_config());
         let streamed = heading_rms(&sim, &out, |t| t >= 120.0);
@@ -334,16 +337,14 @@ fn the_final_online_parameters_give_the_batch_heading() {
         );
         worst = worst.max(rms);
     }
-    // The issue asks for 0.5 deg: NOT met on seed 3: seeds 1-5 give 0.37,
-    // 0.48, 0.55, 0.35, 0.43 with the mounting's roll and pitch held at the
-    // warm-up's exactly (0.27, 0.51, 0.45, 0.20, 0.34 while they were
-    // carried as 3-degree consider parameters, which widened the vector's
-    // gate so that a 0.1 G jump along x was never declared). With the
-    // warm-up's mounting held whole they gave 0.40, 0.58, 0.70, 0.56, 0.42,
-    // most of it a constant offset: the warm-up's 120 s put the mounting's
-    // yaw 0.2-0.4 deg above the batch's from the whole log on every seed
-    // (with the batch's mounting the online hard and soft iron give
-    // 0.30-0.48). Learning all three angles, or the yaw on curves too,
-    // drifted it away (0.45-1.20 apart).
-    assert!(worst <= 0.55, "worst {worst:.2} deg RMS apart");
+    // The issue asks for 0.5 deg: met, seeds 1-5 give 0.27, 0.34, 0.48,
+    // 0.26, 0.42 (0.37, 0.48, 0.55, 0.35, 0.43 while the rows' noise was
+    // taken as correlated over 1 s, not 2). Part of it is the batch fit's
+    // own: its heading is on average 0.29, 0.33, 0.41, 0.31, 0.31 deg
+    // above the truth (after 120 s, outside the sections). With the warm-up's mounting
+    // held they gave 0.40, 0.58, 0.70, 0.56, 0.42, most of it a constant
+    // offset: the warm-up's 120 s put the mounting's yaw 0.2-0.4 deg above
+    // the batch's from the whole log on every seed. Learning all three
+    // angles, or the yaw on curves too, drifted it away (0.45-1.20 apart).
+    assert!(worst <= 0.5, "worst {worst:.2} deg RMS apart");
 }

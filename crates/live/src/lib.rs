@@ -191,7 +191,12 @@ pub struct Config {
     /// last about this long, seconds: rows closer than this are not
     /// independent, so each row's noise is inflated by `correlation / dt`
     /// in the update (not in the gate). Without it the filter believes 50
-    /// rows a second of the same tilt error and drifts along it.
+    /// rows a second of the same tilt error and drifts along it. The
+    /// causal tilt's error is slower than a second (the phone's pitch error
+    /// is mostly in 5-30 s means): 2 s, against 1, brought the route's final
+    /// parameters from 0.37-0.55 to 0.26-0.48 deg of heading from the batch
+    /// fit's (seeds 1-5) and its streamed heading from 1.72-1.86 to
+    /// 1.69-1.83; 3 s and more moved them away again (0.50-0.57 on seed 3).
     pub noise_correlation_s: f64,
     /// Random walk of the hard iron, fraction of F per sqrt(second).
     pub bias_walk: f64,
@@ -260,7 +265,7 @@ impl Config {
             sigma_vector: 0.02,
             gate_k: 5.0,
             gate_vector_k: 6.0,
-            noise_correlation_s: 1.0,
+            noise_correlation_s: 2.0,
             bias_walk: 2e-4,
             soft_iron_walk: 2e-5,
             mount_walk_deg: 0.002,
