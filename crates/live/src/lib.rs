@@ -73,9 +73,12 @@
 //!   not measured on a device). No f32 path yet.
 //! - **On the host** (`cargo bench -p live --bench push -- --warm-up-time 1
 //!   --measurement-time 3`, one core, median of 5,000 vector rows, the
-//!   shared machine at load 6 on 2 cores): `Model::Sym` 0.82 us a row,
-//!   `Model::Bias` 0.40 us, against 0.003 us for the fixed `W (m - b)` in
-//!   the same run (280 times: the filter, not the arithmetic of applying it).
+//!   shared machine at load 5-6 on 2 cores): `Model::Sym` 0.86 us a row,
+//!   `Model::Bias` 0.47 us, against 0.003 us for the fixed `W (m - b)` in
+//!   the same run (280 times: the filter, not the arithmetic of applying
+//!   it). Criterion put them 4 % and 18 % above its previous run's (0.82
+//!   and 0.40 us then, at load 6): the gravity filter's generic
+//!   4- and 3-state predictions.
 //!
 //! ```
 //! use live::{Config, Input, Live, Model, Reference};
