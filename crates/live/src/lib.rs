@@ -52,8 +52,10 @@
 //! - **RAM**: the whole state is one [`Live`], 2,664 bytes (`size_of` on
 //!   x86-64; a test keeps it there): the 12 x 12 covariance is 1,152 of
 //!   them. No heap, no allocator; `push` uses a few kilobytes of stack.
-//! - **Flash**: this crate's own code for `thumbv7em-none-eabihf` is 37.7 kB
-//!   of `.text` before link-time dead-code removal (every public function
+//! - **Flash**: this crate's own code for `thumbv7em-none-eabihf` is 44.1 kB
+//!   of `.text` (36.2 kB before the gravity filter's generic 4- and 3-state
+//!   channels, same command and toolchain) before link-time dead-code
+//!   removal (every public function
 //!   and the `Debug` impls: `cargo rustc -p live --release --target
 //!   thumbv7em-none-eabihf -- --emit=obj` with `CARGO_PROFILE_RELEASE_LTO=false`,
 //!   then `llvm-size`), plus what it calls of `libm` (sin, cos, atan2,
