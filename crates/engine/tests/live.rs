@@ -217,10 +217,10 @@ fn a_phone_hard_iron_jump_is_declared_within_five_seconds() {
     for (late, off, after) in jumps(sim::Test::Phone, 10.0, phone_config()) {
         // The issue asks for 5 s: met, 2.0 s for all three.
         assert!((0.0..=5.0).contains(&late), "declared {late:.2} s after");
-        // 0.28 uT off (1.09 before the gravity filter measured the
+        // 0.17 uT off (1.09 before the gravity filter measured the
         // distances and climbs between fixes).
         assert!(off < 0.6, "the change off by {off:.2} uT");
-        // The issue asks for 2 deg: NOT met, 3.55-3.56 deg RMS (3.75 before
+        // The issue asks for 2 deg: NOT met, 3.52-3.57 deg RMS (3.75 before
         // the distances and climbs; as without a jump: the phone's causal
         // tilt).
         assert!(after <= 3.6, "heading {after:.2} deg RMS");
@@ -259,14 +259,16 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
         eprintln!(
             "phone seed {seed}: heading {rms:.2} deg RMS after 120 s; mount off by {angle:.2} deg"
         );
-        // The learnt mount is 0.6-1.8 deg from the true one (its yaw is
+        // The learnt mount is 0.4-1.6 deg from the true one (its yaw is
         // what turns the heading; roll and pitch turn gravity with it).
         assert!(angle < 3.5, "seed {seed}: mount off by {angle:.2} deg");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: NOT met, 3.38, 3.25, 3.23, 3.31, 3.03
-    // (3.46, 3.26, 3.29, 3.30, 3.05 with the rows' noise correlated over
-    // 1 s; 3.50, 3.15, 3.46, 3.23, 3.35 while the gravity filter took a speed
+    // The issue asks for 2 degrees: NOT met, 3.25, 3.20, 3.12, 3.22, 2.94
+    // (3.38, 3.25, 3.23, 3.31, 3.03 with the vector reference's course
+    // extrapolated from the last chord, not the lateral filter's; 3.46,
+    // 3.26, 3.29, 3.30, 3.05 with the rows' noise correlated over 1 s;
+    // 3.50, 3.15, 3.46, 3.23, 3.35 while the gravity filter took a speed
     // differenced from the fixes, not the distance and climb between them;
     // before the warm-up fit derived speed and course from the fixes and
     // the stream derived them between fixes: 31-74 deg, no mount at all).
@@ -276,7 +278,7 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
     // accelerometer's bias included; its roll 0.75-0.85); given the true
     // speed and course once a second instead of the fixes, 2.0 and 2.6
     // (seeds 1 and 2, before the distances and climbs).
-    assert!(worst <= 3.5, "worst heading {worst:.2} deg RMS");
+    assert!(worst <= 3.3, "worst heading {worst:.2} deg RMS");
 }
 
 /// Without a jump, the final online parameters applied to the whole log

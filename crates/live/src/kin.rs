@@ -452,6 +452,12 @@ impl KalmanGravity {
         mul_t(r0, g)
     }
 
+    /// The course now (degrees) from the lateral channel, on a stream of
+    /// fix steps (a phone's): filtered over the chords between fixes.
+    pub(crate) fn steps_course_deg(&self) -> Option<f64> {
+        (self.started.1 && self.distances).then(|| wrap_360(self.lateral.x[0].to_degrees()))
+    }
+
     /// The vehicle's own acceleration now (forward, rightward, 0), vehicle
     /// frame, if the GPS speed is followed.
     pub(crate) fn vehicle_accel(&self) -> Option<V3> {
