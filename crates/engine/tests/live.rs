@@ -220,7 +220,7 @@ fn a_phone_hard_iron_jump_is_declared_within_five_seconds() {
         // 0.17 uT off (1.09 before the gravity filter measured the
         // distances and climbs between fixes).
         assert!(off < 0.6, "the change off by {off:.2} uT");
-        // The issue asks for 2 deg: NOT met, 3.52-3.57 deg RMS (3.75 before
+        // The issue asks for 2 deg: NOT met, 3.52-3.56 deg RMS (3.75 before
         // the distances and climbs; as without a jump: the phone's causal
         // tilt).
         assert!(after <= 3.6, "heading {after:.2} deg RMS");
@@ -259,14 +259,14 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
         eprintln!(
             "phone seed {seed}: heading {rms:.2} deg RMS after 120 s; mount off by {angle:.2} deg"
         );
-        // The learnt mount is 0.4-1.6 deg from the true one (its yaw is
+        // The learnt mount is 0.3-1.3 deg from the true one (its yaw is
         // what turns the heading; roll and pitch turn gravity with it).
         assert!(angle < 3.5, "seed {seed}: mount off by {angle:.2} deg");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: NOT met, 3.25, 3.20, 3.12, 3.22, 2.94
-    // (3.38, 3.25, 3.23, 3.31, 3.03 with the vector reference's course
-    // extrapolated from the last chord, not the lateral filter's; 3.46,
+    // The issue asks for 2 degrees: NOT met, 3.19, 3.18, 3.12, 3.22, 2.97
+    // (3.38, 3.25, 3.23, 3.31, 3.03 with the vector reference's course and
+    // course rate from the chords, not the lateral filter's; 3.46,
     // 3.26, 3.29, 3.30, 3.05 with the rows' noise correlated over 1 s;
     // 3.50, 3.15, 3.46, 3.23, 3.35 while the gravity filter took a speed
     // differenced from the fixes, not the distance and climb between them;

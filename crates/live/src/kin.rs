@@ -458,6 +458,11 @@ impl KalmanGravity {
         (self.started.1 && self.distances).then(|| wrap_360(self.lateral.x[0].to_degrees()))
     }
 
+    /// The turn rate (deg/s) from the lateral channel, on a stream of fix steps.
+    pub(crate) fn steps_turn_rate_dps(&self) -> Option<f64> {
+        (self.started.1 && self.distances).then(|| self.lateral.x[1].to_degrees())
+    }
+
     /// The vehicle's own acceleration now (forward, rightward, 0), vehicle
     /// frame, if the GPS speed is followed.
     pub(crate) fn vehicle_accel(&self) -> Option<V3> {

@@ -869,7 +869,7 @@ impl Live {
                     }
                 }
                 let straight =
-                    self.motion.course_rate_dps.abs() <= self.config.mount_max_course_rate_dps;
+                    self.course_rate_dps().abs() <= self.config.mount_max_course_rate_dps;
                 if self.config.learn_mount && vector && straight && (excited[0] || excited[1]) {
                     let m = 3 + entries.len();
                     let from = if self.config.mount_yaw_only { m + 2 } else { m };
@@ -921,12 +921,12 @@ impl Live {
 
     /// The course now (degrees) if the vector reference holds: moving
     /// straight with a recent course. On a stream of fix steps, the lateral
-    /// filter's (the chords between 1 Hz fixes and the lateral
-    /// acceleration): the last chord carried forward was noisier, and the
-    /// phone's heading 0.1 deg RMS worse on every seed.
+    /// filter's course and rate (from the chords between 1 Hz fixes and the
+    /// lateral acceleration): the last chord carried forward was noisier,
+    /// and the phone's heading 0.05-0.2 deg RMS worse.
     fn course_now(&self, t: f64, motion_known: bool) -> Option<f64> {
         let (t_fix, v, c) = self.motion.last()?;
-        let rate = self.motion.course_rate_dps;
+        let rate = self.course_rate_dps();
         let ok = motion_known
             && t - t_fix <= 1.0
             && v >= self.config.min_speed_mps
@@ -934,6 +934,14 @@ impl Live {
             && rate.abs() <= self.config.max_course_rate_dps;
         let filtered = self.gravity.steps_course_deg();
         ok.then(|| filtered.unwrap_or(c + rate * (t - t_fix)))
+    }
+
+    /// The course rate, deg/s: on a stream of fix steps the lateral
+    /// filter's, else the GPS course's backward difference.
+    fn course_rate_dps(&self) -> f64 {
+        self.gravity
+            .steps_turn_rate_dps()
+            .unwrap_or(self.motion.course_rate_dps)
     }
 
     /// Quasi-static: gravity is 1 g, the vehicle's own acceleration (when
