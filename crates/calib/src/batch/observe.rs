@@ -86,8 +86,7 @@ pub(crate) fn held(layout: Layout) -> Vec<Held> {
 
 /// The standard deviation of each raw component over the mean reference.
 pub(crate) fn axis_spread(data: &Data) -> [f64; 3] {
-    let n = data.m.len().max(1) as f64;
-    let mean = data.m.iter().sum::<nalgebra::Vector3<f64>>() / n;
+    let (n, mean) = (data.m.len().max(1) as f64, data.m_mean);
     std::array::from_fn(|k| {
         let var = data.m.iter().map(|m| (m[k] - mean[k]).powi(2)).sum::<f64>() / n;
         var.sqrt() / data.f_mean.max(f64::MIN_POSITIVE)

@@ -237,8 +237,8 @@ impl Weighted<'_> {
         let x = self.to_x(q);
         let layout = &self.layout;
         let n = layout.n();
-        let n_w = n - 3 - usize::from(layout.free_dip) - 3 * usize::from(layout.mounting);
         let basis = w_basis(layout);
+        let n_w = basis.len();
         let w = layout.w(&x);
         // b = mbar - W^-1 o (to_x), so db/do = -W^-1 and
         // db/dW_l = W^-1 E_l W^-1 o; with W singular to_x takes W^-1 = I.
@@ -735,13 +735,8 @@ mod tests {
     fn data(inc: bool) -> Data {
         let mut m = vec![];
         let mut down = vec![];
-        let mut state = 7u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = swarm::SplitMix64::new(7);
+        let mut next = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
         for k in 0..40 {
             let v = Vector3::new(next(), next(), next()).normalize();
             m.push(Vector3::new(300.0, -120.0, 80.0) + 480.0 * v);
