@@ -165,19 +165,10 @@ pub fn apply_streaming(
     let width = columns.len();
     let (read, rows, written) = std::thread::scope(|scope| {
         // The numbers are formatted on a thread between this one and the
-        // writer's (see engine::calibrate_to_log).
+        // writer's.
         let (tx, rx) = std::sync::mpsc::sync_channel::<(Vec<ByteRecord>, Vec<f64>)>(2);
-        let (tx_rows, rx_rows) = std::sync::mpsc::sync_channel(2);
+        let rx_rows = FormattedRows::stage(scope, rx, width);
         let (back, returned) = std::sync::mpsc::channel::<Vec<ByteRecord>>();
-        scope.spawn(move || {
-            for (records, values) in rx {
-                let rows = FormattedRows::new(&values, width);
-                // A closed channel means the writer failed: it reports.
-                if tx_rows.send((records, rows)).is_err() {
-                    break;
-                }
-            }
-        });
         let writing = scope.spawn(move || -> Result<(), LogError> {
             for (records, rows) in rx_rows {
                 for (k, record) in records.iter().enumerate() {

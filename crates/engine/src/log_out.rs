@@ -56,23 +56,10 @@ pub fn calibrate_to_log(
     std::thread::scope(|scope| {
         // Three stages on threads of their own, in order: the calibration
         // (here), the numbers' formatting, the writing (which also re-reads
-        // the input). Not rayon tasks: a fleet calibrates logs on rayon's
-        // workers, and a worker blocked on a full channel must not wait for
-        // a task queued behind it.
+        // the input).
         let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<f64>)>(2);
-        let (tx_rows, rx_rows) = std::sync::mpsc::sync_channel::<(usize, FormattedRows)>(2);
         let (columns, width) = (&columns, columns.len());
-        scope.spawn(move || {
-            for (first, values) in rx {
-                // A closed channel means the writer failed: it reports.
-                if tx_rows
-                    .send((first, FormattedRows::new(&values, width)))
-                    .is_err()
-                {
-                    break;
-                }
-            }
-        });
+        let rx_rows = FormattedRows::stage(scope, rx, width);
         let writer = scope.spawn(move || -> Result<u64, EngineError> {
             let mut w = CalibratedWriter::create(source, output, columns)?;
             for (first, rows) in rx_rows {

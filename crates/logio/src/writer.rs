@@ -3,6 +3,7 @@
 
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
+use std::sync::mpsc::Receiver;
 
 use csv::ByteRecord;
 
@@ -289,6 +290,41 @@ impl FormattedRows {
             ends.push(text.len());
         }
         FormattedRows { text, ends, width }
+    }
+
+    /// Spawns on `scope` the stage between a calibration and its writer:
+    /// each `(tag, values)` from `rx` comes out of the returned receiver as
+    /// `(tag, FormattedRows::new(&values, width))`, in order. A thread of
+    /// its own, not a rayon task: a fleet calibrates logs on rayon's
+    /// workers, and a worker blocked on a full channel must not wait for a
+    /// task queued behind it. It ends when `rx` closes, or when the writer
+    /// drops its end (it failed, and reports).
+    ///
+    /// ```
+    /// use std::sync::mpsc::sync_channel;
+    /// std::thread::scope(|scope| {
+    ///     let (tx, rx) = sync_channel(2);
+    ///     let formatted = logio::FormattedRows::stage(scope, rx, 2);
+    ///     tx.send(("first", vec![0.5, 1.0])).unwrap();
+    ///     drop(tx);
+    ///     let (tag, rows) = formatted.recv().unwrap();
+    ///     assert_eq!((tag, rows.row(0)), ("first", &b",0.5,1"[..]));
+    /// });
+    /// ```
+    pub fn stage<'scope, T: Send + 'scope>(
+        scope: &'scope std::thread::Scope<'scope, '_>,
+        rx: Receiver<(T, Vec<f64>)>,
+        width: usize,
+    ) -> Receiver<(T, FormattedRows)> {
+        let (tx, formatted) = std::sync::mpsc::sync_channel(2);
+        scope.spawn(move || {
+            for (tag, values) in rx {
+                if tx.send((tag, FormattedRows::new(&values, width))).is_err() {
+                    break;
+                }
+            }
+        });
+        formatted
     }
 
     /// The number of rows.
