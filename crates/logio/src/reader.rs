@@ -2,8 +2,9 @@
 //! independent of the log's length. [`crate::SensorLog`] collects its rows
 //! into columns; `apply` can use it directly.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::io::Read;
+use std::sync::mpsc::{Receiver, Sender, SyncSender};
 
 use csv::ByteRecord;
 
@@ -134,6 +135,14 @@ pub(crate) fn read_header(
 /// [`LogError::is_row_error`]) leaves the reader ready for the next row, so a
 /// caller may set the row aside and go on.
 ///
+/// Opened on a [`SensorLogSource`] ([`LogReader::new`]), the reader splits
+/// and parses the records on a thread of its own, a few batches ahead of
+/// the rows' use: that half of the reading then overlaps whatever the
+/// caller does with each row. What depends on earlier rows (the time
+/// order, the UTC of `t_s = 0`, the section labels) is checked here, in
+/// order, so rows and errors are exactly those of a read one row at a
+/// time, which [`LogReader::from_reader`] does (a pipe, a growing file).
+///
 /// ```
 /// let source = logio::SensorLogSource::from_bytes("log.csv", b"t_s,mx,my,mz\n0,1,2,3\n0.5,1,2,4\n".to_vec());
 /// let mut reader = logio::LogReader::new(&source, None).unwrap();
@@ -145,13 +154,13 @@ pub(crate) fn read_header(
 /// assert_eq!(n, 2);
 /// ```
 pub struct LogReader<'a> {
-    csv: CsvReader<'a>,
-    lines: LineIndex,
+    feed: Feed<'a>,
     file: String,
     cols: Columns,
     header: ByteRecord,
-    record: ByteRecord,
     next_index: u64,
+    /// csv's byte offset just past the row last read.
+    end_byte: u64,
     /// Unix seconds of `t_s = 0`, once known.
     unix_s0: Option<f64>,
     prev_time: Option<(f64, u64)>,
@@ -161,6 +170,71 @@ pub struct LogReader<'a> {
     label_ids: HashMap<String, u16>,
 }
 
+/// Where the records come from.
+enum Feed<'a> {
+    /// Read and parsed on the caller's thread, one at a time.
+    Inline {
+        csv: CsvReader<'a>,
+        lines: LineIndex,
+        record: ByteRecord,
+    },
+    /// Read and parsed a few batches ahead on a thread of its own.
+    Ahead {
+        batches: Receiver<Batch>,
+        spent: Sender<Batch>,
+        batch: Batch,
+        /// Records of `batch` taken.
+        next: usize,
+    },
+}
+
+/// Records read ahead with what their cells say.
+#[derive(Default)]
+struct Batch {
+    /// Reused from batch to batch; only the first `places.len()` are this batch's.
+    records: Vec<ByteRecord>,
+    /// Each record's line, and csv's byte offset just past it.
+    places: Vec<(u64, u64)>,
+    /// The records not yet taken, in order: parsed on the reading thread
+    /// for every other batch, by the reader as it takes the batch for the
+    /// rest, so that the parsing is shared between the two threads.
+    parsed: VecDeque<Parsed>,
+    /// The read failed after these records.
+    failed: Option<LogError>,
+}
+
+/// Records per batch read ahead, and batches in flight: a few hundred kB.
+const BATCH_RECORDS: usize = 1024;
+const BATCHES_AHEAD: usize = 3;
+
+/// What a record's cells say on their own, before the checks that depend
+/// on earlier rows. Each part keeps its first error, which is reported in
+/// the order a row's checks run: the field count and the time cells, then
+/// the time order (not known here), then the other cells.
+struct Parsed {
+    line: u64,
+    end_byte: u64,
+    cells: Result<(TimeCell, Result<RowCells, LogError>), LogError>,
+}
+
+/// The time cell that orders the rows.
+#[derive(Clone, Copy)]
+enum TimeCell {
+    /// The `t_s` column's value.
+    Seconds(f64),
+    /// The `utc` column's value, Unix seconds (the log has no `t_s`).
+    Utc(f64),
+}
+
+/// The cells that depend on no other row.
+struct RowCells {
+    mag: [f64; 3],
+    gps: GpsCell,
+    accel: Option<[f64; 3]>,
+    speed_mps: f64,
+    course_deg: f64,
+}
+
 impl<'a> LogReader<'a> {
     /// Opens `source` and reads its header. `start_unix_s` (`--start`) is the
     /// UTC of `t_s = 0` in Unix seconds; it overrides a `utc` column's date.
@@ -168,7 +242,31 @@ impl<'a> LogReader<'a> {
         source: &'a SensorLogSource,
         start_unix_s: Option<f64>,
     ) -> Result<LogReader<'a>, LogError> {
-        LogReader::from_reader(source.name(), source.reader()?, start_unix_s)
+        check_start(start_unix_s)?;
+        let input = source.reader()?;
+        let file = source.name().to_string();
+        let (header_tx, header_rx) = std::sync::mpsc::sync_channel(1);
+        let (batch_tx, batches) = std::sync::mpsc::sync_channel(BATCHES_AHEAD);
+        let (spent, spent_rx) = std::sync::mpsc::channel();
+        let name = file.clone();
+        std::thread::Builder::new()
+            .name("log-read".into())
+            .spawn(move || read_ahead(input, &name, header_tx, batch_tx, spent_rx))
+            .map_err(|e| LogError::io(&file, e))?;
+        let (header, cols) = header_rx
+            .recv()
+            .expect("the reading thread sends the header or its error")?;
+        let feed = Feed::Ahead {
+            batches,
+            spent,
+            // One empty record: the record "last read" before any is.
+            batch: Batch {
+                records: vec![ByteRecord::new()],
+                ..Batch::default()
+            },
+            next: 0,
+        };
+        Ok(LogReader::with_feed(feed, file, header, cols, start_unix_s))
     }
 
     /// Reads a log from any byte stream, once (a pipe, a file still being
@@ -185,27 +283,38 @@ impl<'a> LogReader<'a> {
         input: Box<dyn Read + 'a>,
         start_unix_s: Option<f64>,
     ) -> Result<LogReader<'a>, LogError> {
+        check_start(start_unix_s)?;
         let file = name.to_string();
-        if let Some(value) = start_unix_s.filter(|s| !s.is_finite()) {
-            return Err(LogError::BadStart { value });
-        }
         let (mut csv, lines) = csv_reader(input);
-        let (header, names) = read_header(&mut csv, &lines, &file)?;
-        let cols = Columns::from_header(names, &file)?;
-        Ok(LogReader {
+        let (header, cols) = read_columns(&mut csv, &lines, &file)?;
+        let feed = Feed::Inline {
             csv,
             lines,
+            record: ByteRecord::new(),
+        };
+        Ok(LogReader::with_feed(feed, file, header, cols, start_unix_s))
+    }
+
+    fn with_feed(
+        feed: Feed<'a>,
+        file: String,
+        header: ByteRecord,
+        cols: Columns,
+        start_unix_s: Option<f64>,
+    ) -> LogReader<'a> {
+        LogReader {
+            feed,
             file,
             cols,
             header,
-            record: ByteRecord::new(),
             next_index: 0,
+            end_byte: 0,
             unix_s0: start_unix_s,
             prev_time: None,
             prev_cell: Vec::new(),
             labels: vec![String::new()],
             label_ids: HashMap::new(),
-        })
+        }
     }
 
     /// The file's name as used in messages.
@@ -222,15 +331,15 @@ impl<'a> LogReader<'a> {
     }
     /// The raw record of the row last read (also after a row error).
     pub fn record(&self) -> &ByteRecord {
-        &self.record
+        current_record(&self.feed)
     }
     /// Data-record index of the row last read.
     pub fn current_record_index(&self) -> u64 {
         self.next_index.saturating_sub(1)
     }
-    /// Byte offset reached in the input.
+    /// Byte offset reached in the input: just past the row last read.
     pub fn byte_offset(&self) -> u64 {
-        self.csv.position().byte()
+        self.end_byte
     }
     /// The unit the magnetometer headers name (`mx_uT`), if they do.
     pub fn header_unit(&self) -> Option<MagUnit> {
@@ -284,50 +393,80 @@ impl<'a> LogReader<'a> {
     /// The next row: `Ok(None)` at the end, `Err` for a bad row (the reader
     /// can go on) or a read failure.
     pub fn next_row(&mut self) -> Result<Option<Row>, LogError> {
-        if !self
-            .csv
-            .read_byte_record(&mut self.record)
-            .map_err(|e| csv_error(&self.file, e))?
-        {
-            return Ok(None);
-        }
+        let parsed = match &mut self.feed {
+            Feed::Inline { csv, lines, record } => {
+                if !csv
+                    .read_byte_record(record)
+                    .map_err(|e| csv_error(&self.file, e))?
+                {
+                    return Ok(None);
+                }
+                let line = record_line(lines, record);
+                parse_cells(record, &self.cols, &self.file, line, csv.position().byte())
+            }
+            Feed::Ahead {
+                batches,
+                spent,
+                batch,
+                next,
+            } => {
+                let parsed = loop {
+                    if let Some(parsed) = batch.parsed.pop_front() {
+                        break parsed;
+                    }
+                    if let Some(e) = batch.failed.take() {
+                        return Err(e);
+                    }
+                    let Ok(fresh) = batches.recv() else {
+                        return Ok(None); // the end: the thread sent every batch
+                    };
+                    // The thread may be done: then the batch is not wanted back.
+                    let _ = spent.send(std::mem::replace(batch, fresh));
+                    *next = 0;
+                    if batch.parsed.is_empty() {
+                        let records = batch.records.iter().zip(&batch.places);
+                        batch.parsed.extend(records.map(|(record, &(line, end))| {
+                            parse_cells(record, &self.cols, &self.file, line, end)
+                        }));
+                    }
+                };
+                *next += 1;
+                parsed
+            }
+        };
         let record_index = self.next_index;
         self.next_index += 1;
-        self.parse(record_index).map(Some)
+        self.end_byte = parsed.end_byte;
+        self.commit(parsed, record_index).map(Some)
     }
 
-    fn parse(&mut self, record_index: u64) -> Result<Row, LogError> {
-        let line = record_line(&self.lines, &self.record);
+    /// The checks that depend on earlier rows, and the row.
+    fn commit(&mut self, parsed: Parsed, record_index: u64) -> Result<Row, LogError> {
+        let line = parsed.line;
+        let (time, row) = parsed.cells?;
+        let record = current_record(&self.feed);
         let cells = Cells {
-            record: &self.record,
+            record,
             names: &self.cols.names,
             file: &self.file,
             line,
         };
-        if self.record.len() != self.header.len() {
-            return Err(LogError::FieldCount {
-                file: self.file.clone(),
-                line,
-                found: self.record.len(),
-                expected: self.header.len(),
-            });
-        }
         let cols = &self.cols;
 
         // Time: the key that must increase, t_s, and the anchor of t_s = 0.
-        let (time_column, key, t_s, unix_s0) = if let Some(i) = cols.t_s {
-            let t = cells.finite(i)?;
-            let unix_s0 = match (self.unix_s0, cols.utc) {
-                (Some(s0), _) => Some(s0),
-                (None, Some(u)) => Some(cells.utc(u)? - t),
-                (None, None) => None,
-            };
-            (i, t, t, unix_s0)
-        } else {
-            let i = cols.utc.expect("columns require t_s or utc");
-            let u = cells.utc(i)?;
-            let s0 = self.unix_s0.unwrap_or(u);
-            (i, u, u - s0, Some(s0))
+        let (time_column, key, t_s, unix_s0) = match time {
+            TimeCell::Seconds(t) => {
+                let unix_s0 = match (self.unix_s0, cols.utc) {
+                    (Some(s0), _) => Some(s0),
+                    (None, Some(u)) => Some(cells.utc(u)? - t),
+                    (None, None) => None,
+                };
+                (cols.t_s.expect("a t_s value"), t, t, unix_s0)
+            }
+            TimeCell::Utc(u) => {
+                let s0 = self.unix_s0.unwrap_or(u);
+                (cols.utc.expect("a utc value"), u, u - s0, Some(s0))
+            }
         };
         if let Some((previous, previous_line)) = self.prev_time {
             // Both finite (checked above), so `<=` is the negation of `>`.
@@ -342,84 +481,7 @@ impl<'a> LogReader<'a> {
                 });
             }
         }
-
-        let mag = [
-            cells.finite(cols.mag[0])?,
-            cells.finite(cols.mag[1])?,
-            cells.finite(cols.mag[2])?,
-        ];
-
-        let gps = match cols.gps {
-            None => GpsCell::Absent,
-            Some(g) => {
-                let lat = cells.number(g.lat)?;
-                let lon = cells.number(g.lon)?;
-                let height = match g.height {
-                    Some(h) => cells.number(h)?,
-                    None => Some(0.0),
-                };
-                match (lat, lon, height) {
-                    (None, None, _) if g.height.is_none() => GpsCell::Absent,
-                    (None, None, None) => GpsCell::Absent,
-                    (Some(lat), Some(lon), Some(height)) => {
-                        cells.check_finite(g.lat, lat)?;
-                        cells.check_finite(g.lon, lon)?;
-                        if let Some(h) = g.height {
-                            cells.check_finite(h, height)?;
-                        }
-                        if !(-90.0..=90.0).contains(&lat) {
-                            return Err(LogError::LatitudeOutOfRange {
-                                file: self.file.clone(),
-                                line,
-                                column: cols.names[g.lat].clone(),
-                                value: lat,
-                            });
-                        }
-                        if !(-180.0..=180.0).contains(&lon) {
-                            return Err(LogError::LongitudeOutOfRange {
-                                file: self.file.clone(),
-                                line,
-                                column: cols.names[g.lon].clone(),
-                                value: lon,
-                            });
-                        }
-                        if lat == 0.0 && lon == 0.0 {
-                            GpsCell::Zero
-                        } else {
-                            GpsCell::Fix {
-                                lat_deg: lat,
-                                lon_deg: lon,
-                                height_m: height,
-                            }
-                        }
-                    }
-                    (lat, lon, _) => {
-                        let empty = if lat.is_none() {
-                            g.lat
-                        } else if lon.is_none() {
-                            g.lon
-                        } else {
-                            g.height.expect("height empty only when the column exists")
-                        };
-                        return Err(LogError::IncompleteFix {
-                            file: self.file.clone(),
-                            line,
-                            column: cols.names[empty].clone(),
-                        });
-                    }
-                }
-            }
-        };
-
-        let accel = match cols.accel {
-            None => None,
-            Some([x, y, z]) => {
-                let a = [cells.optional(x)?, cells.optional(y)?, cells.optional(z)?];
-                a.iter().all(|v| !v.is_nan()).then_some(a)
-            }
-        };
-        let speed_mps = cols.speed.map_or(Ok(f64::NAN), |i| cells.optional(i))?;
-        let course_deg = cols.course.map_or(Ok(f64::NAN), |i| cells.optional(i))?;
+        let row = row?;
 
         let section = match cols.section {
             None => 0,
@@ -446,21 +508,224 @@ impl<'a> LogReader<'a> {
 
         // The row is good: commit the reader's state.
         self.prev_cell.clear();
-        self.prev_cell.extend_from_slice(&self.record[time_column]);
+        self.prev_cell.extend_from_slice(&record[time_column]);
         self.prev_time = Some((key, line));
         self.unix_s0 = unix_s0;
         Ok(Row {
             line,
             record_index,
             t_s,
-            mag,
-            accel,
-            speed_mps,
-            course_deg,
-            gps,
+            mag: row.mag,
+            accel: row.accel,
+            speed_mps: row.speed_mps,
+            course_deg: row.course_deg,
+            gps: row.gps,
             section,
         })
     }
+}
+
+fn current_record<'f>(feed: &'f Feed<'_>) -> &'f ByteRecord {
+    match feed {
+        Feed::Inline { record, .. } => record,
+        Feed::Ahead { batch, next, .. } => &batch.records[next.saturating_sub(1)],
+    }
+}
+
+fn check_start(start_unix_s: Option<f64>) -> Result<(), LogError> {
+    match start_unix_s.filter(|s| !s.is_finite()) {
+        Some(value) => Err(LogError::BadStart { value }),
+        None => Ok(()),
+    }
+}
+
+/// The header and the columns it names.
+fn read_columns(
+    csv: &mut CsvReader<'_>,
+    lines: &LineIndex,
+    file: &str,
+) -> Result<(ByteRecord, Columns), LogError> {
+    let (header, names) = read_header(csv, lines, file)?;
+    let cols = Columns::from_header(names, file)?;
+    Ok((header, cols))
+}
+
+/// The reading thread of [`LogReader::new`]: the header (or its error),
+/// then batches of parsed records until the end, a read failure, or a
+/// reader that stopped listening.
+fn read_ahead(
+    input: Box<dyn Read + Send>,
+    file: &str,
+    header_tx: SyncSender<Result<(ByteRecord, Columns), LogError>>,
+    batches: SyncSender<Batch>,
+    spent: Receiver<Batch>,
+) {
+    let (mut csv, lines) = csv_reader(input);
+    let cols = match read_columns(&mut csv, &lines, file) {
+        Ok((header, cols)) => {
+            if header_tx.send(Ok((header, cols.clone()))).is_err() {
+                return;
+            }
+            cols
+        }
+        Err(e) => {
+            let _ = header_tx.send(Err(e));
+            return;
+        }
+    };
+    for parse_here in [true, false].into_iter().cycle() {
+        let mut batch = spent.try_recv().unwrap_or_default();
+        batch.places.clear();
+        let mut more = true;
+        while more && batch.places.len() < BATCH_RECORDS {
+            let k = batch.places.len();
+            if batch.records.len() == k {
+                batch.records.push(ByteRecord::new());
+            }
+            let record = &mut batch.records[k];
+            match csv.read_byte_record(record) {
+                Ok(true) => {
+                    let (line, end) = (record_line(&lines, record), csv.position().byte());
+                    batch.places.push((line, end));
+                    if parse_here {
+                        let parsed = parse_cells(record, &cols, file, line, end);
+                        batch.parsed.push_back(parsed);
+                    }
+                }
+                Ok(false) => more = false,
+                Err(e) => {
+                    batch.failed = Some(csv_error(file, e));
+                    more = false;
+                }
+            }
+        }
+        if batches.send(batch).is_err() || !more {
+            return;
+        }
+    }
+}
+
+/// What `record`'s cells say on their own.
+fn parse_cells(
+    record: &ByteRecord,
+    cols: &Columns,
+    file: &str,
+    line: u64,
+    end_byte: u64,
+) -> Parsed {
+    let cells = Cells {
+        record,
+        names: &cols.names,
+        file,
+        line,
+    };
+    let time = if record.len() != cols.names.len() {
+        Err(LogError::FieldCount {
+            file: file.to_string(),
+            line,
+            found: record.len(),
+            expected: cols.names.len(),
+        })
+    } else if let Some(i) = cols.t_s {
+        cells.finite(i).map(TimeCell::Seconds)
+    } else {
+        let i = cols.utc.expect("columns require t_s or utc");
+        cells.utc(i).map(TimeCell::Utc)
+    };
+    Parsed {
+        line,
+        end_byte,
+        cells: time.map(|t| (t, row_cells(&cells, cols))),
+    }
+}
+
+/// The magnetometer, GPS, accelerometer, speed and course cells.
+fn row_cells(cells: &Cells<'_>, cols: &Columns) -> Result<RowCells, LogError> {
+    let (file, line) = (cells.file, cells.line);
+    let mag = [
+        cells.finite(cols.mag[0])?,
+        cells.finite(cols.mag[1])?,
+        cells.finite(cols.mag[2])?,
+    ];
+
+    let gps = match cols.gps {
+        None => GpsCell::Absent,
+        Some(g) => {
+            let lat = cells.number(g.lat)?;
+            let lon = cells.number(g.lon)?;
+            let height = match g.height {
+                Some(h) => cells.number(h)?,
+                None => Some(0.0),
+            };
+            match (lat, lon, height) {
+                (None, None, _) if g.height.is_none() => GpsCell::Absent,
+                (None, None, None) => GpsCell::Absent,
+                (Some(lat), Some(lon), Some(height)) => {
+                    cells.check_finite(g.lat, lat)?;
+                    cells.check_finite(g.lon, lon)?;
+                    if let Some(h) = g.height {
+                        cells.check_finite(h, height)?;
+                    }
+                    if !(-90.0..=90.0).contains(&lat) {
+                        return Err(LogError::LatitudeOutOfRange {
+                            file: file.to_string(),
+                            line,
+                            column: cols.names[g.lat].clone(),
+                            value: lat,
+                        });
+                    }
+                    if !(-180.0..=180.0).contains(&lon) {
+                        return Err(LogError::LongitudeOutOfRange {
+                            file: file.to_string(),
+                            line,
+                            column: cols.names[g.lon].clone(),
+                            value: lon,
+                        });
+                    }
+                    if lat == 0.0 && lon == 0.0 {
+                        GpsCell::Zero
+                    } else {
+                        GpsCell::Fix {
+                            lat_deg: lat,
+                            lon_deg: lon,
+                            height_m: height,
+                        }
+                    }
+                }
+                (lat, lon, _) => {
+                    let empty = if lat.is_none() {
+                        g.lat
+                    } else if lon.is_none() {
+                        g.lon
+                    } else {
+                        g.height.expect("height empty only when the column exists")
+                    };
+                    return Err(LogError::IncompleteFix {
+                        file: file.to_string(),
+                        line,
+                        column: cols.names[empty].clone(),
+                    });
+                }
+            }
+        }
+    };
+
+    let accel = match cols.accel {
+        None => None,
+        Some([x, y, z]) => {
+            let a = [cells.optional(x)?, cells.optional(y)?, cells.optional(z)?];
+            a.iter().all(|v| !v.is_nan()).then_some(a)
+        }
+    };
+    let speed_mps = cols.speed.map_or(Ok(f64::NAN), |i| cells.optional(i))?;
+    let course_deg = cols.course.map_or(Ok(f64::NAN), |i| cells.optional(i))?;
+    Ok(RowCells {
+        mag,
+        gps,
+        accel,
+        speed_mps,
+        course_deg,
+    })
 }
 
 /// Cell access for one record, with errors that name file, line and column.

@@ -107,15 +107,17 @@ impl SensorLogSource {
     }
 
     /// A fresh reader from the first byte.
-    pub(crate) fn reader(&self) -> Result<Box<dyn Read + '_>, LogError> {
-        let open = |p: &Path| -> Result<Box<dyn Read>, LogError> {
+    /// It owns what it reads (a file opened again, or a handle on the
+    /// bytes), so a thread of its own can read it ahead of the rows' use.
+    pub(crate) fn reader(&self) -> Result<Box<dyn Read + Send>, LogError> {
+        let open = |p: &Path| -> Result<Box<dyn Read + Send>, LogError> {
             let f = File::open(p).map_err(|e| LogError::io(&self.name, e))?;
             Ok(Box::new(f))
         };
         match &self.kind {
             Kind::File(p) => open(p),
             Kind::Spooled(t) => open(t.path()),
-            Kind::Memory(b) => Ok(Box::new(&b[..])),
+            Kind::Memory(b) => Ok(Box::new(io::Cursor::new(Arc::clone(b)))),
         }
     }
 }
