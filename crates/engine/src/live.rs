@@ -143,7 +143,7 @@ pub struct LiveRow {
 
 /// The extra columns of a live row after [`crate::output_columns`]`(false, false)`:
 /// the state, the flags, the hard iron and every parameter's sigma.
-pub fn live_columns(config: &live::Config) -> Vec<String> {
+pub fn live_columns<F: live::Real>(config: &live::Config<F>) -> Vec<String> {
     let probe = live::Live::new(*config);
     let mut c = vec!["cal_state".to_string(), "cal_flags".into()];
     c.extend(["bx", "by", "bz"].map(String::from));
@@ -151,10 +151,14 @@ pub fn live_columns(config: &live::Config) -> Vec<String> {
     c
 }
 
-/// The live estimator with its reference (see the module docs).
+/// The live estimator with its reference (see the module docs), computing
+/// in `F`: `f64`, or `f32` to measure the single-precision path of a device
+/// (the reference, the motion between fixes and the warm-up fit stay `f64`;
+/// each row goes in and out through [`live::Input::cast`] and
+/// [`live::Output::cast`], the identity for `f64`).
 #[derive(Debug, Clone)]
-pub struct LiveCalibrator {
-    core: live::Live,
+pub struct LiveCalibrator<F = f64> {
+    core: live::Live<F>,
     name: String,
     unit: MagUnit,
     spec: ReferenceSpec,
@@ -196,7 +200,7 @@ enum FieldSource {
     Sphere(f64),
 }
 
-impl LiveCalibrator {
+impl<F: live::Real> LiveCalibrator<F> {
     /// For samples named `name` in `unit`, against `spec` (a sphere needs its
     /// radius), with `t_s = 0` at Unix time `unix_s0` (a model needs it) and
     /// an optional fixed place (rows without fixes).
@@ -206,9 +210,9 @@ impl LiveCalibrator {
         unit: MagUnit,
         unix_s0: Option<f64>,
         fixed_location: Option<Position>,
-        config: live::Config,
-        seed: &live::Seed,
-    ) -> Result<LiveCalibrator, EngineError> {
+        config: live::Config<F>,
+        seed: &live::Seed<F>,
+    ) -> Result<LiveCalibrator<F>, EngineError> {
         let field = match spec {
             ReferenceSpec::Sphere(Some(r)) => FieldSource::Sphere(*r),
             ReferenceSpec::Sphere(None) => {
@@ -255,7 +259,7 @@ impl LiveCalibrator {
     /// back to `auto`). The rows are replayed through the new estimator, so
     /// that it also learns from them. The only allocation of the live path: the
     /// held rows, once.
-    pub fn with_warmup(mut self, seconds: f64, options: crate::Options) -> LiveCalibrator {
+    pub fn with_warmup(mut self, seconds: f64, options: crate::Options) -> LiveCalibrator<F> {
         self.warmup = Some(Warmup {
             seconds,
             options,
@@ -271,7 +275,7 @@ impl LiveCalibrator {
     }
 
     /// The estimator.
-    pub fn core(&self) -> &live::Live {
+    pub fn core(&self) -> &live::Live<F> {
         &self.core
     }
 
@@ -328,7 +332,7 @@ impl LiveCalibrator {
         }
         match seeded {
             Ok((seed, method)) => {
-                self.core = live::Live::seeded(*self.core.config(), &seed);
+                self.core = live::Live::seeded(*self.core.config(), &seed.cast());
                 for s in &w.held {
                     // The rows went through once already: a fix the model refused then was an error.
                     let _ = self.step(s);
@@ -425,7 +429,7 @@ impl LiveCalibrator {
             }
             _ => (s.speed_mps, s.course_deg, None),
         };
-        let out = self.core.push(&live::Input {
+        let input = live::Input {
             t_s: s.t_s,
             mag: s.mag,
             accel: s.accel,
@@ -434,7 +438,8 @@ impl LiveCalibrator {
             fix_step,
             reference,
             reference_age_s,
-        });
+        };
+        let out: live::Output = self.core.push(&input.cast()).cast();
         let heading_true_deg = match at.d_deg {
             Some(d) if out.heading_deg.is_finite() => {
                 calib::heading::true_heading_deg(out.heading_deg, d)
@@ -524,8 +529,8 @@ impl LiveCalibrator {
     pub fn extend_state_columns(&self, row: &LiveRow, out: &mut Vec<f64>) {
         out.push(f64::from(row.state as u8));
         out.push(f64::from(row.flags));
-        out.extend(self.core.bias());
-        out.extend((0..self.core.param_count()).map(|k| self.core.sigma(k)));
+        out.extend(self.core.bias().map(F::to_f64));
+        out.extend((0..self.core.param_count()).map(|k| self.core.sigma(k).to_f64()));
     }
 
     /// The latest calibration as a params file (`method` `online`), with the
@@ -533,8 +538,8 @@ impl LiveCalibrator {
     pub fn params(&self, unit: MagUnit, reference: logio::Reference) -> Params {
         let c = &self.core;
         let calibration = calib::Calibration {
-            bias: c.bias(),
-            soft_iron: c.soft_iron(),
+            bias: c.bias().map(F::to_f64),
+            soft_iron: c.soft_iron().map(|r| r.map(F::to_f64)),
         };
         let mut params = Params::new(calibration, unit, "online", reference);
         params.model = Some(match c.config().model {
@@ -542,7 +547,7 @@ impl LiveCalibrator {
             live::Model::Diag => calib::batch::Model::Diag,
             live::Model::Sym => calib::batch::Model::Sym,
         });
-        let r = c.sensor_to_vehicle();
+        let r = c.sensor_to_vehicle().map(|r| r.map(F::to_f64));
         if r != [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
             let m = nalgebra::Matrix3::from_fn(|i, j| r[i][j]);
             let (roll, pitch, yaw) = nalgebra::Rotation3::from_matrix_unchecked(m).euler_angles();
@@ -554,7 +559,7 @@ impl LiveCalibrator {
         }
         let sigma: serde_json::Map<String, serde_json::Value> = (0..c.param_count())
             .map(|k| {
-                let s = c.sigma(k);
+                let s = c.sigma(k).to_f64();
                 (
                     c.param_name(k).to_string(),
                     json!(s.is_finite().then_some(s)),

@@ -36,11 +36,16 @@ fn samples(sim: &sim::Simulation) -> Vec<LiveSample> {
         .collect()
 }
 
-fn run(sim: &sim::Simulation, config: live::Config) -> Vec<LiveRow> {
+fn run<F: live::Real>(sim: &sim::Simulation, config: live::Config<F>) -> Vec<LiveRow> {
     run_with(sim, config).0
 }
 
-fn run_with(sim: &sim::Simulation, config: live::Config) -> (Vec<LiveRow>, LiveCalibrator) {
+/// `sim` streamed through the estimator computing in `F` (as `--follow`
+/// runs it in `f64`), seeded from a vector fit on the first two minutes.
+fn run_with<F: live::Real>(
+    sim: &sim::Simulation,
+    config: live::Config<F>,
+) -> (Vec<LiveRow>, LiveCalibrator<F>) {
     let unix_s0 = sim.rows[0].unix_ms as f64 / 1000.0;
     let mut cal = LiveCalibrator::new(
         "sim",
@@ -150,7 +155,11 @@ fn the_route_streamed_keeps_the_heading_and_flags_no_jump() {
 /// the jump it was declared (s), how far the declared change is from the
 /// true one (the log's unit), and the heading RMS over [t+60, t+180] (deg).
 /// Exactly one jump must be declared.
-fn jumps(test: sim::Test, size: f64, config: live::Config) -> Vec<(f64, f64, f64)> {
+fn jumps<F: live::Real>(
+    test: sim::Test,
+    size: f64,
+    config: live::Config<F>,
+) -> Vec<(f64, f64, f64)> {
     let base = sim::simulate(test, 1).unwrap();
     let t_jump = straight_stretch(&base, 300.0, 60.0) + 10.0;
     let k = size / 3f64.sqrt();
@@ -349,4 +358,175 @@ fn the_final_online_parameters_give_the_batch_heading() {
     // the batch's from the whole log on every seed. Learning all three
     // angles, or the yaw on curves too, drifted it away (0.45-1.20 apart).
     assert!(worst <= 0.5, "worst {worst:.2} deg RMS apart");
+}
+
+/// The angle between two nearby rotations, degrees: asin of the axial
+/// vector of `A^T B` (exact to 1e-6 deg at small angles, where the trace's
+/// acos loses half the digits; and blind to a matrix's departure from a
+/// rotation, which [`orthogonality`] measures).
+fn angle_deg(a: [[f64; 3]; 3], b: [[f64; 3]; 3]) -> f64 {
+    let m = |i: usize, j: usize| (0..3).map(|k| a[k][i] * b[k][j]).sum::<f64>();
+    let v = [m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1)];
+    (0.5 * v.iter().map(|x| x * x).sum::<f64>().sqrt())
+        .min(1.0)
+        .asin()
+        .to_degrees()
+}
+
+/// The largest entry of `R R^T - I`: how far `R` is from a rotation.
+fn orthogonality(r: [[f64; 3]; 3]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            let d: f64 = (0..3).map(|k| r[i][k] * r[j][k]).sum();
+            worst = worst.max((d - if i == j { 1.0 } else { 0.0 }).abs());
+        }
+    }
+    worst
+}
+
+/// What the single-precision path may differ from the `f64` one by, on
+/// the route and on the phone: the heading of the two paths (deg RMS, after
+/// 120 s outside the sections), the final hard iron (fraction of F), `W`
+/// (largest entry) and mounting (deg).
+struct F32Bounds {
+    apart_deg: f64,
+    bias: f64,
+    w: f64,
+    mount_deg: f64,
+}
+
+/// The single-precision path (`live::Live<f32>`: what a Cortex-M4F's FPU
+/// computes in hardware) against the `f64` one on the same stream, the
+/// route and the phone seeds 1-5: the heading of the two paths apart, each
+/// against the truth, and the final parameters apart; and the jumps of seed
+/// 1 (0.1 G along x, y and (1,1,1)/sqrt 3) declared as fast, with the same
+/// heading after them. `cargo test --release -p engine --test live --
+/// --nocapture the_f32` prints the figures (the crate docs of `live` quote them).
+#[test]
+fn the_f32_path_follows_the_f64_path() {
+    // Measured: the route 0.006-0.024 deg RMS apart (0.99 at most on a
+    // row), its hard iron 1.2e-5 to 4.3e-5 of F apart, W 1.2e-5 to 5.1e-5,
+    // the mounting 0.002-0.004 deg; the phone 0.005-0.34 deg RMS apart
+    // (seed 1 0.34: 3.2 deg at most, its two paths settle differently at
+    // 420-550 s and after, equally far from the truth), its hard iron 4e-6
+    // to 1.8e-3 of F, W 7e-6 to 7.6e-4, the mount 0.004-0.09 deg.
+    for (test, config, bound) in [
+        (
+            sim::Test::Route,
+            vehicle_config(),
+            F32Bounds {
+                apart_deg: 0.05,
+                bias: 1e-4,
+                w: 1e-4,
+                mount_deg: 0.01,
+            },
+        ),
+        (
+            sim::Test::Phone,
+            phone_config(),
+            F32Bounds {
+                apart_deg: 0.5,
+                bias: 3e-3,
+                w: 1.5e-3,
+                mount_deg: 0.15,
+            },
+        ),
+    ] {
+        let (mut worst_apart, mut worst_b, mut worst_w, mut worst_mount) = (0f64, 0f64, 0f64, 0f64);
+        for seed in 1..=5 {
+            let sim = sim::simulate(test, seed).unwrap();
+            let (o64, c64) = run_with(&sim, config);
+            let (o32, c32) = run_with(&sim, config.cast::<f32>());
+            assert_eq!(o32.len(), sim.rows.len());
+            assert!(
+                o32.iter().all(|o| o.jump.is_none()),
+                "{} seed {seed}",
+                test.name()
+            );
+            let (mut s, mut n, mut max) = (0.0, 0usize, 0f64);
+            for ((r, a), b) in sim.rows.iter().zip(&o32).zip(&o64) {
+                let (a, b) = (a.row.heading_true_deg, b.row.heading_true_deg);
+                if r.section.is_some() || r.t_s < 120.0 || !(a.is_finite() && b.is_finite()) {
+                    continue;
+                }
+                let d = wrap_180(a - b);
+                s += d * d;
+                n += 1;
+                max = max.max(d.abs());
+            }
+            let apart = (s / n as f64).sqrt();
+            let (h32, h64) = (
+                heading_rms(&sim, &o32, |t| t >= 120.0),
+                heading_rms(&sim, &o64, |t| t >= 120.0),
+            );
+            let (a, b) = (c32.core(), c64.core());
+            let f = o64.last().unwrap().row.reference.f;
+            let db = (0..3)
+                .map(|k| (f64::from(a.bias()[k]) - b.bias()[k]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                / f;
+            let (wa, wb) = (a.soft_iron(), b.soft_iron());
+            let dw = (0..9)
+                .map(|k| (f64::from(wa[k / 3][k % 3]) - wb[k / 3][k % 3]).abs())
+                .fold(0.0, f64::max);
+            let ra = a.sensor_to_vehicle().map(|r| r.map(f64::from));
+            let dm = angle_deg(ra, b.sensor_to_vehicle());
+            eprintln!(
+                "{} seed {seed}: f32 heading {h32:.3}, f64 {h64:.3} deg RMS after 120 s; apart {apart:.4} RMS, {max:.3} at most; hard iron apart {db:.2e} of F, W {dw:.2e}, mount {dm:.4} deg (f32's R R^T - I {:.1e})",
+                test.name(),
+                orthogonality(ra)
+            );
+            // Not worse against the truth (the phone's f32 is 0.00-0.02
+            // deg RMS above or below its f64).
+            assert!(
+                h32 <= h64 + 0.05,
+                "{} seed {seed}: f32 {h32:.3} deg RMS",
+                test.name()
+            );
+            worst_apart = worst_apart.max(apart);
+            worst_b = worst_b.max(db);
+            worst_w = worst_w.max(dw);
+            worst_mount = worst_mount.max(dm);
+        }
+        let name = test.name();
+        assert!(
+            worst_apart <= bound.apart_deg,
+            "{name}: apart {worst_apart:.4} deg RMS"
+        );
+        assert!(
+            worst_b <= bound.bias,
+            "{name}: hard iron apart {worst_b:.2e} of F"
+        );
+        assert!(worst_w <= bound.w, "{name}: W apart {worst_w:.2e}");
+        assert!(
+            worst_mount <= bound.mount_deg,
+            "{name}: mount apart {worst_mount:.4} deg"
+        );
+    }
+    // Measured: every jump declared after 2.00 s, as in f64; the heading
+    // over [t+60, t+180] the same on the route (1.61), 0.00-0.04 deg RMS
+    // above f64's on the phone (3.56 against 3.52-3.56).
+    for (test, size, config, max_off) in [
+        (sim::Test::Route, 0.1, vehicle_config(), 0.03),
+        (sim::Test::Phone, 10.0, phone_config(), 0.6),
+    ] {
+        let j64 = jumps(test, size, config);
+        for ((late, off, after), (late64, _, after64)) in
+            jumps(test, size, config.cast::<f32>()).into_iter().zip(j64)
+        {
+            eprintln!(
+                "{} f32 jump: declared after {late:.2} s (f64 {late64:.2}), heading [t+60, t+180] {after:.2} (f64 {after64:.2}) deg RMS",
+                test.name()
+            );
+            assert!((0.0..=5.0).contains(&late), "declared {late:.2} s after");
+            assert!(
+                (late - late64).abs() <= 0.1,
+                "f32 {late:.2} s, f64 {late64:.2}"
+            );
+            assert!(after <= after64 + 0.1, "f32 {after:.2}, f64 {after64:.2}");
+            assert!(off < max_off, "the change off by {off:.4}");
+        }
+    }
 }

@@ -52,6 +52,21 @@ fn bench(c: &mut Criterion) {
             )
         });
     }
+    // The single-precision path: on the host both are hardware; on a
+    // Cortex-M4F only f32 is (see the crate docs).
+    let rows32: Vec<Input<f32>> = rows.iter().map(Input::cast).collect();
+    g.bench_function("online sym f32", |b| {
+        b.iter_batched(
+            || Live::<f32>::new(Config::new(Model::Sym).cast()),
+            |mut cal| {
+                for r in &rows32 {
+                    std::hint::black_box(cal.push(r));
+                }
+                cal
+            },
+            BatchSize::LargeInput,
+        )
+    });
     let fixed = magtypes::Calibration::from_bias_scale([0.1, -0.05, 0.02], [1.1, 0.9, 1.0]);
     g.bench_function("fixed W (m - b)", |b| {
         b.iter(|| {

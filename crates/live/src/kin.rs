@@ -4,43 +4,46 @@
 //! Frames as in `calib::heading`: body (vehicle) x forward, y right, z down;
 //! NED; the accelerometer reads specific force (`az = -9.81` level at rest).
 
-use crate::{FixStep, G_MPS2};
+use crate::real::symmetrize;
+use crate::{FixStep, Real, G_MPS2};
 use magtypes::mat3::{mul_mtv as mul_t, mul_mv as mul};
 
-pub(crate) type V3 = [f64; 3];
-pub(crate) type M3 = [[f64; 3]; 3];
+pub(crate) type V3<F> = [F; 3];
+pub(crate) type M3<F> = [[F; 3]; 3];
 
-pub(crate) fn dot(a: V3, b: V3) -> f64 {
+pub(crate) fn dot<F: Real>(a: V3<F>, b: V3<F>) -> F {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
-pub(crate) fn norm(a: V3) -> f64 {
-    libm::sqrt(dot(a, a))
+pub(crate) fn norm<F: Real>(a: V3<F>) -> F {
+    dot(a, a).sqrt()
 }
-pub(crate) fn sub(a: V3, b: V3) -> V3 {
+pub(crate) fn sub<F: Real>(a: V3<F>, b: V3<F>) -> V3<F> {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
-pub(crate) fn scale(a: V3, k: f64) -> V3 {
+pub(crate) fn scale<F: Real>(a: V3<F>, k: F) -> V3<F> {
     [a[0] * k, a[1] * k, a[2] * k]
 }
-pub(crate) fn finite(v: V3) -> bool {
+pub(crate) fn finite<F: Real>(v: V3<F>) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
 /// `x` wrapped to `[-180, 180)` degrees.
-pub(crate) fn wrap_180(x: f64) -> f64 {
-    let w = libm::fmod(x + 180.0, 360.0);
-    if w < 0.0 {
-        w + 180.0
+pub(crate) fn wrap_180<F: Real>(x: F) -> F {
+    let half = F::of(180.0);
+    let w = (x + half).fmod(F::of(360.0));
+    if w < F::ZERO {
+        w + half
     } else {
-        w - 180.0
+        w - half
     }
 }
 
 /// `x` wrapped to `[0, 360)` degrees.
-pub(crate) fn wrap_360(x: f64) -> f64 {
-    let w = wrap_180(x - 180.0) + 180.0;
-    if w >= 360.0 {
-        0.0
+pub(crate) fn wrap_360<F: Real>(x: F) -> F {
+    let half = F::of(180.0);
+    let w = wrap_180(x - half) + half;
+    if w >= F::of(360.0) {
+        F::ZERO
     } else {
         w
     }
@@ -48,17 +51,17 @@ pub(crate) fn wrap_360(x: f64) -> f64 {
 
 /// Roll and pitch (radians) from gravity as the accelerometer sees it
 /// (specific force, body frame); the same formula as `calib::heading`.
-pub(crate) fn roll_pitch(f: V3) -> (f64, f64) {
-    let roll = libm::atan2(-f[1], -f[2]);
-    let pitch = libm::atan2(f[0], libm::sqrt(f[1] * f[1] + f[2] * f[2]));
+pub(crate) fn roll_pitch<F: Real>(f: V3<F>) -> (F, F) {
+    let roll = (-f[1]).atan2(-f[2]);
+    let pitch = f[0].atan2((f[1] * f[1] + f[2] * f[2]).sqrt());
     (roll, pitch)
 }
 
 /// A NED vector as a body at (roll, pitch, yaw) radians sees it.
-pub(crate) fn ned_to_body(roll: f64, pitch: f64, yaw: f64, v: V3) -> V3 {
-    let (sp, cp) = libm::sincos(yaw);
-    let (st, ct) = libm::sincos(pitch);
-    let (sr, cr) = libm::sincos(roll);
+pub(crate) fn ned_to_body<F: Real>(roll: F, pitch: F, yaw: F, v: V3<F>) -> V3<F> {
+    let (sp, cp) = yaw.sin_cos();
+    let (st, ct) = pitch.sin_cos();
+    let (sr, cr) = roll.sin_cos();
     let a = [cp * v[0] + sp * v[1], -sp * v[0] + cp * v[1], v[2]];
     let b = [ct * a[0] - st * a[2], a[1], st * a[0] + ct * a[2]];
     [b[0], cr * b[1] + sr * b[2], -sr * b[1] + cr * b[2]]
@@ -66,12 +69,12 @@ pub(crate) fn ned_to_body(roll: f64, pitch: f64, yaw: f64, v: V3) -> V3 {
 
 /// Tilt-compensated magnetic heading (degrees, `[0, 360)`) of a body-frame
 /// field with body-frame gravity (level without it); NaN when undefined.
-pub(crate) fn heading_deg(m: V3, gravity: Option<V3>) -> f64 {
+pub(crate) fn heading_deg<F: Real>(m: V3<F>, gravity: Option<V3<F>>) -> F {
     let (xh, yh) = match gravity {
         Some(g) => {
             let (roll, pitch) = roll_pitch(g);
-            let (sr, cr) = libm::sincos(roll);
-            let (st, ct) = libm::sincos(pitch);
+            let (sr, cr) = roll.sin_cos();
+            let (st, ct) = pitch.sin_cos();
             (
                 m[0] * ct + m[1] * sr * st + m[2] * cr * st,
                 m[1] * cr - m[2] * sr,
@@ -79,10 +82,10 @@ pub(crate) fn heading_deg(m: V3, gravity: Option<V3>) -> f64 {
         }
         None => (m[0], m[1]),
     };
-    if !(xh.is_finite() && yh.is_finite()) || (xh == 0.0 && yh == 0.0) {
-        return f64::NAN;
+    if !(xh.is_finite() && yh.is_finite()) || (xh == F::ZERO && yh == F::ZERO) {
+        return F::NAN;
     }
-    wrap_360(libm::atan2(-yh, xh).to_degrees())
+    wrap_360((-yh).atan2(xh).to_degrees())
 }
 
 /// GPS samples kept for the derivatives (at most one per [`MIN_FIX_DT_S`]).
@@ -100,25 +103,25 @@ const MIN_TURN_SPEED_MPS: f64 = 2.0;
 /// The vehicle's motion from GPS speed and course, backward differences
 /// over the last [`DIFF_SPAN_S`] of samples held in a fixed ring.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Motion {
-    t: [f64; RING],
-    v: [f64; RING],
-    c: [f64; RING],
+pub(crate) struct Motion<F> {
+    t: [F; RING],
+    v: [F; RING],
+    c: [F; RING],
     len: usize,
     head: usize,
     /// Course rate, deg/s (positive right).
-    pub course_rate_dps: f64,
+    pub course_rate_dps: F,
 }
 
-impl Motion {
-    pub(crate) const fn new() -> Motion {
+impl<F: Real> Motion<F> {
+    pub(crate) const fn new() -> Motion<F> {
         Motion {
-            t: [0.0; RING],
-            v: [0.0; RING],
-            c: [0.0; RING],
+            t: [F::ZERO; RING],
+            v: [F::ZERO; RING],
+            c: [F::ZERO; RING],
             len: 0,
             head: 0,
-            course_rate_dps: 0.0,
+            course_rate_dps: F::ZERO,
         }
     }
 
@@ -127,11 +130,11 @@ impl Motion {
     }
 
     /// A row's GPS speed (m/s) and course (degrees), NaN where absent.
-    pub(crate) fn push(&mut self, t_s: f64, speed_mps: f64, course_deg: f64) {
+    pub(crate) fn push(&mut self, t_s: F, speed_mps: F, course_deg: F) {
         if !speed_mps.is_finite() {
             return;
         }
-        if self.len > 0 && t_s - self.t[self.at(0)] < MIN_FIX_DT_S {
+        if self.len > 0 && t_s - self.t[self.at(0)] < F::of(MIN_FIX_DT_S) {
             return;
         }
         self.t[self.head] = t_s;
@@ -142,24 +145,28 @@ impl Motion {
         // The newest sample at least a span older, else the oldest.
         let mut j = self.len - 1;
         for k in 1..self.len {
-            if t_s - self.t[self.at(k)] >= DIFF_SPAN_S {
+            if t_s - self.t[self.at(k)] >= F::of(DIFF_SPAN_S) {
                 j = k;
                 break;
             }
         }
         let (now, old) = (self.at(0), self.at(j));
         let dt = self.t[now] - self.t[old];
-        if !(dt > 0.0 && dt <= DIFF_SPAN_S + MOTION_STALE_S) {
-            self.course_rate_dps = 0.0;
+        if !(dt > F::ZERO && dt <= F::of(DIFF_SPAN_S + MOTION_STALE_S)) {
+            self.course_rate_dps = F::ZERO;
             return;
         }
         let (ca, cb) = (self.c[old], self.c[now]);
-        let turning = speed_mps > MIN_TURN_SPEED_MPS && ca.is_finite() && cb.is_finite();
-        self.course_rate_dps = if turning { wrap_180(cb - ca) / dt } else { 0.0 };
+        let turning = speed_mps > F::of(MIN_TURN_SPEED_MPS) && ca.is_finite() && cb.is_finite();
+        self.course_rate_dps = if turning {
+            wrap_180(cb - ca) / dt
+        } else {
+            F::ZERO
+        };
     }
 
     /// The last GPS sample: time, speed, course (None before the first).
-    pub(crate) fn last(&self) -> Option<(f64, f64, f64)> {
+    pub(crate) fn last(&self) -> Option<(F, F, F)> {
         (self.len > 0).then(|| {
             let k = self.at(0);
             (self.t[k], self.v[k], self.c[k])
@@ -167,8 +174,8 @@ impl Motion {
     }
 
     /// The motion is known at `t_s`: a GPS speed within [`MOTION_STALE_S`].
-    pub(crate) fn known_at(&self, t_s: f64) -> bool {
-        matches!(self.last(), Some((t, _, _)) if t_s - t <= MOTION_STALE_S)
+    pub(crate) fn known_at(&self, t_s: F) -> bool {
+        matches!(self.last(), Some((t, _, _)) if t_s - t <= F::of(MOTION_STALE_S))
     }
 }
 
@@ -204,26 +211,26 @@ const INV_FACT: [f64; 3] = [1.0, 1.0, 0.5];
 /// acceleration, `g_x`) and the lateral (`N = 3`: course, turn rate, `g_y`)
 /// channel of [`KalmanGravity`].
 #[derive(Debug, Clone, Copy)]
-struct Kf<const N: usize> {
-    x: [f64; N],
-    p: [[f64; N]; N],
+struct Kf<F, const N: usize> {
+    x: [F; N],
+    p: [[F; N]; N],
     /// Mean square of each measurement's innovations (accelerometer, GPS
     /// speed or course, distance between fixes).
-    noise: [f64; 3],
+    noise: [F; 3],
 }
 
-impl<const N: usize> Kf<N> {
-    const fn new() -> Kf<N> {
+impl<F: Real, const N: usize> Kf<F, N> {
+    const fn new() -> Kf<F, N> {
         Kf {
-            x: [0.0; N],
-            p: [[0.0; N]; N],
-            noise: [f64::NAN; 3],
+            x: [F::ZERO; N],
+            p: [[F::ZERO; N]; N],
+            noise: [F::NAN; 3],
         }
     }
 
-    fn init(&mut self, x: [f64; N], sigma: [f64; N]) {
+    fn init(&mut self, x: [F; N], sigma: [F; N]) {
         self.x = x;
-        self.p = [[0.0; N]; N];
+        self.p = [[F::ZERO; N]; N];
         for k in 0..N {
             self.p[k][k] = sigma[k] * sigma[k];
         }
@@ -232,20 +239,20 @@ impl<const N: usize> Kf<N> {
     /// `q_rate`: the PSD of the chain's last derivative; `q_bias`: of `b`.
     /// No division (costly in software on a single-precision FPU): the
     /// constants' reciprocals come from [`INV`] (`N <= 4`).
-    fn predict(&mut self, dt: f64, q_rate: f64, q_bias: f64) {
+    fn predict(&mut self, dt: F, q_rate: F, q_bias: F) {
         // x_i += sum_j x_j dt^(j-i) / (j-i)! over the chain (0..=m).
         let m = N - 2;
-        let mut f = [[0.0; N]; N];
+        let mut f = [[F::ZERO; N]; N];
         for i in 0..N {
-            f[i][i] = 1.0;
-            let mut term = 1.0;
+            f[i][i] = F::ONE;
+            let mut term = F::ONE;
             for j in i + 1..=m.max(i) {
-                term *= dt * INV[j - i];
+                term = term * (dt * F::of(INV[j - i]));
                 f[i][j] = term;
             }
         }
-        let mut fx = [0.0; N];
-        let mut fp = [[0.0; N]; N];
+        let mut fx = [F::ZERO; N];
+        let mut fp = [[F::ZERO; N]; N];
         for i in 0..N {
             for k in 0..N {
                 fx[i] += f[i][k] * self.x[k];
@@ -258,31 +265,38 @@ impl<const N: usize> Kf<N> {
         // P = F P F^T + Q, Q_ij = q dt^e / ((m-i)! (m-j)! e), e = 2m-i-j+1;
         for i in 0..N {
             for j in 0..N {
-                let mut v = 0.0;
+                let mut v = F::ZERO;
                 for k in 0..N {
                     v += fp[i][k] * f[j][k];
                 }
                 if i <= m && j <= m {
                     let e = 2 * m - i - j + 1;
-                    let dt_e = (0..e).fold(1.0, |acc, _| acc * dt);
-                    v += q_rate * dt_e * INV_FACT[m - i] * INV_FACT[m - j] * INV[e];
+                    let dt_e = (0..e).fold(F::ONE, |acc, _| acc * dt);
+                    v += q_rate
+                        * dt_e
+                        * F::of(INV_FACT[m - i])
+                        * F::of(INV_FACT[m - j])
+                        * F::of(INV[e]);
                 }
                 self.p[i][j] = v;
             }
         }
         self.p[N - 1][N - 1] += q_bias * dt;
+        if F::SYMMETRIZE {
+            symmetrize(&mut self.p, N);
+        }
     }
 
     /// The scalar measurement `h x` with innovation `y`; measurement `k`'s
     /// noise is learnt from its innovations (at least `floor`).
-    fn update(&mut self, k: usize, h: [f64; N], y: f64, a: f64, floor: f64) {
-        let mut ph = [0.0; N];
+    fn update(&mut self, k: usize, h: [F; N], y: F, a: F, floor: F) {
+        let mut ph = [F::ZERO; N];
         for i in 0..N {
             for j in 0..N {
                 ph[i] += self.p[i][j] * h[j];
             }
         }
-        let hph: f64 = (0..N).map(|i| h[i] * ph[i]).sum();
+        let hph: F = (0..N).map(|i| h[i] * ph[i]).sum();
         let n = &mut self.noise[k];
         *n = if n.is_finite() {
             *n + a * (y * y - *n)
@@ -290,7 +304,7 @@ impl<const N: usize> Kf<N> {
             y * y
         };
         let r = (*n - hph).max(floor * floor);
-        let inv_s = 1.0 / (hph + r);
+        let inv_s = F::ONE / (hph + r);
         for i in 0..N {
             let gain = ph[i] * inv_s;
             self.x[i] += gain * y;
@@ -298,15 +312,18 @@ impl<const N: usize> Kf<N> {
                 self.p[i][j] -= gain * ph[j];
             }
         }
+        if F::SYMMETRIZE {
+            symmetrize(&mut self.p, N);
+        }
     }
 
     /// Forgets state 0 (the distance of a stream that gives none): zero,
     /// with no uncertainty and no correlation.
-    fn clear_first(&mut self, sigma: f64) {
-        self.x[0] = 0.0;
+    fn clear_first(&mut self, sigma: F) {
+        self.x[0] = F::ZERO;
         for k in 0..N {
-            self.p[0][k] = 0.0;
-            self.p[k][0] = 0.0;
+            self.p[0][k] = F::ZERO;
+            self.p[k][0] = F::ZERO;
         }
         self.p[0][0] = sigma * sigma;
     }
@@ -325,25 +342,25 @@ impl<const N: usize> Kf<N> {
 /// vertical reading; without GPS speed the forward and lateral parts keep
 /// their last split.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct KalmanGravity {
-    forward: Kf<4>,
-    lateral: Kf<3>,
+pub(crate) struct KalmanGravity<F> {
+    forward: Kf<F, 4>,
+    lateral: Kf<F, 3>,
     /// The forward channel's distance counts from the last fix of a stream
     /// of distances between fixes.
     distances: bool,
     started: (bool, bool),
-    t_s: f64,
-    pub gravity: Gravity,
+    t_s: F,
+    pub gravity: Gravity<F>,
 }
 
-impl KalmanGravity {
-    pub(crate) const fn new(tau_s: f64) -> KalmanGravity {
+impl<F: Real> KalmanGravity<F> {
+    pub(crate) const fn new(tau_s: F) -> KalmanGravity<F> {
         KalmanGravity {
             forward: Kf::new(),
             lateral: Kf::new(),
             distances: false,
             started: (false, false),
-            t_s: f64::NAN,
+            t_s: F::NAN,
             gravity: Gravity::new(tau_s),
         }
     }
@@ -355,20 +372,20 @@ impl KalmanGravity {
     /// Returns gravity (specific force at rest), sensor frame.
     pub(crate) fn push(
         &mut self,
-        t_s: f64,
-        f: V3,
-        speed_mps: f64,
-        course_deg: f64,
-        step: Option<FixStep>,
-        r0: &M3,
-    ) -> V3 {
+        t_s: F,
+        f: V3<F>,
+        speed_mps: F,
+        course_deg: F,
+        step: Option<FixStep<F>>,
+        r0: &M3<F>,
+    ) -> V3<F> {
         let fv = mul(r0, f);
         let dt = t_s - self.t_s;
-        let fresh = dt > 0.0 && dt <= MOTION_STALE_S;
+        let fresh = dt > F::ZERO && dt <= F::of(MOTION_STALE_S);
         let a = if fresh {
-            1.0 - libm::exp(-dt / NOISE_TAU_S)
+            F::ONE - (-dt / F::of(NOISE_TAU_S)).exp()
         } else {
-            1.0
+            F::ONE
         };
         self.t_s = t_s;
         if !fresh {
@@ -376,69 +393,71 @@ impl KalmanGravity {
         }
         let (fw, lat) = (&mut self.forward, &mut self.lateral);
         if self.started.0 {
-            fw.predict(dt, Q_ACCEL, Q_PITCH);
+            fw.predict(dt, F::of(Q_ACCEL), F::of(Q_PITCH));
         } else if speed_mps.is_finite() {
-            fw.init([0.0, speed_mps, 0.0, fv[0]], [0.0, 0.1, 1.0, 1.0]);
+            let (z, o) = (F::ZERO, F::ONE);
+            fw.init([z, speed_mps, z, fv[0]], [z, F::of(0.1), o, o]);
             self.started.0 = true;
             self.distances = false;
         }
-        let turning = speed_mps > MIN_TURN_SPEED_MPS && course_deg.is_finite();
+        let turning = speed_mps > F::of(MIN_TURN_SPEED_MPS) && course_deg.is_finite();
+        let (z, o) = (F::ZERO, F::ONE);
         if self.started.1 {
-            lat.predict(dt, Q_TURN, Q_ROLL);
+            lat.predict(dt, F::of(Q_TURN), F::of(Q_ROLL));
         } else if turning {
-            lat.init([course_deg.to_radians(), 0.0, fv[1]], [0.01, 0.1, 1.0]);
+            lat.init(
+                [course_deg.to_radians(), z, fv[1]],
+                [F::of(0.01), F::of(0.1), o],
+            );
             self.started.1 = true;
         }
-        let v = if self.started.0 {
-            fw.x[1].max(0.0)
-        } else {
-            0.0
-        };
+        let v = if self.started.0 { fw.x[1].max(z) } else { z };
         if self.started.0 {
             let y = fv[0] - fw.x[2] - fw.x[3];
-            fw.update(0, [0.0, 0.0, 1.0, 1.0], y, a, ACCEL_NOISE_MIN);
+            fw.update(0, [z, z, o, o], y, a, F::of(ACCEL_NOISE_MIN));
             match step.map(|s| s.distance_m) {
                 Some(d) if d.is_finite() && self.distances => {
-                    let climb_m = step.map_or(f64::NAN, |s| s.climb_m);
-                    fw.update(2, [1.0, 0.0, 0.0, 0.0], d - fw.x[0], a, FIX_NOISE_MIN_M);
-                    if climb_m.is_finite() && d >= MIN_GRADE_DISTANCE_M {
+                    let climb_m = step.map_or(F::NAN, |s| s.climb_m);
+                    let floor = F::of(FIX_NOISE_MIN_M);
+                    fw.update(2, [o, z, z, z], d - fw.x[0], a, floor);
+                    if climb_m.is_finite() && d >= F::of(MIN_GRADE_DISTANCE_M) {
                         // The climb over the interval is d sin(grade) = d g_x / G.
-                        let k = d / G_MPS2;
+                        let k = d / F::of(G_MPS2);
                         let y = climb_m - k * fw.x[3];
-                        fw.update(1, [0.0, 0.0, 0.0, k], y, a, CLIMB_NOISE_MIN_M);
+                        fw.update(1, [z, z, z, k], y, a, F::of(CLIMB_NOISE_MIN_M));
                     }
                     // The next distance counts from this fix: a shift.
                     fw.x[0] -= d;
                 }
                 Some(_) => {
-                    fw.clear_first(FIX_NOISE_MIN_M);
+                    fw.clear_first(F::of(FIX_NOISE_MIN_M));
                     self.distances = true;
                 }
                 None if self.distances => {}
                 None => {
                     if speed_mps.is_finite() {
                         let y = speed_mps - fw.x[1];
-                        fw.update(1, [0.0, 1.0, 0.0, 0.0], y, a, SPEED_NOISE_MIN);
+                        fw.update(1, [z, o, z, z], y, a, F::of(SPEED_NOISE_MIN));
                     }
-                    fw.clear_first(0.0);
+                    fw.clear_first(z);
                 }
             }
         }
         if self.started.1 {
             let y = fv[1] - v * lat.x[1] - lat.x[2];
-            lat.update(0, [0.0, v, 1.0], y, a, ACCEL_NOISE_MIN);
+            lat.update(0, [z, v, o], y, a, F::of(ACCEL_NOISE_MIN));
             match step {
                 // The chord's course held half the step ago: psi - w dt / 2.
                 Some(s) if s.course_deg.is_finite() && s.dt_s.is_finite() => {
-                    let lag = 0.5 * s.dt_s;
+                    let lag = F::of(0.5) * s.dt_s;
                     let then = lat.x[0] - lag * lat.x[1];
                     let y = wrap_180(s.course_deg - then.to_degrees()).to_radians();
-                    lat.update(1, [1.0, -lag, 0.0], y, a, COURSE_NOISE_MIN);
+                    lat.update(1, [o, -lag, z], y, a, F::of(COURSE_NOISE_MIN));
                 }
                 Some(_) => {}
                 None if turning => {
                     let y = wrap_180(course_deg - lat.x[0].to_degrees()).to_radians();
-                    lat.update(1, [1.0, 0.0, 0.0], y, a, COURSE_NOISE_MIN);
+                    lat.update(1, [o, z, z], y, a, F::of(COURSE_NOISE_MIN));
                 }
                 None => {}
             }
@@ -454,25 +473,25 @@ impl KalmanGravity {
 
     /// The course now (degrees) from the lateral channel, on a stream of
     /// fix steps (a phone's): filtered over the chords between fixes.
-    pub(crate) fn steps_course_deg(&self) -> Option<f64> {
+    pub(crate) fn steps_course_deg(&self) -> Option<F> {
         (self.started.1 && self.distances).then(|| wrap_360(self.lateral.x[0].to_degrees()))
     }
 
     /// The turn rate (deg/s) from the lateral channel, on a stream of fix steps.
-    pub(crate) fn steps_turn_rate_dps(&self) -> Option<f64> {
+    pub(crate) fn steps_turn_rate_dps(&self) -> Option<F> {
         (self.started.1 && self.distances).then(|| self.lateral.x[1].to_degrees())
     }
 
     /// The vehicle's own acceleration now (forward, rightward, 0), vehicle
     /// frame, if the GPS speed is followed.
-    pub(crate) fn vehicle_accel(&self) -> Option<V3> {
+    pub(crate) fn vehicle_accel(&self) -> Option<V3<F>> {
         self.started.0.then(|| {
             let lateral = if self.started.1 {
-                self.forward.x[1].max(0.0) * self.lateral.x[1]
+                self.forward.x[1].max(F::ZERO) * self.lateral.x[1]
             } else {
-                0.0
+                F::ZERO
             };
-            [self.forward.x[2], lateral, 0.0]
+            [self.forward.x[2], lateral, F::ZERO]
         })
     }
 }
@@ -481,36 +500,36 @@ impl KalmanGravity {
 /// minus the vehicle's own acceleration (sensor frame), and the vibration
 /// left around it.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Gravity {
-    tau_s: f64,
-    g: Option<V3>,
-    t_s: f64,
+pub(crate) struct Gravity<F> {
+    tau_s: F,
+    g: Option<V3<F>>,
+    t_s: F,
     /// Mean square of the reading's deviation from the filtered gravity, (m/s^2)^2.
-    pub vibration: f64,
+    pub vibration: F,
 }
 
-impl Gravity {
-    pub(crate) const fn new(tau_s: f64) -> Gravity {
+impl<F: Real> Gravity<F> {
+    pub(crate) const fn new(tau_s: F) -> Gravity<F> {
         Gravity {
             tau_s,
             g: None,
-            t_s: 0.0,
-            vibration: 0.0,
+            t_s: F::ZERO,
+            vibration: F::ZERO,
         }
     }
 
     /// The next reading (sensor frame, motion already taken out); the
     /// filtered gravity after it.
-    pub(crate) fn push(&mut self, t_s: f64, f: V3) -> V3 {
+    pub(crate) fn push(&mut self, t_s: F, f: V3<F>) -> V3<F> {
         let g = match self.g {
-            Some(g) if t_s > self.t_s && t_s - self.t_s <= MOTION_STALE_S => {
-                let a = 1.0 - libm::exp(-(t_s - self.t_s) / self.tau_s);
+            Some(g) if t_s > self.t_s && t_s - self.t_s <= F::of(MOTION_STALE_S) => {
+                let a = F::ONE - (-(t_s - self.t_s) / self.tau_s).exp();
                 let d = sub(f, g);
                 self.vibration += a * (dot(d, d) - self.vibration);
                 [g[0] + a * d[0], g[1] + a * d[1], g[2] + a * d[2]]
             }
             _ => {
-                self.vibration = 0.0;
+                self.vibration = F::ZERO;
                 f
             }
         };
@@ -520,8 +539,8 @@ impl Gravity {
     }
 
     /// True when the filtered gravity is about 1 g: what a tilt needs.
-    pub(crate) fn plausible(g: V3) -> bool {
-        (norm(g) - G_MPS2).abs() <= 0.5
+    pub(crate) fn plausible(g: V3<F>) -> bool {
+        (norm(g) - F::of(G_MPS2)).abs() <= F::of(0.5)
     }
 }
 

@@ -48,39 +48,74 @@
 //! [`Config::jump_magnitude_only_s`] of disturbed rows, longer than a
 //! tunnel, and then with the hard iron widened to a cold start.
 //!
+//! # `f64` or `f32`
+//! One filter, generic over its number type [`Real`]: [`Live`] is
+//! `Live<f64>`, and `Live<f32>` is the single-precision path for a
+//! Cortex-M4F, whose FPU does f32 only (f64 runs there in software). Build
+//! it from the same settings, `Live::<f32>::new(Config::new(model).cast())`,
+//! and cast `f64` rows (the field model's vector) with [`Input::cast`]. The
+//! `f64` path is the arithmetic it was before the filter was generic, to the
+//! bit. Two things the `f32` path does that `f64` does not
+//! ([`Real::SYMMETRIZE`], [`Real::tidy_rotation`]): it keeps each covariance
+//! symmetric (without, its rounding made the phone's gravity filter
+//! indefinite on seed 2: the heading 25 deg RMS), and it brings the learnt
+//! mounting back to a rotation after each update (its `R R^T - I` had
+//! reached 1.1e-4 over 60,000 rows). Its error against the `f64` path,
+//! streamed through the same engine (`cargo test --release -p engine --test
+//! live -- --nocapture the_f32`, seeds 1-5, heading after 120 s outside the
+//! distorted sections):
+//!
+//! | | route (vehicle) | phone (mount learnt) |
+//! |---|---|---|
+//! | heading, the two paths apart, deg RMS | 0.006-0.024 (0.99 at most on a row) | 0.005-0.34 (3.2 at most) |
+//! | heading against the truth, f32 (f64) | 1.69-1.83 (1.69-1.83) | 2.97-3.23 (2.97-3.22) |
+//! | final hard iron apart, fraction of F | 1.2e-5 to 4.3e-5 | 4e-6 to 1.8e-3 |
+//! | final `W` apart, largest entry | 1.2e-5 to 5.1e-5 | 7e-6 to 7.6e-4 |
+//! | final mounting apart, deg | 0.002-0.004 | 0.004-0.09 |
+//! | 0.1 G jumps along x, y, (1,1,1)/sqrt 3 (seed 1) | declared after 2.00 s, as f64; heading after 1.61, as f64 | 2.00 s, as f64; heading after 3.56 (f64 3.52-3.56) |
+//!
+//! The phone's seed 1 is the widest: its two paths settle differently at
+//! 420-550 s and stay apart, each as far from the truth. Times are `f32`
+//! too: give seconds since the start (at 2^14 s, 4.6 hours, a 50 Hz row's
+//! `dt` is rounded to 2 %; restart the estimator from [`Live::bias`] and
+//! its siblings before that).
+//!
 //! # Cost on a device
-//! - **RAM**: the whole state is one [`Live`], 2,664 bytes (`size_of` on
-//!   x86-64; a test keeps it there): the 12 x 12 covariance is 1,152 of
-//!   them. No heap, no allocator; `push` uses a few kilobytes of stack.
-//! - **Flash**: this crate's own code for `thumbv7em-none-eabihf` is 44.1 kB
-//!   of `.text` (36.2 kB before the gravity filter's generic 4- and 3-state
-//!   channels, same command and toolchain) before link-time dead-code
-//!   removal (every public function
-//!   and the `Debug` impls: `cargo rustc -p live --release --target
-//!   thumbv7em-none-eabihf -- --emit=obj` with `CARGO_PROFILE_RELEASE_LTO=false`,
-//!   then `llvm-size`), plus what it calls of `libm` (sin, cos, atan2,
-//!   exp, sqrt, fmod) and the compiler's software f64 routines.
+//! - **RAM**: the whole state is one [`Live`], 2,664 bytes in `f64` and
+//!   1,360 in `f32` (`size_of` on x86-64; a test keeps them there): the
+//!   12 x 12 covariance is 1,152 (576) of them. No heap, no allocator;
+//!   `push` uses a few kilobytes of stack.
+//! - **Flash**: the crate is generic: its code is what a firmware
+//!   instantiates (`f64` or `f32`), plus what it calls of `libm` (sin, cos,
+//!   atan2, exp, sqrt, fmod) and, in `f64`, the compiler's software f64
+//!   routines.
 //! - **Operations per row**, counted from the code, [`Model::Sym`] (9
 //!   parameters) on a vector-reference row, everything learning: about
-//!   2,800 f64 additions and multiplications (the gate's and the three
+//!   2,800 additions and multiplications (the gate's and the three
 //!   updates' `P h` and `P` downdates are 1,700 of them: O(n^2) each; the
 //!   gravity filter's two channels, 4 and 3 states with full `F P F^T`
 //!   predictions, about 450),
 //!   12 divisions, 5 square roots, 5 sine-cosine pairs, 5 `atan2`, 4
-//!   `exp`, 2 `fmod`. A magnitude-and-dip row does two updates instead of
-//!   three (about 1,800); [`Model::Bias`] (3 parameters) about 700. The
-//!   Cortex-M4F's FPU is single precision, so these run in software: at
-//!   some 50-100 cycles an f64 operation, 125,000-250,000 cycles a row,
-//!   about 1-1.5 ms at 168 MHz or 5-8 % of the core at 50 Hz (an estimate,
-//!   not measured on a device). No f32 path yet.
+//!   `exp`, 2 `fmod`; `f32` adds about 250 for the symmetric covariances
+//!   (66 pairs of the 12 x 12, 9 of the gravity filter's at each of its
+//!   predictions and updates) and 100 for the mounting's return to a
+//!   rotation. A magnitude-and-dip row does two updates instead of three
+//!   (about 1,800); [`Model::Bias`] (3 parameters) about 700. In `f64` on
+//!   the Cortex-M4F these run in software: at some 50-100 cycles an
+//!   operation, 125,000-250,000 cycles a row, about 1-1.5 ms at 168 MHz
+//!   or 5-8 % of the core at 50 Hz (an estimate, not measured on a
+//!   device). In `f32` the FPU does them (1 cycle an addition or
+//!   multiplication, 14 a division or square root, plus the loads and
+//!   stores), but `libm`'s `sincosf` evaluates its polynomials in f64
+//!   (musl's design) and its `sqrtf` is a software routine (the FPU's
+//!   `vsqrt.f32` is not reachable from stable `core`).
 //! - **On the host** (`cargo bench -p live --bench push -- --warm-up-time 1
 //!   --measurement-time 3`, one core, median of 5,000 vector rows, the
-//!   shared machine at load 5-6 on 2 cores): `Model::Sym` 0.86 us a row,
-//!   `Model::Bias` 0.47 us, against 0.003 us for the fixed `W (m - b)` in
-//!   the same run (280 times: the filter, not the arithmetic of applying
-//!   it). Criterion put them 4 % and 18 % above its previous run's (0.82
-//!   and 0.40 us then, at load 6): the gravity filter's generic
-//!   4- and 3-state predictions.
+//!   shared machine at load 5.8 on 2 cores): `Model::Sym` 0.81 us a row in
+//!   `f64` and 0.90 us in `f32` (the host's FPU does both; `f32` does the
+//!   symmetrizing too), `Model::Bias` 0.43 us, against 0.003 us for the
+//!   fixed `W (m - b)` in the same run (290 times: the filter, not the
+//!   arithmetic of applying it).
 //!
 //! ```
 //! use live::{Config, Input, Live, Model, Reference};
@@ -102,12 +137,15 @@
 #![allow(clippy::needless_range_loop)]
 
 mod kin;
+mod real;
 
 use kin::{
     dot, finite, heading_deg, ned_to_body, norm, roll_pitch, scale, sub, Gravity, KalmanGravity,
     Motion, M3, V3,
 };
-use magtypes::mat3::{inverse, mul_mm, mul_mtv as mul_t, mul_mv as mul, IDENTITY};
+use magtypes::mat3::{identity, inverse, mul_mm, mul_mtv as mul_t, mul_mv as mul};
+pub use real::Real;
+use real::{cast3, cast33, symmetrize};
 
 /// Standard gravity, m/s^2.
 pub const G_MPS2: f64 = magtypes::STANDARD_GRAVITY_MPS2;
@@ -162,7 +200,7 @@ impl Model {
 /// of the reference magnitude F, so that one configuration serves gauss,
 /// microtesla or raw counts.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Config {
+pub struct Config<F = f64> {
     /// The soft-iron model.
     pub model: Model,
     /// Learn a small correction of the mounting (vector reference only).
@@ -176,22 +214,22 @@ pub struct Config {
     /// on curves the causal gravity's roll error (the lateral acceleration
     /// from a course rate that lags) turns the vector reference, and
     /// learning there drifted the route's mounting yaw by 0.2-0.5 deg.
-    pub mount_max_course_rate_dps: f64,
+    pub mount_max_course_rate_dps: F,
     /// Magnitude noise, fraction of F (sensor noise and model error).
-    pub sigma_magnitude: f64,
+    pub sigma_magnitude: F,
     /// Dip noise, degrees (tilt from a causal gravity estimate).
-    pub sigma_dip_deg: f64,
+    pub sigma_dip_deg: F,
     /// Vector noise per axis, fraction of F (tilt and course errors).
-    pub sigma_vector: f64,
+    pub sigma_vector: F,
     /// An innovation beyond this many predicted sigmas is a disturbance.
-    pub gate_k: f64,
+    pub gate_k: F,
     /// The vector reference's three innovations are gated together: the
     /// root of `sum y_a^2 / s_a` beyond this is a disturbance. 6 has about
     /// the false-alarm rate of one scalar at 5 sigma (chi-square with 3
     /// degrees of freedom, 34); gating each axis at 5 instead let half the
     /// rows of a 0.1 G jump along (1,1,1)/sqrt 3 (0.058 G an axis, at the
     /// gate) through and its declaration took 7.2 s.
-    pub gate_vector_k: f64,
+    pub gate_vector_k: F,
     /// The references' errors (tilt from the causal gravity, the course)
     /// last about this long, seconds: rows closer than this are not
     /// independent, so each row's noise is inflated by `correlation / dt`
@@ -202,63 +240,64 @@ pub struct Config {
     /// parameters from 0.37-0.55 to 0.26-0.48 deg of heading from the batch
     /// fit's (seeds 1-5) and its streamed heading from 1.72-1.86 to
     /// 1.69-1.83; 3 s and more moved them away again (0.50-0.57 on seed 3).
-    pub noise_correlation_s: f64,
+    pub noise_correlation_s: F,
     /// Random walk of the hard iron, fraction of F per sqrt(second).
-    pub bias_walk: f64,
+    pub bias_walk: F,
     /// Random walk of each estimated `W` entry, per sqrt(second).
-    pub soft_iron_walk: f64,
+    pub soft_iron_walk: F,
     /// Random walk of the mounting correction, degrees per sqrt(second).
-    pub mount_walk_deg: f64,
+    pub mount_walk_deg: F,
     /// Time constant of the low-pass of the accelerometer's vertical
     /// reading (and of the others before the first GPS speed), seconds.
-    pub gravity_tau_s: f64,
+    pub gravity_tau_s: F,
     /// The vector reference needs at least this GPS speed, m/s.
-    pub min_speed_mps: f64,
+    pub min_speed_mps: F,
     /// The vector reference needs at most this course rate, deg/s.
-    pub max_course_rate_dps: f64,
+    pub max_course_rate_dps: F,
     /// Memory of the excitation measure, seconds.
-    pub excitation_tau_s: f64,
+    pub excitation_tau_s: F,
     /// A soft-iron entry `(i, j)` learns while the direction of the field
     /// has varied along both axes `i` and `j` lately: the variance of each
     /// component of the unit field over [`Config::excitation_tau_s`] at
     /// least this (a full turn at 70 degrees of dip gives 0.058 on x and y;
     /// a car's z stays below 0.001, so its row of `W` is held).
-    pub min_excitation: f64,
+    pub min_excitation: F,
     /// A disturbed run this long with a constant sensor-frame residual is a jump, seconds.
-    pub jump_confirm_s: f64,
+    pub jump_confirm_s: F,
     /// A disturbed run ends after this long without a disturbed row, seconds.
-    pub jump_quiet_s: f64,
+    pub jump_quiet_s: F,
     /// Rows this close to a disturbed row are not learnt from, seconds: a
     /// disturbance (a tunnel's cables, the start of a jump) that pushes some
     /// rows beyond the gate leaves its neighbours under it, and learning
     /// from those bent the soft iron in the route's tunnels (seed 2: the
     /// heading from 1.2 to 5 deg RMS after the second section).
-    pub disturbed_hold_s: f64,
+    pub disturbed_hold_s: F,
     /// Nothing is learnt from a reference whose place was fixed longer ago
     /// than this, seconds: without a fix (a tunnel, a car park) the place
     /// is unknown and the field is often disturbed under the gate; the
     /// route's tunnels moved the hard iron's z by 0.02 G and the soft
     /// iron's w12 by 0.015 that way (seed 5).
-    pub max_reference_age_s: f64,
+    pub max_reference_age_s: F,
     /// The residual's spread over the run must be at most this fraction of its mean.
-    pub jump_consistency: f64,
+    pub jump_consistency: F,
     /// Without the vector reference, a disturbed run this long is a jump, seconds.
-    pub jump_magnitude_only_s: f64,
+    pub jump_magnitude_only_s: F,
     /// After a jump, each hard-iron sigma is this fraction of the jump (at
     /// least [`Config::converged_sigma`] times 3).
-    pub jump_sigma: f64,
+    pub jump_sigma: F,
     /// The hard iron is converged when each of its sigmas is below this, fraction of F.
-    pub converged_sigma: f64,
+    pub converged_sigma: F,
     /// Cold-start hard-iron sigma, fraction of F.
-    pub cold_bias_sigma: f64,
+    pub cold_bias_sigma: F,
     /// Cold-start soft-iron sigma per entry.
-    pub cold_soft_iron_sigma: f64,
+    pub cold_soft_iron_sigma: F,
     /// Cold-start mounting sigma, degrees.
-    pub cold_mount_sigma_deg: f64,
+    pub cold_mount_sigma_deg: F,
 }
 
 impl Config {
-    /// The defaults for `model` (measured on `simulate route`; see the crate tests).
+    /// The defaults for `model` (measured on `simulate route`; see the crate
+    /// tests), in `f64`; [`Config::cast`] gives them in `f32`.
     pub const fn new(model: Model) -> Config {
         Config {
             model,
@@ -294,38 +333,77 @@ impl Config {
     }
 }
 
+impl<F: Real> Config<F> {
+    /// The same settings in another [`Real`]: `Config::new(model).cast::<f32>()`
+    /// for the single-precision path.
+    pub fn cast<G: Real>(&self) -> Config<G> {
+        let c = |x: F| G::of(x.to_f64());
+        Config {
+            model: self.model,
+            learn_mount: self.learn_mount,
+            mount_yaw_only: self.mount_yaw_only,
+            mount_max_course_rate_dps: c(self.mount_max_course_rate_dps),
+            sigma_magnitude: c(self.sigma_magnitude),
+            sigma_dip_deg: c(self.sigma_dip_deg),
+            sigma_vector: c(self.sigma_vector),
+            gate_k: c(self.gate_k),
+            gate_vector_k: c(self.gate_vector_k),
+            noise_correlation_s: c(self.noise_correlation_s),
+            bias_walk: c(self.bias_walk),
+            soft_iron_walk: c(self.soft_iron_walk),
+            mount_walk_deg: c(self.mount_walk_deg),
+            gravity_tau_s: c(self.gravity_tau_s),
+            min_speed_mps: c(self.min_speed_mps),
+            max_course_rate_dps: c(self.max_course_rate_dps),
+            excitation_tau_s: c(self.excitation_tau_s),
+            min_excitation: c(self.min_excitation),
+            jump_confirm_s: c(self.jump_confirm_s),
+            jump_quiet_s: c(self.jump_quiet_s),
+            disturbed_hold_s: c(self.disturbed_hold_s),
+            max_reference_age_s: c(self.max_reference_age_s),
+            jump_consistency: c(self.jump_consistency),
+            jump_magnitude_only_s: c(self.jump_magnitude_only_s),
+            jump_sigma: c(self.jump_sigma),
+            converged_sigma: c(self.converged_sigma),
+            cold_bias_sigma: c(self.cold_bias_sigma),
+            cold_soft_iron_sigma: c(self.cold_soft_iron_sigma),
+            cold_mount_sigma_deg: c(self.cold_mount_sigma_deg),
+        }
+    }
+}
+
 /// Where the row's reference comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Reference {
+pub enum Reference<F = f64> {
     /// None (no fix yet): the row is calibrated, nothing is learnt.
     None,
     /// A magnitude only (a fitted sphere), data unit.
-    Magnitude(f64),
+    Magnitude(F),
     /// The model's field vector here, NED, data unit.
-    Vector(V3),
+    Vector(V3<F>),
 }
 
 /// One row in. Units: the magnetometer's own, m/s^2, m/s, degrees, seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Input {
+pub struct Input<F = f64> {
     /// Time, seconds, increasing.
-    pub t_s: f64,
+    pub t_s: F,
     /// Raw magnetometer, sensor frame.
-    pub mag: V3,
+    pub mag: V3<F>,
     /// Accelerometer (specific force), sensor frame; None where absent.
-    pub accel: Option<V3>,
+    pub accel: Option<V3<F>>,
     /// GPS ground speed on rows that carry one, else NaN.
-    pub speed_mps: f64,
+    pub speed_mps: F,
     /// GPS course over ground on rows that carry one, else NaN.
-    pub course_deg: f64,
+    pub course_deg: F,
     /// On the fix rows of a stream of positions without GPS speed (a
     /// phone's): the step from the previous fix; None on other rows.
-    pub fix_step: Option<FixStep>,
+    pub fix_step: Option<FixStep<F>>,
     /// The reference at this row.
-    pub reference: Reference,
+    pub reference: Reference<F>,
     /// Seconds since the reference's place was fixed (0 for a fixed place
     /// or a sphere); beyond [`Config::max_reference_age_s`] nothing is learnt.
-    pub reference_age_s: f64,
+    pub reference_age_s: F,
 }
 
 /// The step between two fixes of a stream of positions (a phone's, without
@@ -336,41 +414,41 @@ pub struct Input {
 /// alone cannot tell from the vehicle's acceleration; and the chord's
 /// course, which held half the step before the fix.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FixStep {
+pub struct FixStep<F = f64> {
     /// Seconds since the previous fix.
-    pub dt_s: f64,
+    pub dt_s: F,
     /// Distance along the track, metres; NaN where unknown (the first fix,
     /// after a gap: the next step counts from this fix).
-    pub distance_m: f64,
+    pub distance_m: F,
     /// Height gained, metres (NaN where unknown).
-    pub climb_m: f64,
+    pub climb_m: F,
     /// Direction from the previous fix, degrees (NaN when too slow to tell).
-    pub course_deg: f64,
+    pub course_deg: F,
 }
 
-impl FixStep {
+impl<F: Real> FixStep<F> {
     /// The first fix of a stream, or the first after a gap: nothing known
     /// but that the next step counts from here.
-    pub const UNKNOWN: FixStep = FixStep {
-        dt_s: f64::NAN,
-        distance_m: f64::NAN,
-        climb_m: f64::NAN,
-        course_deg: f64::NAN,
+    pub const UNKNOWN: FixStep<F> = FixStep {
+        dt_s: F::NAN,
+        distance_m: F::NAN,
+        climb_m: F::NAN,
+        course_deg: F::NAN,
     };
 }
 
-impl Input {
+impl<F: Real> Input<F> {
     /// A row with a time, a field and a reference only.
-    pub const fn new(t_s: f64, mag: V3, reference: Reference) -> Input {
+    pub const fn new(t_s: F, mag: V3<F>, reference: Reference<F>) -> Input<F> {
         Input {
             t_s,
             mag,
             accel: None,
-            speed_mps: f64::NAN,
-            course_deg: f64::NAN,
+            speed_mps: F::NAN,
+            course_deg: F::NAN,
             fix_step: None,
             reference,
-            reference_age_s: 0.0,
+            reference_age_s: F::ZERO,
         }
     }
 }
@@ -409,116 +487,199 @@ impl State {
 
 /// A declared hard-iron jump.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Jump {
+pub struct Jump<F = f64> {
     /// When the persistent change began (the first disturbed row), seconds.
-    pub start_t_s: f64,
+    pub start_t_s: F,
     /// When it was declared, seconds.
-    pub declared_t_s: f64,
+    pub declared_t_s: F,
     /// The change of the hard iron, sensor frame, data unit (zero when only
     /// the magnitude saw it: its direction is then learnt afresh).
-    pub delta_bias: V3,
+    pub delta_bias: V3<F>,
 }
 
 /// One row out.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Output {
+pub struct Output<F = f64> {
     /// Calibrated field `W (m - b)`, sensor frame, data unit.
-    pub m_cal: V3,
+    pub m_cal: V3<F>,
     /// `|m_cal| - F`, data unit; NaN without a reference.
-    pub err: f64,
+    pub err: F,
     /// Magnetic heading of the vehicle, degrees `[0, 360)`, tilt-compensated
     /// with the causal gravity; NaN where undefined.
-    pub heading_deg: f64,
+    pub heading_deg: F,
     /// The estimator's state after this row.
     pub state: State,
     /// `FLAG_*` bits.
     pub flags: u8,
     /// The jump declared at this row, if any.
-    pub jump: Option<Jump>,
+    pub jump: Option<Jump<F>>,
     /// The causal gravity the heading was levelled with (specific force at
     /// rest, sensor frame, m/s^2), if any.
-    pub gravity: Option<V3>,
+    pub gravity: Option<V3<F>>,
 }
 
 /// A starting point: saved parameters and how sure they are.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Seed {
+pub struct Seed<F = f64> {
     /// Hard iron, data unit.
-    pub bias: V3,
+    pub bias: V3<F>,
     /// Row-major `W`.
-    pub soft_iron: M3,
+    pub soft_iron: M3<F>,
     /// Row-major sensor-to-vehicle rotation (the identity when the sensor
     /// frame is the vehicle's).
-    pub sensor_to_vehicle: M3,
+    pub sensor_to_vehicle: M3<F>,
     /// Sigma of each hard-iron component, data unit; NaN: the cold start's.
-    pub bias_sigma: V3,
+    pub bias_sigma: V3<F>,
     /// Sigma of each estimated `W` entry; NaN: the cold start's.
-    pub soft_iron_sigma: f64,
+    pub soft_iron_sigma: F,
 }
 
-impl Seed {
+impl<F: Real> Seed<F> {
     /// No correction, with the cold start's uncertainty.
-    pub const COLD: Seed = Seed {
-        bias: [0.0; 3],
-        soft_iron: IDENTITY,
-        sensor_to_vehicle: IDENTITY,
-        bias_sigma: [f64::NAN; 3],
-        soft_iron_sigma: f64::NAN,
+    pub const COLD: Seed<F> = Seed {
+        bias: [F::ZERO; 3],
+        soft_iron: identity(),
+        sensor_to_vehicle: identity(),
+        bias_sigma: [F::NAN; 3],
+        soft_iron_sigma: F::NAN,
     };
+}
+
+impl<F: Real> Reference<F> {
+    /// The same reference in another [`Real`].
+    pub fn cast<G: Real>(&self) -> Reference<G> {
+        match *self {
+            Reference::None => Reference::None,
+            Reference::Magnitude(f) => Reference::Magnitude(G::of(f.to_f64())),
+            Reference::Vector(v) => Reference::Vector(cast3(v)),
+        }
+    }
+}
+
+impl<F: Real> FixStep<F> {
+    /// The same step in another [`Real`].
+    pub fn cast<G: Real>(&self) -> FixStep<G> {
+        let [dt_s, distance_m, climb_m, course_deg] =
+            [self.dt_s, self.distance_m, self.climb_m, self.course_deg].map(|x| G::of(x.to_f64()));
+        FixStep {
+            dt_s,
+            distance_m,
+            climb_m,
+            course_deg,
+        }
+    }
+}
+
+impl<F: Real> Input<F> {
+    /// The same row in another [`Real`]: an `f64` row (the field model's
+    /// vector, a GPS time) for the single-precision path.
+    pub fn cast<G: Real>(&self) -> Input<G> {
+        let c = |x: F| G::of(x.to_f64());
+        Input {
+            t_s: c(self.t_s),
+            mag: cast3(self.mag),
+            accel: self.accel.map(cast3),
+            speed_mps: c(self.speed_mps),
+            course_deg: c(self.course_deg),
+            fix_step: self.fix_step.map(|s| s.cast()),
+            reference: self.reference.cast(),
+            reference_age_s: c(self.reference_age_s),
+        }
+    }
+}
+
+impl<F: Real> Jump<F> {
+    /// The same jump in another [`Real`].
+    pub fn cast<G: Real>(&self) -> Jump<G> {
+        Jump {
+            start_t_s: G::of(self.start_t_s.to_f64()),
+            declared_t_s: G::of(self.declared_t_s.to_f64()),
+            delta_bias: cast3(self.delta_bias),
+        }
+    }
+}
+
+impl<F: Real> Output<F> {
+    /// The same row in another [`Real`] (an `f32` row out as `f64`).
+    pub fn cast<G: Real>(&self) -> Output<G> {
+        Output {
+            m_cal: cast3(self.m_cal),
+            err: G::of(self.err.to_f64()),
+            heading_deg: G::of(self.heading_deg.to_f64()),
+            state: self.state,
+            flags: self.flags,
+            jump: self.jump.map(|j| j.cast()),
+            gravity: self.gravity.map(cast3),
+        }
+    }
+}
+
+impl<F: Real> Seed<F> {
+    /// The same seed in another [`Real`] (saved `f64` parameters for the
+    /// single-precision path).
+    pub fn cast<G: Real>(&self) -> Seed<G> {
+        Seed {
+            bias: cast3(self.bias),
+            soft_iron: cast33(self.soft_iron),
+            sensor_to_vehicle: cast33(self.sensor_to_vehicle),
+            bias_sigma: cast3(self.bias_sigma),
+            soft_iron_sigma: G::of(self.soft_iron_sigma.to_f64()),
+        }
+    }
 }
 
 /// A run of disturbed rows under watch.
 #[derive(Debug, Clone, Copy)]
-struct Run {
-    start_t_s: f64,
-    last_disturbed_t_s: f64,
+struct Run<F> {
+    start_t_s: F,
+    last_disturbed_t_s: F,
     rows: u32,
     disturbed: u32,
     vector_rows: u32,
-    sum: V3,
-    sum_sq: f64,
+    sum: V3<F>,
+    sum_sq: F,
 }
 
 /// The online calibrator (see the crate docs).
 #[derive(Debug, Clone)]
-pub struct Live {
-    config: Config,
+pub struct Live<F = f64> {
+    config: Config<F>,
     n: usize,
-    x: [f64; MAX_PARAMS],
-    p: [[f64; MAX_PARAMS]; MAX_PARAMS],
+    x: [F; MAX_PARAMS],
+    p: [[F; MAX_PARAMS]; MAX_PARAMS],
     /// `W` with the estimated entries taken out (the seed's others).
-    w_fixed: M3,
-    r0: M3,
-    seed_sigma: Option<(V3, f64)>,
+    w_fixed: M3<F>,
+    r0: M3<F>,
+    seed_sigma: Option<(V3<F>, F)>,
     started: bool,
-    t_prev: f64,
-    dt_row: f64,
-    f_last: f64,
-    motion: Motion,
-    gravity: KalmanGravity,
-    excitation_mean: V3,
-    excitation_sq: V3,
-    excitation_t: f64,
-    run: Option<Run>,
+    t_prev: F,
+    dt_row: F,
+    f_last: F,
+    motion: Motion<F>,
+    gravity: KalmanGravity<F>,
+    excitation_mean: V3<F>,
+    excitation_sq: V3<F>,
+    excitation_t: F,
+    run: Option<Run<F>>,
     jumps: u32,
-    last_jump: Option<Jump>,
+    last_jump: Option<Jump<F>>,
     jumped: bool,
     /// The last disturbed row since the last jump, seconds (NaN: none).
-    last_disturbed_t_s: f64,
+    last_disturbed_t_s: F,
     rows: u64,
 }
 
 /// Jacobian rows of one update: up to three equations.
-struct Rows {
-    h: [[f64; MAX_PARAMS]; 3],
-    y: [f64; 3],
-    r: [f64; 3],
+struct Rows<F> {
+    h: [[F; MAX_PARAMS]; 3],
+    y: [F; 3],
+    r: [F; 3],
     k: usize,
 }
 
-impl Live {
+impl<F: Real> Live<F> {
     /// A cold start: no hard iron, `W = I`, the sensor frame the vehicle's.
-    pub fn new(config: Config) -> Live {
+    pub fn new(config: Config<F>) -> Live<F> {
         Live::seeded(config, &Seed::COLD)
     }
 
@@ -530,52 +691,52 @@ impl Live {
     /// let cal = Live::seeded(Config::new(Model::Diag), &seed);
     /// assert_eq!(cal.bias(), [0.1, 0.0, 0.0]);
     /// ```
-    pub fn seeded(config: Config, seed: &Seed) -> Live {
+    pub fn seeded(config: Config<F>, seed: &Seed<F>) -> Live<F> {
         let entries = config.model.entries();
         let n = 3 + entries.len() + if config.learn_mount { 3 } else { 0 };
-        let mut x = [0.0; MAX_PARAMS];
+        let mut x = [F::ZERO; MAX_PARAMS];
         x[..3].copy_from_slice(&seed.bias);
         let mut w_fixed = seed.soft_iron;
         for (k, &(i, j)) in entries.iter().enumerate() {
             x[3 + k] = if i == j {
                 seed.soft_iron[i][i]
             } else {
-                0.5 * (seed.soft_iron[i][j] + seed.soft_iron[j][i])
+                F::of(0.5) * (seed.soft_iron[i][j] + seed.soft_iron[j][i])
             };
             // Keep the antisymmetric part (a misalignment) fixed.
-            let anti = 0.5 * (seed.soft_iron[i][j] - seed.soft_iron[j][i]);
-            w_fixed[i][j] = if i == j { 0.0 } else { anti };
-            w_fixed[j][i] = if i == j { 0.0 } else { -anti };
+            let anti = F::of(0.5) * (seed.soft_iron[i][j] - seed.soft_iron[j][i]);
+            w_fixed[i][j] = if i == j { F::ZERO } else { anti };
+            w_fixed[j][i] = if i == j { F::ZERO } else { -anti };
         }
         let given = seed.bias_sigma.iter().all(|s| s.is_finite());
         Live {
             config,
             n,
             x,
-            p: [[0.0; MAX_PARAMS]; MAX_PARAMS],
+            p: [[F::ZERO; MAX_PARAMS]; MAX_PARAMS],
             w_fixed,
             r0: seed.sensor_to_vehicle,
             seed_sigma: given.then_some((seed.bias_sigma, seed.soft_iron_sigma)),
             started: false,
-            t_prev: 0.0,
-            dt_row: f64::NAN,
-            f_last: f64::NAN,
+            t_prev: F::ZERO,
+            dt_row: F::NAN,
+            f_last: F::NAN,
             motion: Motion::new(),
             gravity: KalmanGravity::new(config.gravity_tau_s),
-            excitation_mean: [0.0; 3],
-            excitation_sq: [0.0; 3],
-            excitation_t: f64::NAN,
+            excitation_mean: [F::ZERO; 3],
+            excitation_sq: [F::ZERO; 3],
+            excitation_t: F::NAN,
             run: None,
             jumps: 0,
             last_jump: None,
             jumped: false,
-            last_disturbed_t_s: f64::NAN,
+            last_disturbed_t_s: F::NAN,
             rows: 0,
         }
     }
 
     /// The configuration.
-    pub fn config(&self) -> &Config {
+    pub fn config(&self) -> &Config<F> {
         &self.config
     }
 
@@ -599,21 +760,21 @@ impl Live {
 
     /// Sigma of parameter `k` (data unit for the hard iron, radians for the
     /// mounting); NaN before the first reference.
-    pub fn sigma(&self, k: usize) -> f64 {
+    pub fn sigma(&self, k: usize) -> F {
         if self.started {
-            libm::sqrt(self.p[k][k].max(0.0))
+            self.p[k][k].max(F::ZERO).sqrt()
         } else {
-            f64::NAN
+            F::NAN
         }
     }
 
     /// The hard iron, data unit.
-    pub fn bias(&self) -> V3 {
+    pub fn bias(&self) -> V3<F> {
         [self.x[0], self.x[1], self.x[2]]
     }
 
     /// `W`, row-major.
-    pub fn soft_iron(&self) -> M3 {
+    pub fn soft_iron(&self) -> M3<F> {
         let mut w = self.w_fixed;
         for (k, &(i, j)) in self.config.model.entries().iter().enumerate() {
             w[i][j] += self.x[3 + k];
@@ -625,7 +786,7 @@ impl Live {
     }
 
     /// The sensor-to-vehicle rotation in use, row-major.
-    pub fn sensor_to_vehicle(&self) -> M3 {
+    pub fn sensor_to_vehicle(&self) -> M3<F> {
         self.r0
     }
 
@@ -635,7 +796,7 @@ impl Live {
     }
 
     /// The last jump declared.
-    pub fn last_jump(&self) -> Option<Jump> {
+    pub fn last_jump(&self) -> Option<Jump<F>> {
         self.last_jump
     }
 
@@ -651,7 +812,7 @@ impl Live {
         self.started && (0..3).all(|k| self.sigma(k) <= limit)
     }
 
-    fn start(&mut self, f: f64) {
+    fn start(&mut self, f: F) {
         let c = &self.config;
         let (bias_sigma, w_sigma) = self
             .seed_sigma
@@ -666,7 +827,7 @@ impl Live {
             let s = match k {
                 0..=2 => bias_sigma[k],
                 k if k < 3 + nw => w_sigma,
-                k if self.mount_held(k) => 0.0,
+                k if self.mount_held(k) => F::ZERO,
                 _ => c.cold_mount_sigma_deg.to_radians(),
             };
             self.p[k][k] = s * s;
@@ -684,7 +845,7 @@ impl Live {
         self.config.mount_yaw_only && (k == m || k == m + 1)
     }
 
-    fn predict(&mut self, dt: f64) {
+    fn predict(&mut self, dt: F) {
         let c = &self.config;
         let f = self.f_last;
         let nw = c.model.entries().len();
@@ -692,7 +853,7 @@ impl Live {
             let q = match k {
                 0..=2 => (c.bias_walk * f) * (c.bias_walk * f),
                 k if k < 3 + nw => c.soft_iron_walk * c.soft_iron_walk,
-                k if self.mount_held(k) => 0.0,
+                k if self.mount_held(k) => F::ZERO,
                 _ => {
                     let r = c.mount_walk_deg.to_radians();
                     r * r
@@ -703,8 +864,8 @@ impl Live {
     }
 
     /// `u = W d` and its Jacobian (3 x n; mounting columns zero).
-    fn jacobian_u(&self, d: V3, w: &M3) -> [[f64; MAX_PARAMS]; 3] {
-        let mut j = [[0.0; MAX_PARAMS]; 3];
+    fn jacobian_u(&self, d: V3<F>, w: &M3<F>) -> [[F; MAX_PARAMS]; 3] {
+        let mut j = [[F::ZERO; MAX_PARAMS]; 3];
         for r in 0..3 {
             for c in 0..3 {
                 j[r][c] = -w[r][c];
@@ -720,15 +881,15 @@ impl Live {
     }
 
     /// The next row (see the crate docs).
-    pub fn push(&mut self, input: &Input) -> Output {
+    pub fn push(&mut self, input: &Input<F>) -> Output<F> {
         self.rows += 1;
         let t = input.t_s;
         let f_ref = match input.reference {
-            Reference::None => f64::NAN,
+            Reference::None => F::NAN,
             Reference::Magnitude(f) => f,
             Reference::Vector(v) => norm(v),
         };
-        let has_ref = f_ref.is_finite() && f_ref > 0.0;
+        let has_ref = f_ref.is_finite() && f_ref > F::ZERO;
         if has_ref {
             self.f_last = f_ref;
             if !self.started {
@@ -738,8 +899,8 @@ impl Live {
         }
         if self.started {
             let dt = t - self.t_prev;
-            if dt > 0.0 && dt.is_finite() {
-                self.predict(dt.min(60.0));
+            if dt > F::ZERO && dt.is_finite() {
+                self.predict(dt.min(F::of(60.0)));
                 self.dt_row = dt;
             }
             self.t_prev = t;
@@ -771,9 +932,9 @@ impl Live {
             let u = mul(&w, d);
             let ju = self.jacobian_u(d, &w);
             let mut rows = Rows {
-                h: [[0.0; MAX_PARAMS]; 3],
-                y: [0.0; 3],
-                r: [0.0; 3],
+                h: [[F::ZERO; MAX_PARAMS]; 3],
+                y: [F::ZERO; 3],
+                r: [F::ZERO; 3],
                 k: 0,
             };
             let mut residual_sensor = None;
@@ -796,7 +957,8 @@ impl Live {
                     if self.config.learn_mount {
                         // d(exp([e]x) v)/de = -[v]x
                         let m = 3 + self.config.model.entries().len();
-                        let skew = [[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]];
+                        let z = F::ZERO;
+                        let skew = [[z, -v[2], v[1]], [v[2], z, -v[0]], [-v[1], v[0], z]];
                         for a in 0..3 {
                             for b in 0..3 {
                                 rows.h[a][m + b] = -skew[a][b];
@@ -808,9 +970,9 @@ impl Live {
                 }
                 (reference, _, _) => {
                     let un = norm(u);
-                    if un > 0.0 {
+                    if un > F::ZERO {
                         flags |= FLAG_MAGNITUDE;
-                        let uh = scale(u, 1.0 / un);
+                        let uh = scale(u, F::ONE / un);
                         let sm = self.config.sigma_magnitude * f_ref;
                         self.scalar_row(&mut rows, &ju, uh, f_ref - un, sm * sm);
                         let dip = match (reference, gravity) {
@@ -823,12 +985,12 @@ impl Live {
                         };
                         if let Some((ned, g)) = dip {
                             flags |= FLAG_DIP;
-                            let down = scale(g, -1.0 / norm(g));
+                            let down = scale(g, -F::ONE / norm(g));
                             let sin_i = ned[2] / f_ref;
                             let c = dot(uh, down);
-                            let grad = scale(sub(down, scale(uh, c)), 1.0 / un);
-                            let cos_i = libm::sqrt((1.0 - sin_i * sin_i).max(0.0));
-                            let sd = self.config.sigma_dip_deg.to_radians() * cos_i.max(0.1);
+                            let grad = scale(sub(down, scale(uh, c)), F::ONE / un);
+                            let cos_i = (F::ONE - sin_i * sin_i).max(F::ZERO).sqrt();
+                            let sd = self.config.sigma_dip_deg.to_radians() * cos_i.max(F::of(0.1));
                             self.scalar_row(&mut rows, &ju, grad, sin_i - c, sd * sd);
                         }
                     }
@@ -836,7 +998,7 @@ impl Live {
             }
             // The gate, on the prior.
             let vector = flags & FLAG_VECTOR != 0;
-            let mut chi2 = 0.0;
+            let mut chi2 = F::ZERO;
             for a in 0..rows.k {
                 let ph = self.p_times(&rows.h[a]);
                 let s = dot_n(&rows.h[a], &ph, self.n) + rows.r[a];
@@ -886,11 +1048,7 @@ impl Live {
 
         let w = self.soft_iron();
         let m_cal = mul(&w, sub(input.mag, self.bias()));
-        let err = if has_ref {
-            norm(m_cal) - f_ref
-        } else {
-            f64::NAN
-        };
+        let err = if has_ref { norm(m_cal) - f_ref } else { F::NAN };
         let heading = heading_deg(mul(&self.r0, m_cal), gravity.map(|g| mul(&self.r0, g)));
         let state = if jump.is_some() {
             State::Jump
@@ -924,11 +1082,11 @@ impl Live {
     /// filter's course and rate (from the chords between 1 Hz fixes and the
     /// lateral acceleration): the last chord carried forward was noisier,
     /// and the phone's heading 0.05-0.2 deg RMS worse.
-    fn course_now(&self, t: f64, motion_known: bool) -> Option<f64> {
+    fn course_now(&self, t: F, motion_known: bool) -> Option<F> {
         let (t_fix, v, c) = self.motion.last()?;
         let rate = self.course_rate_dps();
         let ok = motion_known
-            && t - t_fix <= 1.0
+            && t - t_fix <= F::ONE
             && v >= self.config.min_speed_mps
             && c.is_finite()
             && rate.abs() <= self.config.max_course_rate_dps;
@@ -938,7 +1096,7 @@ impl Live {
 
     /// The course rate, deg/s: on a stream of fix steps the lateral
     /// filter's, else the GPS course's backward difference.
-    fn course_rate_dps(&self) -> f64 {
+    fn course_rate_dps(&self) -> F {
         self.gravity
             .steps_turn_rate_dps()
             .unwrap_or(self.motion.course_rate_dps)
@@ -946,26 +1104,27 @@ impl Live {
 
     /// Quasi-static: gravity is 1 g, the vehicle's own acceleration (when
     /// known) and the vibration are small.
-    fn quasi_static(&self, g: V3, a_vehicle: Option<V3>, known: bool) -> bool {
+    fn quasi_static(&self, g: V3<F>, a_vehicle: Option<V3<F>>, known: bool) -> bool {
+        let limit = F::of(0.3);
         Gravity::plausible(g)
-            && (norm(g) - G_MPS2).abs() <= 0.3
-            && (!known || a_vehicle.is_none_or(|a| norm(a) <= 0.3))
-            && self.gravity.gravity.vibration <= 1.0
+            && (norm(g) - F::of(G_MPS2)).abs() <= limit
+            && (!known || a_vehicle.is_none_or(|a| norm(a) <= limit))
+            && self.gravity.gravity.vibration <= F::ONE
     }
 
     /// Which axes are excited: the variance of each component of the unit
     /// calibrated field over the last [`Config::excitation_tau_s`] at least
     /// [`Config::min_excitation`].
-    fn excitation(&mut self, t: f64, u: V3) -> [bool; 3] {
+    fn excitation(&mut self, t: F, u: V3<F>) -> [bool; 3] {
         let un = norm(u);
-        if un > 0.0 {
-            let uh = scale(u, 1.0 / un);
+        if un > F::ZERO {
+            let uh = scale(u, F::ONE / un);
             let a = if self.excitation_t.is_finite() && t > self.excitation_t {
-                1.0 - libm::exp(-(t - self.excitation_t) / self.config.excitation_tau_s)
+                F::ONE - (-(t - self.excitation_t) / self.config.excitation_tau_s).exp()
             } else if self.excitation_t.is_finite() {
-                0.0
+                F::ZERO
             } else {
-                1.0
+                F::ONE
             };
             for k in 0..3 {
                 self.excitation_mean[k] += a * (uh[k] - self.excitation_mean[k]);
@@ -978,7 +1137,7 @@ impl Live {
         [0, 1, 2].map(|k| q[k] - m[k] * m[k] >= self.config.min_excitation)
     }
 
-    fn scalar_row(&self, rows: &mut Rows, ju: &[[f64; MAX_PARAMS]; 3], grad: V3, y: f64, r: f64) {
+    fn scalar_row(&self, rows: &mut Rows<F>, ju: &[[F; MAX_PARAMS]; 3], grad: V3<F>, y: F, r: F) {
         let a = rows.k;
         for k in 0..self.n {
             rows.h[a][k] = (0..3).map(|b| grad[b] * ju[b][k]).sum();
@@ -988,8 +1147,8 @@ impl Live {
         rows.k += 1;
     }
 
-    fn p_times(&self, h: &[f64; MAX_PARAMS]) -> [f64; MAX_PARAMS] {
-        let mut out = [0.0; MAX_PARAMS];
+    fn p_times(&self, h: &[F; MAX_PARAMS]) -> [F; MAX_PARAMS] {
+        let mut out = [F::ZERO; MAX_PARAMS];
         for i in 0..self.n {
             out[i] = dot_n(&self.p[i], h, self.n);
         }
@@ -998,19 +1157,19 @@ impl Live {
 
     /// Sequential scalar updates linearised at the prior; held parameters
     /// are considered (Schmidt), not changed.
-    fn update(&mut self, rows: &Rows, learns: &[bool; MAX_PARAMS]) {
+    fn update(&mut self, rows: &Rows<F>, learns: &[bool; MAX_PARAMS]) {
         let nw = self.config.model.entries().len();
         let learns = |k: usize| learns[k];
         let x0 = self.x;
         let inflate = match self.dt_row {
-            dt if dt > 0.0 => (self.config.noise_correlation_s / dt).max(1.0),
-            _ => 1.0,
+            dt if dt > F::ZERO => (self.config.noise_correlation_s / dt).max(F::ONE),
+            _ => F::ONE,
         };
         for a in 0..rows.k {
             let h = &rows.h[a];
             let ph = self.p_times(h);
             let s = dot_n(h, &ph, self.n) + rows.r[a] * inflate;
-            if !(s > 0.0 && s.is_finite()) {
+            if !(s > F::ZERO && s.is_finite()) {
                 continue;
             }
             let mut y = rows.y[a];
@@ -1018,7 +1177,7 @@ impl Live {
                 y -= h[k] * (self.x[k] - x0[k]);
             }
             // One division a update: f64 division is costly in software.
-            let inv_s = 1.0 / s;
+            let inv_s = F::ONE / s;
             for i in 0..self.n {
                 let gain = ph[i] * inv_s;
                 if learns(i) {
@@ -1034,16 +1193,19 @@ impl Live {
         if self.config.learn_mount {
             let m = 3 + nw;
             let e = [self.x[m], self.x[m + 1], self.x[m + 2]];
-            self.r0 = mul_mm(&rotation(e), &self.r0);
-            self.x[m..m + 3].fill(0.0);
+            self.r0 = F::tidy_rotation(mul_mm(&rotation(e), &self.r0));
+            self.x[m..m + 3].fill(F::ZERO);
+        }
+        if F::SYMMETRIZE {
+            symmetrize(&mut self.p, self.n);
         }
         for i in 0..self.n {
-            self.p[i][i] = self.p[i][i].max(0.0);
+            self.p[i][i] = self.p[i][i].max(F::ZERO);
         }
     }
 
     /// Watches runs of disturbed rows for a jump; declares it.
-    fn watch(&mut self, t: f64, disturbed: bool, residual: Option<V3>) -> Option<Jump> {
+    fn watch(&mut self, t: F, disturbed: bool, residual: Option<V3<F>>) -> Option<Jump<F>> {
         let c = self.config;
         if !disturbed {
             if let Some(r) = &mut self.run {
@@ -1060,8 +1222,8 @@ impl Live {
             rows: 0,
             disturbed: 0,
             vector_rows: 0,
-            sum: [0.0; 3],
-            sum_sq: 0.0,
+            sum: [F::ZERO; 3],
+            sum_sq: F::ZERO,
         });
         run.rows += 1;
         run.disturbed += 1;
@@ -1078,29 +1240,29 @@ impl Live {
         let mostly = |k: u32| 2 * k >= run.rows;
         let mut delta_u = None;
         if duration >= c.jump_confirm_s && mostly(run.disturbed) && mostly(run.vector_rows) {
-            let n = f64::from(run.vector_rows);
-            let mean = scale(run.sum, 1.0 / n);
-            let spread = libm::sqrt((run.sum_sq / n - dot(mean, mean)).max(0.0));
+            let n = F::from_u32(run.vector_rows);
+            let mean = scale(run.sum, F::ONE / n);
+            let spread = (run.sum_sq / n - dot(mean, mean)).max(F::ZERO).sqrt();
             if spread <= c.jump_consistency * norm(mean) {
                 delta_u = Some(mean);
             }
         } else if duration >= c.jump_magnitude_only_s && mostly(run.disturbed) {
-            delta_u = Some([0.0; 3]);
+            delta_u = Some([F::ZERO; 3]);
         }
         let delta_u = delta_u?;
         let w = self.soft_iron();
-        let delta_b = inverse(&w).map_or([0.0; 3], |wi| mul(&wi, delta_u));
+        let delta_b = inverse(&w).map_or([F::ZERO; 3], |wi| mul(&wi, delta_u));
         let size = norm(delta_b);
-        let sigma = if size > 0.0 {
-            (c.jump_sigma * size).max(3.0 * c.converged_sigma * self.f_last)
+        let sigma = if size > F::ZERO {
+            (c.jump_sigma * size).max(F::of(3.0) * c.converged_sigma * self.f_last)
         } else {
             c.cold_bias_sigma * self.f_last
         };
         for k in 0..3 {
             self.x[k] += delta_b[k];
             for j in 0..self.n {
-                self.p[k][j] = 0.0;
-                self.p[j][k] = 0.0;
+                self.p[k][j] = F::ZERO;
+                self.p[j][k] = F::ZERO;
             }
             self.p[k][k] = sigma * sigma;
         }
@@ -1112,14 +1274,14 @@ impl Live {
         self.run = None;
         self.jumps += 1;
         self.jumped = true;
-        self.last_disturbed_t_s = f64::NAN;
+        self.last_disturbed_t_s = F::NAN;
         self.last_jump = Some(jump);
         Some(jump)
     }
 }
 
-fn dot_n(a: &[f64; MAX_PARAMS], b: &[f64; MAX_PARAMS], n: usize) -> f64 {
-    let mut s = 0.0;
+fn dot_n<F: Real>(a: &[F; MAX_PARAMS], b: &[F; MAX_PARAMS], n: usize) -> F {
+    let mut s = F::ZERO;
     for k in 0..n {
         s += a[k] * b[k];
     }
@@ -1127,14 +1289,14 @@ fn dot_n(a: &[f64; MAX_PARAMS], b: &[f64; MAX_PARAMS], n: usize) -> f64 {
 }
 
 /// The rotation `exp([e]x)` of a rotation vector (Rodrigues).
-fn rotation(e: V3) -> M3 {
+fn rotation<F: Real>(e: V3<F>) -> M3<F> {
     let th = norm(e);
-    if th < 1e-12 {
-        return IDENTITY;
+    if th < F::of(1e-12) {
+        return identity();
     }
-    let k = scale(e, 1.0 / th);
-    let (s, c) = libm::sincos(th);
-    let v = 1.0 - c;
+    let k = scale(e, F::ONE / th);
+    let (s, c) = th.sin_cos();
+    let v = F::ONE - c;
     [
         [
             c + k[0] * k[0] * v,
@@ -1159,11 +1321,48 @@ mod tests {
     use super::*;
 
     /// The whole state is [`Live`]: its size is the RAM the estimator
-    /// needs (2,664 bytes on x86-64; the crate docs quote it).
+    /// needs (2,664 bytes on x86-64 in `f64`, 1,360 in `f32`; the crate
+    /// docs quote them).
     #[test]
     fn the_state_is_about_two_and_a_half_kilobytes() {
         let n = core::mem::size_of::<Live>();
         assert!(n <= 2700, "{n} bytes");
         assert!(n >= 1152, "the 12 x 12 covariance alone is 1152 bytes; {n}");
+        let n32 = core::mem::size_of::<Live<f32>>();
+        assert!(n32 <= 1450, "{n32} bytes in f32");
+        assert!(
+            n32 >= 576,
+            "the 12 x 12 covariance alone is 576 bytes; {n32}"
+        );
+    }
+
+    /// The same row through both paths: the f32 path is the filter of the
+    /// f64 one, in single precision.
+    #[test]
+    fn f32_follows_f64_on_a_turning_sensor() {
+        let mut a: Live<f64> = Live::new(Config::new(Model::Diag));
+        let mut b: Live<f32> = Live::new(Config::new(Model::Diag).cast());
+        for k in 0..3000 {
+            let (t, e) = (k as f64 * 0.05, libm::sin(k as f64 * 0.013));
+            let me = [
+                0.5 * libm::cos(e) * libm::cos(t),
+                0.5 * libm::cos(e) * libm::sin(t),
+                0.5 * libm::sin(e),
+            ];
+            let mag = [1.1 * me[0] + 0.1, 0.9 * me[1] - 0.05, me[2] + 0.02];
+            let input = Input::new(k as f64 * 0.02, mag, Reference::Magnitude(0.5));
+            let (oa, ob) = (a.push(&input), b.push(&input.cast()).cast::<f64>());
+            if k > 1000 {
+                assert!(
+                    norm(sub(oa.m_cal, ob.m_cal)) < 1e-4,
+                    "row {k}: {oa:?} {ob:?}"
+                );
+            }
+        }
+        assert!(
+            (f64::from(b.bias()[0]) - 0.1).abs() < 2e-3,
+            "{:?}",
+            b.bias()
+        );
     }
 }
