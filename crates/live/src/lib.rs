@@ -81,14 +81,22 @@
 //! its siblings before that).
 //!
 //! # Cost on a device
-//! - **RAM**: the whole state is one [`Live`], 2,664 bytes in `f64` and
-//!   1,360 in `f32` (`size_of` on x86-64; a test keeps them there): the
-//!   12 x 12 covariance is 1,152 (576) of them. No heap, no allocator;
-//!   `push` uses a few kilobytes of stack.
-//! - **Flash**: the crate is generic: its code is what a firmware
-//!   instantiates (`f64` or `f32`), plus what it calls of `libm` (sin, cos,
-//!   atan2, exp, sqrt, fmod) and, in `f64`, the compiler's software f64
-//!   routines.
+//! - **RAM**: the whole state is one [`Live`], 2,656 bytes in `f64` and
+//!   1,344 in `f32` on `thumbv7em-none-eabihf` (2,664 and 1,360 on
+//!   x86-64, which a test keeps): the 12 x 12 covariance is 1,152 (576) of
+//!   them. No heap, no allocator. On a linked firmware (`firmware/`, its
+//!   README: the estimator and the field model at each fix, LTO,
+//!   `opt-level = "s"`), `.data` and `.bss` are empty and the deepest
+//!   stack from the entry is 6.8 kB in `f64`, 3.7 kB in `f32`, the state
+//!   included (the estimator alone: 6.4 and 3.2 kB; `python3
+//!   firmware/stack.py` reads it off the ELF's prologues and calls).
+//! - **Flash**, the same firmware (`llvm-size -A`): 47.0 kB in `f64`
+//!   (`.text` 40.5, `.rodata` 6.5: WMM2025's coefficients and the Legendre
+//!   table), 40.4 kB in `f32`; the estimator alone 37.0 and 25.2 kB; with
+//!   IGRF-14 (1900-2030) in place of WMM2025, 131.3 and 125.1 kB. The rows
+//!   and the configuration come through `black_box`, so that every model
+//!   and path stays in: an upper bound for one configuration. At
+//!   `opt-level = 3`, 81.8 and 54.8 kB.
 //! - **Operations per row**, counted from the code, [`Model::Sym`] (9
 //!   parameters) on a vector-reference row, everything learning: about
 //!   2,800 additions and multiplications (the gate's and the three
@@ -108,7 +116,9 @@
 //!   multiplication, 14 a division or square root, plus the loads and
 //!   stores), but `libm`'s `sincosf` evaluates its polynomials in f64
 //!   (musl's design) and its `sqrtf` is a software routine (the FPU's
-//!   `vsqrt.f32` is not reachable from stable `core`).
+//!   `vsqrt.f32` is not reachable from stable `core`): the firmware's `f32`
+//!   estimator still links the software f64 addition and multiplication
+//!   for them, and the conversion from f64 for [`Config::cast`] once.
 //! - **On the host** (`cargo bench -p live --bench push -- --warm-up-time 1
 //!   --measurement-time 3`, one core, median of 5,000 vector rows, the
 //!   shared machine at load 5.8 on 2 cores): `Model::Sym` 0.81 us a row in
