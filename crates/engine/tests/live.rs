@@ -286,7 +286,17 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
     // 1.3-1.5 deg RMS off, slowly: 0.7-1.0 of it in 30 s means, the
     // accelerometer's bias included; its roll 0.75-0.85); given the true
     // speed and course once a second instead of the fixes, 2.0 and 2.6
-    // (seeds 1 and 2, before the distances and climbs).
+    // (seeds 1 and 2, before the distances and climbs). Tried and not
+    // kept: the tilt as the learnt mount composed with the vehicle's
+    // attitude from the road, pitch from the climbs between fixes (their
+    // exponential mean over 10-40 s) and roll zero: 3.29-3.58 (the
+    // vehicle's roll, its crown, banked curves and the body in turns, is
+    // not near zero); that pitch with the lateral filter's roll: 2.98-3.20,
+    // 0.1-0.2 better on seeds 1, 2 and 4 and worse on 5 (3.03-3.07, with a
+    // false jump where the road's pitch took over); a slow estimate of the
+    // accelerometer's forward bias from the climbs (over 120 or 300 s):
+    // 0.02-0.08 worse on every seed (the learnt mount takes up a constant
+    // tilt already).
     assert!(worst <= 3.3, "worst heading {worst:.2} deg RMS");
 }
 
