@@ -94,22 +94,31 @@ impl ReferenceTrack {
             }
             times.push(t);
         }
-        let positions: Vec<Geodetic> = fixes.iter().map(|f| f.position).collect();
-        let mut fields = vec![MagneticField::default(); fixes.len()];
-        fields
-            .par_chunks_mut(CHUNK)
-            .zip(positions.par_chunks(CHUNK).zip(times.par_chunks(CHUNK)))
-            .for_each(|(out, (p, t))| {
-                model
-                    .field_many(p, t, out)
-                    .expect("every date was checked above");
-            });
-        let points: Vec<(f64, ReferencePoint)> = fixes
-            .iter()
-            .zip(&fields)
-            .map(|(fix, field)| (fix.t_s, ReferencePoint::from_field(field)))
-            .collect();
-        ReferenceTrack::from_points(&points)
+        if fixes.is_empty() {
+            return ReferenceTrack::from_points(&[]);
+        }
+        // A block of fixes at a time, so that the model's full output (14
+        // numbers a point) is held for one block, not for every fix.
+        const BLOCK: usize = 64 * CHUNK;
+        let mut track = ReferenceTrack::with_capacity(fixes.len());
+        let mut fields = vec![MagneticField::default(); BLOCK.min(fixes.len())];
+        for (b, block) in fixes.chunks(BLOCK).enumerate() {
+            let times = &times[b * BLOCK..b * BLOCK + block.len()];
+            let out = &mut fields[..block.len()];
+            out.par_chunks_mut(CHUNK)
+                .zip(block.par_chunks(CHUNK).zip(times.par_chunks(CHUNK)))
+                .for_each(|(out, (fixes, t))| {
+                    let p: Vec<Geodetic> = fixes.iter().map(|f| f.position).collect();
+                    model
+                        .field_many(&p, t, out)
+                        .expect("every date was checked above");
+                });
+            for (k, (fix, field)) in block.iter().zip(out.iter()).enumerate() {
+                track.push(b * BLOCK + k, fix.t_s, &ReferencePoint::from_field(field))?;
+            }
+        }
+        track.shrink_to_fit();
+        Ok(track)
     }
 
     /// A fixed location: the model at the first and the last time only.
@@ -143,40 +152,57 @@ impl ReferenceTrack {
                 got: 0,
             });
         }
-        let mut track = ReferenceTrack {
-            t_s: Vec::with_capacity(points.len()),
-            ned_nt: Vec::with_capacity(points.len()),
-            f_nt: Vec::with_capacity(points.len()),
-        };
+        let mut track = ReferenceTrack::with_capacity(points.len());
         for (index, (t, p)) in points.iter().enumerate() {
-            if !t.is_finite() {
-                return Err(CalibError::NotFinite {
-                    what: "gps fix time",
-                    index,
-                });
-            }
-            if !(p.f_nt.is_finite() && p.ned_nt.iter().all(|v| v.is_finite())) {
-                return Err(CalibError::NotFinite {
-                    what: "reference field",
-                    index,
-                });
-            }
-            match track.t_s.last() {
-                Some(&last) if *t < last => {
-                    return Err(CalibError::TimeNotIncreasing {
-                        what: "gps fixes",
-                        index,
-                        t_s: *t,
-                    });
-                }
-                Some(&last) if *t == last => continue,
-                _ => {}
-            }
-            track.t_s.push(*t);
-            track.ned_nt.push(p.ned_nt);
-            track.f_nt.push(p.f_nt);
+            track.push(index, *t, p)?;
         }
         Ok(track)
+    }
+
+    fn with_capacity(n: usize) -> ReferenceTrack {
+        ReferenceTrack {
+            t_s: Vec::with_capacity(n),
+            ned_nt: Vec::with_capacity(n),
+            f_nt: Vec::with_capacity(n),
+        }
+    }
+
+    fn shrink_to_fit(&mut self) {
+        self.t_s.shrink_to_fit();
+        self.ned_nt.shrink_to_fit();
+        self.f_nt.shrink_to_fit();
+    }
+
+    /// Appends point `index` of a sequence (a time equal to the last is
+    /// merged, the first kept).
+    fn push(&mut self, index: usize, t: f64, p: &ReferencePoint) -> Result<(), CalibError> {
+        if !t.is_finite() {
+            return Err(CalibError::NotFinite {
+                what: "gps fix time",
+                index,
+            });
+        }
+        if !(p.f_nt.is_finite() && p.ned_nt.iter().all(|v| v.is_finite())) {
+            return Err(CalibError::NotFinite {
+                what: "reference field",
+                index,
+            });
+        }
+        match self.t_s.last() {
+            Some(&last) if t < last => {
+                return Err(CalibError::TimeNotIncreasing {
+                    what: "gps fixes",
+                    index,
+                    t_s: t,
+                });
+            }
+            Some(&last) if t == last => return Ok(()),
+            _ => {}
+        }
+        self.t_s.push(t);
+        self.ned_nt.push(p.ned_nt);
+        self.f_nt.push(p.f_nt);
+        Ok(())
     }
 
     /// Number of distinct fix times.

@@ -1,10 +1,10 @@
 //! Method choice and fit: the rows a fit sees, the methods, and `auto`.
 
 use calib::batch::{self, BatchOptions, Fit};
-use calib::motion::{GravityWindow, MotionTrack};
+use calib::motion::{GravityWindow, MotionBuilder, MotionTrack};
 use calib::per_sample::{PerSampleOptions, PerSampleRunner};
 use calib::{Calibration, Inputs};
-use logio::MagUnit;
+use logio::{MagUnit, SparseColumn};
 
 use crate::reference::{RefAt, Reference};
 use crate::samples::Samples;
@@ -183,11 +183,11 @@ impl FitSet {
             .iter()
             .map(|&r| reference.at(&mut hint, t[r]))
             .collect();
-        let gps = |c: Option<&[f32]>, circular: bool| {
+        let gps = |c: Option<&SparseColumn>, circular: bool| {
             c.map(|v| fill_between_fixes(v, t, &rows, circular))
         };
         FitSet {
-            mag: rows.iter().map(|&r| s.mag()[r]).collect(),
+            mag: rows.iter().map(|&r| s.mag().get(r)).collect(),
             f_ref: refs.iter().map(|p| p.f).collect(),
             ned: reference.has_vector().then(|| {
                 refs.iter()
@@ -270,7 +270,15 @@ pub fn fit_rows(t_s: &[f64], max_rows: usize) -> Vec<usize> {
 pub fn motion_track(s: &Samples) -> MotionTrack {
     match (s.speed_mps(), s.course_deg()) {
         (Some(v), Some(c)) => {
-            MotionTrack::from_gps(s.t_s(), v, c).with_fix_interval(s.positions().fix_interval_s())
+            // Only the rows with a speed: the builder skips the others.
+            let (t, mut course) = (s.t_s(), c.cursor());
+            let mut track = MotionBuilder::default();
+            for (r, speed) in v.present() {
+                track.push(t[r], speed, course.at(r));
+            }
+            track
+                .finish()
+                .with_fix_interval(s.positions().fix_interval_s())
         }
         _ => MotionTrack::default(),
     }
@@ -279,28 +287,24 @@ pub fn motion_track(s: &Samples) -> MotionTrack {
 /// A GPS column (given on fix rows, NaN between) at `rows` (ascending),
 /// interpolated linearly in time between the fixes around each row (course on
 /// the circle), across gaps up to [`GPS_FILL_MAX_GAP_S`]; NaN elsewhere.
-fn fill_between_fixes(column: &[f32], t_s: &[f64], rows: &[usize], circular: bool) -> Vec<f64> {
-    let finite = |i: usize| column[i].is_finite();
-    let (mut prev, mut next) = (None::<usize>, 0usize);
-    let mut scanned = 0usize;
+fn fill_between_fixes(
+    column: &SparseColumn,
+    t_s: &[f64],
+    rows: &[usize],
+    circular: bool,
+) -> Vec<f64> {
+    let mut given = column.present().filter(|(_, v)| v.is_finite()).peekable();
+    let mut prev = None::<(usize, f32)>;
     rows.iter()
         .map(|&r| {
-            while scanned <= r {
-                if finite(scanned) {
-                    prev = Some(scanned);
-                }
-                scanned += 1;
+            while let Some(&(i, v)) = given.peek().filter(|(i, _)| *i <= r) {
+                prev = Some((i, v));
+                given.next();
             }
-            if next < r {
-                next = r;
-            }
-            while next < column.len() && !finite(next) {
-                next += 1;
-            }
-            match prev {
-                Some(p) if p == r => f64::from(column[r]),
-                Some(p) if next < column.len() && t_s[next] - t_s[p] <= GPS_FILL_MAX_GAP_S => {
-                    let (a, b) = (f64::from(column[p]), f64::from(column[next]));
+            match (prev, given.peek()) {
+                (Some((p, a)), _) if p == r => f64::from(a),
+                (Some((p, a)), Some(&(next, b))) if t_s[next] - t_s[p] <= GPS_FILL_MAX_GAP_S => {
+                    let (a, b) = (f64::from(a), f64::from(b));
                     let u = (t_s[r] - t_s[p]) / (t_s[next] - t_s[p]);
                     if circular {
                         (a + u * calib::heading::wrap_180(b - a)).rem_euclid(360.0)

@@ -90,7 +90,7 @@ impl Reference {
                 let radius = match given {
                     Some(r) => *r,
                     None => {
-                        SphereReference::fit(samples.mag())
+                        SphereReference::fit(&samples.mag().to_vec())
                             .map_err(|source| EngineError::Sphere {
                                 name: name.to_string(),
                                 source,

@@ -132,16 +132,25 @@ pub fn calibrate_rows(
     let mut series = Series::default();
     let mut per_sample_params = Vec::new();
     let mut out = Vec::with_capacity(CHUNK);
-    let (mut hint, mut f_chunk) = (0, Vec::with_capacity(CHUNK));
+    let (mut hint, mut f_chunk, mut m_chunk) = (0, Vec::with_capacity(CHUNK), Vec::new());
+    let mag = samples.mag();
+    let mut speed = samples.speed_mps().map(|c| c.cursor());
+    let mut course = samples.course_deg().map(|c| c.cursor());
+    let mut section = samples.section().map(|c| c.cursor());
+    let gps = |c: &mut Option<logio::SparseCursor>, row| {
+        c.as_mut().map_or(f64::NAN, |c| f64::from(c.at(row)))
+    };
     for start in (0..n).step_by(CHUNK) {
         let end = (start + CHUNK).min(n);
         let fits = match &mut fitted {
             Fitted::PerSample(runner) => {
                 f_chunk.clear();
                 f_chunk.extend((start..end).map(|r| rows.reference().at(&mut hint, t[r]).f));
+                m_chunk.clear();
+                m_chunk.extend((start..end).map(|r| mag.get(r)));
                 Some(
                     runner
-                        .run_chunk(&samples.mag()[start..end], &f_chunk, start)
+                        .run_chunk(&m_chunk, &f_chunk, start)
                         .map_err(|source| EngineError::PerSample {
                             name: samples.name().to_string(),
                             source,
@@ -154,11 +163,11 @@ pub fn calibrate_rows(
         for (k, row) in (start..end).enumerate() {
             let s = Sample {
                 t_s: t[row],
-                mag: samples.mag()[row],
+                mag: mag.get(row),
                 gravity: gravity.next().flatten(),
-                speed_mps: samples.speed_mps().map_or(f64::NAN, |v| f64::from(v[row])),
-                course_deg: samples.course_deg().map_or(f64::NAN, |v| f64::from(v[row])),
-                section: samples.section().map_or(0, |v| v[row]),
+                speed_mps: gps(&mut speed, row),
+                course_deg: gps(&mut course, row),
+                section: section.as_mut().map_or(0, |c| c.at(row)),
             };
             let r = match &fits {
                 Some(fits) => rows.push_fitted(&s, &fits[k]),
@@ -192,7 +201,8 @@ pub fn calibrate_rows(
     // The verdict's heading figure also leaves out the rows turning fast,
     // which the rows after them decide: the drawn rows' flags say so too.
     if let (Some(course), Some(speed)) = (samples.course_deg(), samples.speed_mps()) {
-        let rows = (0..n).map(|r| (t[r], f64::from(course[r]), f64::from(speed[r])));
+        let (mut course, mut speed) = (course.cursor(), speed.cursor());
+        let rows = (0..n).map(|r| (t[r], f64::from(course.at(r)), f64::from(speed.at(r))));
         calib::quality::for_each_turning(rows, |r| {
             if r % stride == 0 {
                 if let Some(scored) = series.heading_scored.get_mut(r / stride) {

@@ -9,9 +9,14 @@
 //! Storage follows [`logio::SensorLog`]: accelerometer, speed, course and
 //! fix heights in f32 (far below the sensors' noise, 12 B a row instead of
 //! 24), so that samples given as f64 arrays and the same values read from a
-//! CSV calibrate to the same bits.
+//! CSV calibrate to the same bits; the magnetometer, speed, course and
+//! sections in its compact columns ([`Vec3Column`], [`SparseColumn`],
+//! [`RunColumn`]), which give every value back with its bits.
 
-use logio::{Fix, FixCollector, LogCounts, MagUnit, Position, SensorLog, SensorLogSource};
+use logio::{
+    Fix, FixCollector, LogCounts, MagUnit, Position, RunColumn, SensorLog, SensorLogSource,
+    SparseColumn, Vec3Column,
+};
 
 use crate::EngineError;
 
@@ -150,12 +155,12 @@ pub struct Samples {
     name: String,
     unit: MagUnit,
     t_s: Vec<f64>,
-    mag: Vec<[f64; 3]>,
+    mag: Vec3Column,
     accel: Option<Vec<[f32; 3]>>,
-    speed_mps: Option<Vec<f32>>,
-    course_deg: Option<Vec<f32>>,
+    speed_mps: Option<SparseColumn>,
+    course_deg: Option<SparseColumn>,
     positions: Positions,
-    section: Option<Vec<u16>>,
+    section: Option<RunColumn>,
     section_labels: Vec<String>,
     counts: LogCounts,
 }
@@ -202,7 +207,7 @@ impl Samples {
             name,
             unit,
             t_s,
-            mag,
+            mag: mag.into(),
             accel: None,
             speed_mps: None,
             course_deg: None,
@@ -323,7 +328,7 @@ impl Samples {
     /// A section label per row (`""` for none): errors are also reported per label.
     pub fn with_sections<S: AsRef<str>>(mut self, labels: &[S]) -> Result<Samples, EngineError> {
         same_length(&self.name, "section", labels.len(), self.len())?;
-        let mut index = Vec::with_capacity(labels.len());
+        let mut index = RunColumn::default();
         for label in labels {
             let label = label.as_ref();
             let id = match self.section_labels.iter().position(|l| l == label) {
@@ -337,6 +342,7 @@ impl Samples {
                 u16::try_from(id).map_err(|_| self.bad("more than 65535 section labels".into()))?,
             );
         }
+        index.shrink_to_fit();
         self.section = Some(index);
         Ok(self)
     }
@@ -382,7 +388,7 @@ impl Samples {
     /// let mut s = engine::Samples::new("drive", logio::MagUnit::MicroTesla, t, vec![[20.0, 0.0, 45.0]; 300])?
     ///     .with_positions(&lat, &lon, &h)?;
     /// assert!(s.derive_motion().is_some());
-    /// let (v, c) = (s.speed_mps().unwrap()[150], s.course_deg().unwrap()[150]);
+    /// let (v, c) = (s.speed_mps().unwrap().get(150), s.course_deg().unwrap().get(150));
     /// assert!((v - 10.0).abs() < 0.1 && (c.rem_euclid(360.0) - 0.0).abs() < 1.0 || (c - 360.0).abs() < 1.0);
     /// # Ok::<(), engine::EngineError>(())
     /// ```
@@ -392,13 +398,16 @@ impl Samples {
         }
         let derived = self.positions.derived_motion(&self.t_s)?;
         let note = derived.note(self.speed_mps.is_some(), self.course_deg.is_some());
-        let (speed, course): (Vec<f32>, Vec<f32>) = derived.rows.into_iter().unzip();
-        self.speed_mps.get_or_insert(speed);
-        self.course_deg.get_or_insert(course);
+        if self.speed_mps.is_none() {
+            self.speed_mps = Some(derived.rows.iter().map(|r| r.0).collect());
+        }
+        if self.course_deg.is_none() {
+            self.course_deg = Some(derived.rows.iter().map(|r| r.1).collect());
+        }
         Some(note)
     }
 
-    fn gps_column(&self, column: &str, values: &[f64]) -> Result<Vec<f32>, EngineError> {
+    fn gps_column(&self, column: &str, values: &[f64]) -> Result<SparseColumn, EngineError> {
         same_length(&self.name, column, values.len(), self.len())?;
         match values.iter().position(|v| v.is_infinite()) {
             Some(row) => Err(self.bad(format!("row {row}: {column} is infinite"))),
@@ -434,7 +443,7 @@ impl Samples {
         &self.t_s
     }
     /// Magnetometer, sensor frame, [`Samples::unit`].
-    pub fn mag(&self) -> &[[f64; 3]] {
+    pub fn mag(&self) -> &Vec3Column {
         &self.mag
     }
     /// True if the samples have an accelerometer column.
@@ -447,12 +456,12 @@ impl Samples {
         a.iter().all(|v| v.is_finite()).then(|| a.map(f64::from))
     }
     /// GPS ground speed per row, m/s, NaN where absent.
-    pub fn speed_mps(&self) -> Option<&[f32]> {
-        self.speed_mps.as_deref()
+    pub fn speed_mps(&self) -> Option<&SparseColumn> {
+        self.speed_mps.as_ref()
     }
     /// GPS course per row, degrees from true north, NaN where absent.
-    pub fn course_deg(&self) -> Option<&[f32]> {
-        self.course_deg.as_deref()
+    pub fn course_deg(&self) -> Option<&SparseColumn> {
+        self.course_deg.as_ref()
     }
     /// The fixes, the fixed place and the date.
     pub fn positions(&self) -> &Positions {
@@ -463,8 +472,8 @@ impl Samples {
         self.positions.at(row, self.t_s[row])
     }
     /// Section index per row into [`Samples::section_labels`], if labelled.
-    pub fn section(&self) -> Option<&[u16]> {
-        self.section.as_deref()
+    pub fn section(&self) -> Option<&RunColumn> {
+        self.section.as_ref()
     }
     /// Section labels; index 0 is the empty label.
     pub fn section_labels(&self) -> &[String] {

@@ -333,7 +333,7 @@ fn the_final_online_parameters_give_the_batch_heading() {
             gravity
                 .enumerate()
                 .map(|(r, g)| {
-                    let mut s = engine::Sample::new(t[r], samples.mag()[r]);
+                    let mut s = engine::Sample::new(t[r], samples.mag().get(r));
                     s.gravity = g;
                     rows.push(&s).heading_true_deg
                 })

@@ -604,8 +604,8 @@ fn demo_report(
                 .iter()
                 .position(|l| l == "flat");
             if let (Some(flat), Some(sec)) = (flat, test.samples.section()) {
-                let first = drawn.iter().position(|&r| usize::from(sec[r]) == flat);
-                let last = drawn.iter().rposition(|&r| usize::from(sec[r]) == flat);
+                let first = drawn.iter().position(|&r| usize::from(sec.get(r)) == flat);
+                let last = drawn.iter().rposition(|&r| usize::from(sec.get(r)) == flat);
                 if let (Some(a), Some(b)) = (first, last) {
                     run.level_span = Some([a, b + 1]);
                 }
@@ -626,7 +626,7 @@ fn demo_report(
             for &row in &picks {
                 let f_ref = imp_out.rows[row].reference.f;
                 run.convergence.push(report_data::convergence(
-                    test.samples.mag()[row],
+                    test.samples.mag().get(row),
                     f_ref,
                     row,
                     &opts.per_sample,

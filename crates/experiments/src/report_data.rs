@@ -15,7 +15,7 @@ pub fn run_data(name: &str, log: &Samples, out: &Calibrated) -> RunData {
     let section = match log.section() {
         Some(sec) => rows
             .iter()
-            .map(|&r| sec[r].checked_sub(1))
+            .map(|&r| sec.get(r).checked_sub(1))
             .collect::<Vec<_>>(),
         None => Vec::new(),
     };

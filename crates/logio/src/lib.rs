@@ -22,6 +22,7 @@
 
 pub mod autopilot;
 mod columns;
+mod compact;
 mod error;
 pub mod field_table;
 pub mod formats;
@@ -34,6 +35,7 @@ mod summary;
 mod unit;
 mod writer;
 
+pub use compact::{RunColumn, RunCursor, SparseColumn, SparseCursor, Vec3Column};
 pub use error::{JsonFileError, LogError};
 pub use log::{
     fix_bracket, position_at, Fix, FixBracket, FixCollector, LogCounts, LogScan, Position,

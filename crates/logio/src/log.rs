@@ -1,20 +1,26 @@
 //! A whole sensor log in compact column storage, for `calibrate`.
 //!
-//! Memory per row: `t_s` 8 B, `mag` 24 B, accelerometer 12 B (f32),
-//! speed and course 4 B each (f32), section 2 B, plus 48 B per kept GPS fix
-//! (runs of an identical fix keep only their first and last row): 54 B a
-//! row with every column, so a 10,000,000-row log with a fix on every fifth
-//! row holds about 590 MB ([`SensorLog::heap_bytes`] gives the figure of a
-//! given log). The storage is sized from the file length, not doubled.
+//! Memory per row: `t_s` 8 B; `mag` 12 B as decimal mantissas (24 B when
+//! its values have more digits than an `i32` holds: [`Vec3Column`]);
+//! accelerometer 12 B (f32); speed and course 8 B per row that has one, or
+//! 4 B a row when more than half the rows do ([`SparseColumn`]); section
+//! 6 B per run of a label ([`RunColumn`]); plus 40 B per kept GPS fix (runs
+//! of an identical fix keep only their first and last row). The route
+//! driven to 10,000,000 rows (speed and course on about one row in twelve,
+//! 861,995 fixes kept) holds 33.3 B a row and 34.5 MB of fixes, 367.9 MB
+//! in all, where plain vectors (54 B a row) held 574.5 MB
+//! ([`SensorLog::heap_bytes`] gives the figure of a given log). The storage
+//! is sized from the file length, not doubled.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::compact::{RunColumn, SparseColumn, Vec3Column};
 use crate::error::LogError;
 use crate::reader::{GpsCell, LogReader, Row};
 use crate::source::SensorLogSource;
-use crate::unit::{infer_unit, MagUnit};
+use crate::unit::{infer_unit_of, MagUnit};
 
 /// Options of a read (the CLI's flags).
 #[derive(Debug, Clone, Default)]
@@ -108,20 +114,20 @@ pub struct SensorLog {
     /// strictly increasing.
     pub t_s: Vec<f64>,
     /// Magnetometer, sensor frame, in `unit`.
-    pub mag: Vec<[f64; 3]>,
+    pub mag: Vec3Column,
     /// Accelerometer, sensor frame, m/s^2; NaN where the row's cells are empty.
     pub accel: Option<Vec<[f32; 3]>>,
     /// GPS ground speed, m/s; NaN where empty.
-    pub speed_mps: Option<Vec<f32>>,
+    pub speed_mps: Option<SparseColumn>,
     /// GPS course over ground, degrees from true north; NaN where empty.
-    pub course_deg: Option<Vec<f32>>,
+    pub course_deg: Option<SparseColumn>,
     /// GPS fixes in row order (only rows with a fix; of a run of identical
     /// consecutive fixes only the first and last row).
     pub fixes: Vec<Fix>,
     /// The fixed location (`ReadOptions::fixed_location`) when the log has no fixes.
     pub fixed_location: Option<Position>,
     /// Section index per row into `section_labels`; None without a `section` column.
-    pub section: Option<Vec<u16>>,
+    pub section: Option<RunColumn>,
     /// Section labels; index 0 is the empty label (no section).
     pub section_labels: Vec<String>,
     /// What the read counted.
@@ -159,11 +165,11 @@ impl SensorLog {
         let reader = scan.reader();
         let headers = reader.headers().to_vec();
         let mut t_s = Vec::new();
-        let mut mag = Vec::new();
+        let mut mag = Vec3Column::default();
         let mut accel = reader.has_accel().then(Vec::new);
-        let mut speed = reader.has_speed().then(Vec::new);
-        let mut course = reader.has_course().then(Vec::new);
-        let mut section = reader.has_section().then(Vec::new);
+        let mut speed = reader.has_speed().then(SparseColumn::default);
+        let mut course = reader.has_course().then(SparseColumn::default);
+        let mut section = reader.has_section().then(RunColumn::default);
         while let Some(row) = scan.next_row()? {
             let done = scan.counts().rows - 1;
             if let (ROWS_BEFORE_RESERVE, Some(total)) = (done, len_bytes) {
@@ -172,9 +178,6 @@ impl SensorLog {
                 t_s.reserve(extra);
                 mag.reserve(extra);
                 accel.iter_mut().for_each(|v| v.reserve(extra));
-                speed.iter_mut().for_each(|v| v.reserve(extra));
-                course.iter_mut().for_each(|v| v.reserve(extra));
-                section.iter_mut().for_each(|v| v.reserve(extra));
             }
             t_s.push(row.t_s);
             mag.push(row.mag);
@@ -196,9 +199,9 @@ impl SensorLog {
         t_s.shrink_to_fit();
         mag.shrink_to_fit();
         accel.iter_mut().for_each(Vec::shrink_to_fit);
-        speed.iter_mut().for_each(Vec::shrink_to_fit);
-        course.iter_mut().for_each(Vec::shrink_to_fit);
-        section.iter_mut().for_each(Vec::shrink_to_fit);
+        speed.iter_mut().for_each(SparseColumn::shrink_to_fit);
+        course.iter_mut().for_each(SparseColumn::shrink_to_fit);
+        section.iter_mut().for_each(RunColumn::shrink_to_fit);
 
         let (unit, unit_note) = match (options.mag_unit, scanned.header_unit) {
             (Some(u), None) => (u, format!("unit {u} from --mag-unit")),
@@ -208,7 +211,7 @@ impl SensorLog {
                 format!("unit {u} from --mag-unit, overriding the header's {h}"),
             ),
             (None, Some(h)) => (h, format!("unit {h} from the header's column names")),
-            (None, None) => infer_unit(&mag, &file)?,
+            (None, None) => infer_unit_of(mag.len(), |r| mag.get(r), &file)?,
         };
         let mut notes = scanned.notes();
         let counts = scanned.counts;
@@ -288,7 +291,7 @@ impl SensorLog {
     pub fn section_label(&self, row: usize) -> &str {
         self.section
             .as_ref()
-            .map_or("", |s| &self.section_labels[s[row] as usize])
+            .map_or("", |s| &self.section_labels[s.get(row) as usize])
     }
 
     /// The accelerometer of a row in f64, None where absent or empty.
@@ -311,24 +314,12 @@ impl SensorLog {
 
     /// The speed column widened to f64 (NaN where empty), for `calib::Inputs`.
     pub fn speed_f64_vec(&self) -> Option<Vec<f64>> {
-        Some(
-            self.speed_mps
-                .as_ref()?
-                .iter()
-                .map(|&v| f64::from(v))
-                .collect(),
-        )
+        Some(widen(self.speed_mps.as_ref()?))
     }
 
     /// The course column widened to f64 (NaN where empty), for `calib::Inputs`.
     pub fn course_f64_vec(&self) -> Option<Vec<f64>> {
-        Some(
-            self.course_deg
-                .as_ref()?
-                .iter()
-                .map(|&v| f64::from(v))
-                .collect(),
-        )
+        Some(widen(self.course_deg.as_ref()?))
     }
 
     /// The fixes around a row (None when the log has no fix).
@@ -356,16 +347,21 @@ impl SensorLog {
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
         self.t_s.capacity() * size_of::<f64>()
-            + self.mag.capacity() * size_of::<[f64; 3]>()
+            + self.mag.heap_bytes()
             + self
                 .accel
                 .as_ref()
                 .map_or(0, |v| v.capacity() * size_of::<[f32; 3]>())
-            + self.speed_mps.as_ref().map_or(0, |v| v.capacity() * 4)
-            + self.course_deg.as_ref().map_or(0, |v| v.capacity() * 4)
-            + self.section.as_ref().map_or(0, |v| v.capacity() * 2)
+            + self.speed_mps.as_ref().map_or(0, SparseColumn::heap_bytes)
+            + self.course_deg.as_ref().map_or(0, SparseColumn::heap_bytes)
+            + self.section.as_ref().map_or(0, RunColumn::heap_bytes)
             + self.fixes.capacity() * size_of::<Fix>()
     }
+}
+
+fn widen(column: &SparseColumn) -> Vec<f64> {
+    let mut c = column.cursor();
+    (0..column.len()).map(|r| f64::from(c.at(r))).collect()
 }
 
 /// Where row `row` (at time `t_s`) lies between `fixes` (in row order);

@@ -41,19 +41,29 @@ const INFERENCE_SAMPLES: usize = 1_000_000;
 /// assert!(note.contains("inferred"));
 /// ```
 pub fn infer_unit(mag: &[[f64; 3]], file: &str) -> Result<(MagUnit, String), LogError> {
+    infer_unit_of(mag.len(), |r| mag[r], file)
+}
+
+/// [`infer_unit`] of `n` rows, row `r` given by `row(r)`.
+pub(crate) fn infer_unit_of(
+    n: usize,
+    row: impl Fn(usize) -> [f64; 3],
+    file: &str,
+) -> Result<(MagUnit, String), LogError> {
     let fail = |detail: String| LogError::UnitNotInferred {
         file: file.to_string(),
         detail,
     };
-    if mag.is_empty() {
+    if n == 0 {
         return Err(fail("the log has no magnetometer samples".into()));
     }
-    let stride = mag.len().div_ceil(INFERENCE_SAMPLES).max(1);
-    let mut column: Vec<f64> = Vec::with_capacity(mag.len() / stride + 1);
+    let stride = n.div_ceil(INFERENCE_SAMPLES).max(1);
+    let rows = || (0..n).step_by(stride).map(&row);
+    let mut column: Vec<f64> = Vec::with_capacity(n / stride + 1);
     let mut half_ranges = Vec::with_capacity(3);
     for axis in 0..3 {
         column.clear();
-        column.extend(mag.iter().step_by(stride).map(|m| m[axis]));
+        column.extend(rows().map(|m| m[axis]));
         let lo = percentile(&mut column, SPREAD_PERCENTILES.0);
         let hi = percentile(&mut column, SPREAD_PERCENTILES.1);
         if hi > lo {
@@ -73,11 +83,7 @@ pub fn infer_unit(mag: &[[f64; 3]], file: &str) -> Result<(MagUnit, String), Log
         (half_ranges[n / 2 - 1] + half_ranges[n / 2]) / 2.0
     };
     column.clear();
-    column.extend(
-        mag.iter()
-            .step_by(stride)
-            .map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()),
-    );
+    column.extend(rows().map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()));
     let magnitude = percentile(&mut column, 0.5);
     let Some(unit) = MagUnit::ALL.into_iter().find(|u| {
         let r = u.to_nt(radius);

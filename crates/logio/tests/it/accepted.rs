@@ -19,10 +19,10 @@ fn crlf_bom_quotes_extra_columns_and_padded_names_are_accepted() {
         log.headers,
         ["t_s", "mx", "my", "mz", "comment", "speed_mps"]
     );
-    assert_eq!(log.mag, vec![[0.1, 0.2, 0.3], [0.11, 0.21, 0.31]]);
+    assert_eq!(log.mag.to_vec(), vec![[0.1, 0.2, 0.3], [0.11, 0.21, 0.31]]);
     let speed = log.speed_mps.as_ref().unwrap();
-    assert!(speed[0].is_nan());
-    assert_eq!(speed[1], 12.5);
+    assert!(speed.get(0).is_nan());
+    assert_eq!(speed.get(1), 12.5);
 }
 
 #[test]
@@ -166,11 +166,15 @@ fn accelerometer_sections_speed_and_course_are_stored() {
     assert_eq!(log.accel_f64(1), None);
     assert_eq!(log.counts.accel_missing_rows, 1);
     assert_eq!(log.section_labels, ["", "tunnel", "1"]);
-    assert_eq!(log.section.as_deref(), Some(&[0u16, 1, 2, 1][..]));
+    let section = log.section.as_ref().unwrap();
+    assert_eq!(
+        (0..4).map(|r| section.get(r)).collect::<Vec<_>>(),
+        [0u16, 1, 2, 1]
+    );
     assert_eq!(log.section_label(3), "tunnel");
     let course = log.course_deg.as_ref().unwrap();
-    assert!(course[1].is_nan() && course[2].is_nan());
-    assert_eq!(course[3], 45.0);
+    assert!(course.get(1).is_nan() && course.get(2).is_nan());
+    assert_eq!(course.get(3), 45.0);
 }
 
 #[test]
@@ -190,6 +194,55 @@ fn column_storage_is_sized_to_the_rows() {
     }
     let log = read_bytes(text.as_bytes(), &gauss()).unwrap();
     assert_eq!(log.len(), 5000);
-    // 8 + 24 bytes a row; capacity exactly the rows after shrinking.
-    assert_eq!(log.heap_bytes(), 5000 * 32);
+    // 8 + 12 bytes a row (the field as decimal mantissas); capacity exactly
+    // the rows after shrinking.
+    assert_eq!(log.heap_bytes(), 5000 * 20);
+}
+
+/// The memory budget of `calibrate` on 10,000,000 rows (issue 14: under
+/// 600 MB peak) rests on what the log holds a row; a route log as `magswarm
+/// simulate route` writes it (50 Hz, a GPS fix with speed and course on
+/// every tenth row, an accelerometer, a labelled stretch) holds at most
+/// 38 B a row, fixes included (it held 54 B a row plus the fixes).
+#[test]
+fn a_route_log_holds_at_most_38_bytes_a_row() {
+    let mut text = String::from(
+        "t_s,mx,my,mz,lat_deg,lon_deg,height_m,ax,ay,az,speed_mps,course_deg,section\n",
+    );
+    let rows = 20_000;
+    for i in 0..rows {
+        let t = i as f64 * 0.02;
+        let a = t * 0.1;
+        let gps = if i % 10 == 0 {
+            format!(
+                "{:.8},{:.8},{:.3}",
+                45.5 + t * 1e-5,
+                -73.57 + t * 1e-5,
+                50.0 + a.sin()
+            )
+        } else {
+            ",,".to_string()
+        };
+        let motion = if i % 10 == 0 {
+            format!("{:.3},{:.3}", 15.0 + a.sin(), (a.to_degrees()) % 360.0)
+        } else {
+            ",".to_string()
+        };
+        let section = if (5000..6000).contains(&i) { "1" } else { "" };
+        text.push_str(&format!(
+            "{t:.2},{:.7},{:.7},{:.7},{gps},{:.5},{:.5},{:.5},{motion},{section}\n",
+            0.18 * a.cos() + 0.03,
+            0.18 * a.sin() - 0.01,
+            0.52 + 0.001 * a.sin(),
+            0.1 * a.sin(),
+            -0.1 * a.cos(),
+            -9.806,
+        ));
+    }
+    let log = read_bytes(text.as_bytes(), &gauss()).unwrap();
+    assert_eq!((log.len(), log.fixes.len()), (rows, rows / 10));
+    let per_row = log.heap_bytes() as f64 / rows as f64;
+    // t_s 8, field 12, accelerometer 12, speed and course 1.6, fixes 4.
+    assert!(per_row <= 38.0, "{per_row} B a row");
+    assert_eq!(log.mag.bytes_per_row(), 12);
 }

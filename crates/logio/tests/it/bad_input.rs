@@ -170,7 +170,7 @@ fn header_only_is_refused() {
 fn one_row_is_a_valid_log() {
     let log = read("t_s,mx,my,mz\n0,0.2,0.01,0.45\n", &gauss()).unwrap();
     assert_eq!(log.len(), 1);
-    assert_eq!(log.mag[0], [0.2, 0.01, 0.45]);
+    assert_eq!(log.mag.get(0), [0.2, 0.01, 0.45]);
 }
 
 #[test]

@@ -20,7 +20,7 @@ fn write_through(log: &SensorLog, out: &Path) -> u64 {
     let mut w =
         CalibratedWriter::create(&log.source, out, &["mx_cal", "err", "heading_deg"]).unwrap();
     for row in 0..log.len() {
-        let m = log.mag[row];
+        let m = log.mag.get(row);
         let norm = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
         let heading = if row == 3 {
             f64::NAN
@@ -60,7 +60,7 @@ fn rows_and_order_survive_gps_gaps_and_match_the_golden_file() {
     )
     .unwrap();
     assert_eq!(back.t_s, log.t_s);
-    assert_eq!(back.mag, log.mag);
+    assert_eq!(back.mag.to_vec(), log.mag.to_vec());
     assert_eq!(back.headers[..9], log.headers[..]);
     assert_eq!(back.headers[9..], ["mx_cal", "err", "heading_deg"]);
     assert_eq!(back.counts.no_fix_zero_rows, 1);
