@@ -74,13 +74,40 @@ impl ReferenceTrack {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn from_fixes(model: &Model, fixes: &[FixTime]) -> Result<ReferenceTrack, CalibError> {
+        ReferenceTrack::from_fix_fn(model, fixes.len(), |i| fixes[i])
+    }
+
+    /// [`ReferenceTrack::from_fixes`] of `n` fixes, fix `i` given by
+    /// `fix(i)`: for a caller that holds its fixes in a form of its own,
+    /// so that they are not copied all at once.
+    ///
+    /// ```
+    /// use calib::reference::{FixTime, ReferenceTrack};
+    /// use geomag::{Geodetic, Model};
+    /// let fix = |i: usize| FixTime {
+    ///     t_s: i as f64,
+    ///     unix_s: 1_432_562_400.0 + i as f64,
+    ///     position: Geodetic::new(45.5 + i as f64 * 1e-4, -73.57, 0.05).unwrap(),
+    /// };
+    /// let fixes: Vec<FixTime> = (0..3).map(fix).collect();
+    /// let model = Model::igrf14();
+    /// let a = ReferenceTrack::from_fix_fn(&model, 3, fix)?;
+    /// assert_eq!(a, ReferenceTrack::from_fixes(&model, &fixes)?);
+    /// # Ok::<(), calib::CalibError>(())
+    /// ```
+    pub fn from_fix_fn(
+        model: &Model,
+        n: usize,
+        fix: impl Fn(usize) -> FixTime + Sync,
+    ) -> Result<ReferenceTrack, CalibError> {
         use rayon::prelude::*;
         // Chunks of points through the model's batch synthesis, in parallel:
         // each point's bits are those of `Model::field`.
         const CHUNK: usize = 1024;
         let validity = model.validity();
-        let mut times = Vec::with_capacity(fixes.len());
-        for (index, fix) in fixes.iter().enumerate() {
+        let mut times = Vec::with_capacity(n);
+        for index in 0..n {
+            let fix = fix(index);
             if !(fix.t_s.is_finite() && fix.unix_s.is_finite()) {
                 return Err(CalibError::NotFinite {
                     what: "gps fix time",
@@ -94,27 +121,28 @@ impl ReferenceTrack {
             }
             times.push(t);
         }
-        if fixes.is_empty() {
+        if n == 0 {
             return ReferenceTrack::from_points(&[]);
         }
         // A block of fixes at a time, so that the model's full output (14
         // numbers a point) is held for one block, not for every fix.
         const BLOCK: usize = 64 * CHUNK;
-        let mut track = ReferenceTrack::with_capacity(fixes.len());
-        let mut fields = vec![MagneticField::default(); BLOCK.min(fixes.len())];
-        for (b, block) in fixes.chunks(BLOCK).enumerate() {
-            let times = &times[b * BLOCK..b * BLOCK + block.len()];
-            let out = &mut fields[..block.len()];
-            out.par_chunks_mut(CHUNK)
-                .zip(block.par_chunks(CHUNK).zip(times.par_chunks(CHUNK)))
-                .for_each(|(out, (fixes, t))| {
-                    let p: Vec<Geodetic> = fixes.iter().map(|f| f.position).collect();
-                    model
-                        .field_many(&p, t, out)
-                        .expect("every date was checked above");
-                });
-            for (k, (fix, field)) in block.iter().zip(out.iter()).enumerate() {
-                track.push(b * BLOCK + k, fix.t_s, &ReferencePoint::from_field(field))?;
+        let mut track = ReferenceTrack::with_capacity(n);
+        let mut fields = vec![MagneticField::default(); BLOCK.min(n)];
+        for first in (0..n).step_by(BLOCK) {
+            let len = BLOCK.min(n - first);
+            let out = &mut fields[..len];
+            out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+                let start = first + c * CHUNK;
+                let points = start..start + out.len();
+                let p: Vec<Geodetic> = points.clone().map(|i| fix(i).position).collect();
+                model
+                    .field_many(&p, &times[points], out)
+                    .expect("every date was checked above");
+            });
+            for (k, field) in out.iter().enumerate() {
+                let index = first + k;
+                track.push(index, fix(index).t_s, &ReferencePoint::from_field(field))?;
             }
         }
         track.shrink_to_fit();

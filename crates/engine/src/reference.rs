@@ -143,40 +143,44 @@ impl Reference {
         let unix0 = positions.unix_s0.ok_or_else(|| logio::LogError::NoDate {
             file: name.to_string(),
         })?;
-        let mut fixes = Vec::with_capacity(positions.fixes.len().max(2));
+        let geodetic =
+            |f: &logio::Fix| Geodetic::new(f.lat_deg, f.lon_deg, f64::from(f.height_m) / 1000.0);
         for f in &positions.fixes {
-            let position = Geodetic::new(f.lat_deg, f.lon_deg, f64::from(f.height_m) / 1000.0)
-                .map_err(|source| EngineError::BadFix {
-                    name: name.into(),
-                    place: match f.line {
-                        0 => format!("row {}", f.row),
-                        line => format!("line {line}"),
-                    },
-                    source,
-                })?;
-            fixes.push(FixTime {
-                t_s: f.t_s,
-                unix_s: unix0 + f.t_s,
-                position,
-            });
+            geodetic(f).map_err(|source| EngineError::BadFix {
+                name: name.into(),
+                place: match f.line {
+                    0 => format!("row {}", f.row),
+                    line => format!("line {line}"),
+                },
+                source,
+            })?;
         }
-        if let (true, Some(p)) = (fixes.is_empty(), positions.fixed_location) {
-            let position = Geodetic::new(p.lat_deg, p.lon_deg, p.height_m / 1000.0)
-                .map_err(|source| EngineError::BadFixedLocation { source })?;
-            for t_s in [first_t_s, last_t_s] {
-                fixes.push(FixTime {
+        let track = match positions.fixed_location {
+            Some(p) if positions.fixes.is_empty() => {
+                let position = Geodetic::new(p.lat_deg, p.lon_deg, p.height_m / 1000.0)
+                    .map_err(|source| EngineError::BadFixedLocation { source })?;
+                let at = |t_s: f64| FixTime {
                     t_s,
                     unix_s: unix0 + t_s,
                     position,
-                });
+                };
+                ReferenceTrack::from_fixes(model, &[at(first_t_s), at(last_t_s)])
             }
+            // The fixes converted one at a time, not copied all at once.
+            _ => ReferenceTrack::from_fix_fn(model, positions.fixes.len(), |i| {
+                let f = &positions.fixes[i];
+                FixTime {
+                    t_s: f.t_s,
+                    unix_s: unix0 + f.t_s,
+                    position: geodetic(f).expect("every fix was checked above"),
+                }
+            }),
         }
-        let track =
-            ReferenceTrack::from_fixes(model, &fixes).map_err(|source| EngineError::Reference {
-                name: name.into(),
-                model: model_name.into(),
-                source,
-            })?;
+        .map_err(|source| EngineError::Reference {
+            name: name.into(),
+            model: model_name.into(),
+            source,
+        })?;
         Ok(Reference {
             field: Field::Track(track, unit.nt_per_unit()),
             name: model_name.into(),
