@@ -15,11 +15,12 @@
 //!
 //! Memory therefore does not grow with the rows as such for a log with
 //! speed and course, but it does grow
-//! with the GPS data: about 150 B per distinct fix (the fix, then the model
-//! field at it) and 16 B per 0.1 s of GPS speed. Measured peak RSS on a 50 Hz
-//! log with a fix on every fifth row and a speed on every row (`logio`
-//! example `memory gen`, 10,000,000 rows, 2,000,000 fixes): 376 MB
-//! (`calibrate`, which holds the log's columns: 849 MB).
+//! with the GPS data: about 80 B per distinct fix (the fix, then the model
+//! field at it) and 40 B per 0.1 s of GPS speed (kept, then the motion
+//! track). Measured peak RSS on a 50 Hz log with a fix on every fifth row
+//! and a speed on every row (`logio` example `memory gen`, 10,000,000 rows,
+//! 2,000,000 fixes), 2026-12-15: 246 MB (`calibrate --method batch --model
+//! bias`, which holds the log's columns, 40 B a row there: 674 MB).
 //!
 //! Every value matches the in-memory calibration bit for bit: the
 //! accelerometer, speed and course are rounded to f32 as

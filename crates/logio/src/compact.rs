@@ -69,7 +69,7 @@ fn largest_mantissa(m: [i32; 3]) -> u32 {
 /// rounded `m / 10^d`, which is what one `f64` division of the integer `m`
 /// by `10^d` gives. So the rows are held as `i32` mantissas at the fewest
 /// decimals (up to 9) that give every value back, checked value by value:
-/// 12 B a row instead of 24 (the idea of ALP, Afroozeh and Boncz, SIGMOD
+/// 12 B a row instead of 24 (the idea behind ALP, Afroozeh et al., SIGMOD
 /// 2024). A value that no such mantissa gives back (more digits, a
 /// magnitude past `2^31 / 10^d`) turns the column into plain `f64` rows.
 ///
