@@ -296,7 +296,27 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
     // false jump where the road's pitch took over); a slow estimate of the
     // accelerometer's forward bias from the climbs (over 120 or 300 s):
     // 0.02-0.08 worse on every seed (the learnt mount takes up a constant
-    // tilt already).
+    // tilt already). Where the error is (after 120 s, outside the
+    // sections, split by the true yaw rate over +-0.5 s): 69-75% of the
+    // squared heading error is on straight road (< 2 deg/s) more than 10 s
+    // after a turn, 2.89-3.19 deg RMS there by itself (its 30 s means 1.2-1.6,
+    // the rest 2.5-2.9), with the pitch 1.3-1.6 deg off and the roll 0.5-0.7;
+    // in turns (12% of the rows) 2.7-4.3, the roll 0.8-1.3 off; within 10 s
+    // after one 3.0-3.6, the roll 1.1-1.4. The turns' centripetal term is
+    // not what holds the phone above 2 deg. Tried and not kept: the
+    // magnetometer's turn rate (the calibrated field between two rows,
+    // levelled with the last row's gravity, in the vehicle frame) as a
+    // measurement of the lateral filter's rate: 3.14, 3.52, 2.97, 3.11, 2.78
+    // (seed 2 worse; the roll no better: the change is the course the
+    // vector reference takes); in a twin of the lateral filter whose `g_y`
+    // only is the tilt's: 4.20, 3.92, 3.41, 3.94, 3.45 (the roll in turns
+    // 2.2-3.2 off: the output heading's rate over 0.5 s is 6-8 deg/s off
+    // the truth's, not the 2.8 its 1 deg a row of noise gives; the holder's
+    // motion and the tilt's own error in it, not looked into). The TRUE
+    // yaw rate in that twin (an oracle): 2.95, 3.03, 2.80, 3.03, 2.73, the
+    // roll in and after turns 0.4-0.8: the ceiling of a better turn rate;
+    // the straight road's pitch (the forward acceleration from the steps
+    // between fixes) is what is left.
     assert!(worst <= 3.3, "worst heading {worst:.2} deg RMS");
 }
 
