@@ -26,9 +26,17 @@ enum Kind {
     Memory(Arc<[u8]>),
 }
 
+/// True if `path` is neither a regular file nor a folder: a pipe, a FIFO,
+/// a socket or a device, whose bytes can be read only once.
+pub(crate) fn is_stream(path: &Path) -> bool {
+    std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir())
+}
+
 impl SensorLogSource {
-    /// A file, or `-` for stdin, which is copied to a temporary file (deleted
-    /// when the source is dropped) so that it can be read twice.
+    /// A file, or `-` for stdin. Stdin, and a path that is a stream (a
+    /// pipe, a FIFO, a device: `--input <(zcat log.csv.gz)`), can be read
+    /// only once, so it is copied to a temporary file (deleted when the
+    /// source is dropped) that can be read twice.
     ///
     /// ```
     /// let dir = tempfile::tempdir().unwrap();
@@ -39,15 +47,23 @@ impl SensorLogSource {
     /// ```
     pub fn open(path: &Path) -> Result<SensorLogSource, LogError> {
         if path == Path::new("-") {
-            let mut spool = tempfile::NamedTempFile::new().map_err(|e| LogError::io("-", e))?;
-            io::copy(&mut io::stdin().lock(), spool.as_file_mut())
-                .map_err(|e| LogError::io("-", e))?;
-            return Ok(SensorLogSource::new("-".into(), Kind::Spooled(spool)));
+            return SensorLogSource::spool("-".into(), &mut io::stdin().lock());
         }
         let name = path.display().to_string();
-        // Fail early, with the file's name, if it cannot be opened.
-        File::open(path).map_err(|e| LogError::io(&name, e))?;
+        // Fail early, with the file's name, if it cannot be opened; a
+        // stream is copied from this one opening (a FIFO's writer stops
+        // when its reader closes).
+        let mut file = File::open(path).map_err(|e| LogError::io(&name, e))?;
+        if is_stream(path) {
+            return SensorLogSource::spool(name, &mut file);
+        }
         Ok(SensorLogSource::new(name, Kind::File(path.to_path_buf())))
+    }
+
+    fn spool(name: String, input: &mut dyn Read) -> Result<SensorLogSource, LogError> {
+        let mut spool = tempfile::NamedTempFile::new().map_err(|e| LogError::io(&name, e))?;
+        io::copy(input, spool.as_file_mut()).map_err(|e| LogError::io(&name, e))?;
+        Ok(SensorLogSource::new(name, Kind::Spooled(spool)))
     }
 
     /// Bytes already in memory (tests, fuzzing), under a display name.

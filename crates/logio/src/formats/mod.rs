@@ -62,7 +62,8 @@ impl SourceFormat {
     /// The format of the file or folder at `path`, from its first bytes (a
     /// folder is a Sensor Logger export if it holds one of
     /// [`SENSOR_LOGGER_MAG_FILES`]; a zip archive is taken to be one, and its
-    /// reader checks the names). `-` (stdin) is the CSV.
+    /// reader checks the names). `-` (stdin) and any other stream (a pipe,
+    /// a FIFO) are the CSV.
     ///
     /// ```
     /// use logio::formats::SourceFormat;
@@ -74,7 +75,9 @@ impl SourceFormat {
     /// assert_eq!(SourceFormat::detect(dir.path()).unwrap(), SourceFormat::SensorLogger);
     /// ```
     pub fn detect(path: &Path) -> Result<SourceFormat, SourceError> {
-        if path == Path::new("-") {
+        // A stream (stdin, a pipe, a FIFO) is read as the CSV: its first
+        // bytes cannot be looked at and then read again.
+        if path == Path::new("-") || crate::source::is_stream(path) {
             return Ok(SourceFormat::Csv);
         }
         let name = path.display().to_string();

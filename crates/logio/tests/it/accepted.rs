@@ -246,3 +246,39 @@ fn a_route_log_holds_at_most_38_bytes_a_row() {
     assert!(per_row <= 38.0, "{per_row} B a row");
     assert_eq!(log.mag.bytes_per_row(), 12);
 }
+
+/// A FIFO given as the input (as `--input <(zcat log.csv.gz)` gives one) is
+/// read once, from its first byte, and spooled: the format check does not
+/// eat its header, and the calibrated writer's second pass reads it again.
+#[test]
+fn a_fifo_is_read_whole_once_and_twice_from_its_spool() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("log.csv");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("skipped: mkfifo is not available here");
+        return;
+    }
+    let text = "t_s,mx,my,mz\n0,0.1,0.2,0.3\n0.5,0.1,0.2,0.4\n1,0.2,0.2,0.4\n";
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::write(fifo, text).unwrap())
+    };
+    let input = logio::formats::open_input(&fifo, &Default::default()).unwrap();
+    assert_eq!(input.format, logio::formats::SourceFormat::Csv);
+    let log = logio::SensorLog::from_source(input.source, &gauss()).unwrap();
+    writer.join().unwrap();
+    assert_eq!(log.len(), 3);
+    assert_eq!(log.source.name(), fifo.display().to_string());
+    let out = dir.path().join("out.csv");
+    let mut w = logio::CalibratedWriter::create(&log.source, &out, &["e"]).unwrap();
+    for row in 0..log.len() {
+        w.write_row(row, &[row as f64]).unwrap();
+    }
+    assert_eq!(w.finish().unwrap(), 3);
+    let written = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(
+        written,
+        "t_s,mx,my,mz,e\n0,0.1,0.2,0.3,0\n0.5,0.1,0.2,0.4,1\n1,0.2,0.2,0.4,2\n"
+    );
+}
