@@ -374,3 +374,55 @@ fn usage_errors() {
         &["cannot open input /nonexistent/points.csv"],
     );
 }
+
+/// The output is opened without truncation (the old file is emptied by the
+/// writing thread's first write): a longer file already there is replaced
+/// whole, with nothing of its tail left, as `File::create` would.
+#[test]
+fn an_existing_longer_output_is_replaced_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let (input, out) = (dir.path().join("points.csv"), dir.path().join("field.csv"));
+    let points = format!("{HEADER}2015.5,45,0,0\n2020.25,-30,120,1.5\n");
+    std::fs::write(&input, &points).unwrap();
+    let expected = batch(&points);
+    assert!(expected.status.success(), "{}", stderr(&expected));
+    std::fs::write(&out, "x".repeat(1 << 20)).unwrap();
+    let args = [
+        "field",
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        out.to_str().unwrap(),
+    ];
+    let o = magswarm(&args, b"");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&out).unwrap(), expected.stdout);
+    // A run that fails leaves no file, the old one included.
+    std::fs::write(&input, format!("{HEADER}2015.5,95,0,0\n")).unwrap();
+    std::fs::write(&out, "x".repeat(1 << 20)).unwrap();
+    fails_with(&magswarm(&args, b""), &["lat_deg"]);
+    assert!(!out.exists());
+    // A device has nothing to empty; the input itself is refused.
+    std::fs::write(&input, &points).unwrap();
+    let to_null = [
+        "field",
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        "/dev/null",
+    ];
+    let o = magswarm(&to_null, b"");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let onto_input = [
+        "field",
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        input.to_str().unwrap(),
+    ];
+    fails_with(
+        &magswarm(&onto_input, b""),
+        &["the output is the input file"],
+    );
+    assert_eq!(std::fs::read_to_string(&input).unwrap(), points);
+}
