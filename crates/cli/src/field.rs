@@ -180,36 +180,6 @@ fn display_name(path: &Path) -> String {
     }
 }
 
-/// A file that was opened without truncation, emptied before the first
-/// byte is written to it (or at the flush, if none is): the same file as
-/// `File::create` gives.
-struct EmptiedOnFirstWrite {
-    file: File,
-    emptied: bool,
-}
-
-impl EmptiedOnFirstWrite {
-    fn empty(&mut self) -> io::Result<()> {
-        if !self.emptied {
-            self.file.set_len(0)?;
-            self.emptied = true;
-        }
-        Ok(())
-    }
-}
-
-impl Write for EmptiedOnFirstWrite {
-    fn write(&mut self, bytes: &[u8]) -> io::Result<usize> {
-        self.empty()?;
-        self.file.write(bytes)
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        self.empty()?;
-        self.file.flush()
-    }
-}
-
 /// Streams `input` to `output`: one output row per input row, in order,
 /// with memory independent of the file's length.
 fn run_batch(model: &Model, input: &Path, output: &Path) -> anyhow::Result<()> {
@@ -230,21 +200,12 @@ fn run_batch(model: &Model, input: &Path, output: &Path) -> anyhow::Result<()> {
                 );
             }
         }
-        // Opened without truncating it: the kernel's freeing of a previous
-        // output (8 ms and more for 34 MB) is left to the writing thread's
-        // first write, while the first rows are computed.
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(output)
-            .with_context(|| format!("cannot create output {}", output.display()))?;
-        // A device or a pipe (/dev/null) has nothing to empty.
-        let regular = file.metadata().is_ok_and(|m| m.is_file());
-        Box::new(EmptiedOnFirstWrite {
-            file,
-            emptied: !regular,
-        })
+        // Emptied on the writing thread's first write: the kernel's freeing
+        // of a previous output overlaps the first rows' computing.
+        Box::new(
+            logio::create_output(output)
+                .with_context(|| format!("cannot create output {}", output.display()))?,
+        )
     };
     let result = logio::field_table::stream(model, &file, reader, writer);
     if result.is_err() && !to_stdout {

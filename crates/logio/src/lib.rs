@@ -46,4 +46,4 @@ pub use reader::{GpsCell, LogReader, Row};
 pub use source::SensorLogSource;
 pub use summary::{ErrorMetrics, HeadingMetrics, Summary};
 pub use unit::{infer_unit, MagUnit, EARTH_FIELD_RANGE_NT, PLAUSIBLE_RAW_MAGNITUDE_NT};
-pub use writer::{CalibratedWriter, FormattedRows, RecordWriter};
+pub use writer::{create_output, CalibratedWriter, FormattedRows, OutputFile, RecordWriter};

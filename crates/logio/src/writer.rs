@@ -12,6 +12,65 @@ use crate::lines::LineIndex;
 use crate::reader::{csv_error, csv_reader, read_header, record_line, CsvReader};
 use crate::source::SensorLogSource;
 
+/// Creates `path` for writing, as `File::create` does, except that a file
+/// already there is emptied at the first write (or flush) instead of at the
+/// opening. Freeing a large previous output takes the kernel a while (0.1 s
+/// for a 213 MB calibrated log); emptied on the thread that writes, it
+/// overlaps the computing of the first rows. A device or a pipe
+/// (`/dev/null`) is not emptied.
+///
+/// ```
+/// use std::io::Write;
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("out.csv");
+/// std::fs::write(&path, "an older and longer output").unwrap();
+/// let mut out = logio::create_output(&path).unwrap();
+/// assert_eq!(std::fs::read(&path).unwrap().len(), 26, "not emptied before the first write");
+/// out.write_all(b"new").unwrap();
+/// assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+/// ```
+pub fn create_output(path: &Path) -> io::Result<OutputFile> {
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)?;
+    let regular = file.metadata().is_ok_and(|m| m.is_file());
+    Ok(OutputFile {
+        file,
+        emptied: !regular,
+    })
+}
+
+/// A file from [`create_output`].
+#[derive(Debug)]
+pub struct OutputFile {
+    file: std::fs::File,
+    emptied: bool,
+}
+
+impl OutputFile {
+    fn empty(&mut self) -> io::Result<()> {
+        if !self.emptied {
+            self.file.set_len(0)?;
+            self.emptied = true;
+        }
+        Ok(())
+    }
+}
+
+impl Write for OutputFile {
+    fn write(&mut self, bytes: &[u8]) -> io::Result<usize> {
+        self.empty()?;
+        self.file.write(bytes)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.empty()?;
+        self.file.flush()
+    }
+}
+
 /// Writes records with appended numeric columns to a file or `-` (stdout).
 /// Numbers are written in the shortest form that reads back to the same
 /// f64; NaN is written as an empty cell (the log format's "no value").
@@ -71,7 +130,7 @@ impl RecordWriter {
         let sink: Box<dyn Write + Send> = if output == Path::new("-") {
             Box::new(io::stdout())
         } else {
-            Box::new(std::fs::File::create(output).map_err(|e| LogError::io(&name, e))?)
+            Box::new(create_output(output).map_err(|e| LogError::io(&name, e))?)
         };
         let mut header = input_header.clone();
         for h in extra_headers {
