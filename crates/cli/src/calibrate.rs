@@ -151,16 +151,11 @@ impl InputArgs {
     /// saying on stderr what was read: the format, topic, instance, field
     /// and frame.
     pub fn open(&self) -> Result<(SensorLogSource, InputInfo)> {
-        if let (Ok(a), Ok(b)) = (
-            std::fs::canonicalize(self.output()),
-            std::fs::canonicalize(self.input()),
-        ) {
-            if a == b {
-                bail!(
-                    "{}: the output is the input file; write the calibrated log to another file",
-                    self.input().display()
-                );
-            }
+        if logio::same_file(self.output(), self.input()) {
+            bail!(
+                "{}: the output is the input file; write the calibrated log to another file",
+                self.input().display()
+            );
         }
         let options = self.source.options(!self.logged_field);
         let input = formats::open_input(self.input(), &options)?;

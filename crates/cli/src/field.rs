@@ -193,12 +193,10 @@ fn run_batch(model: &Model, input: &Path, output: &Path) -> anyhow::Result<()> {
     let writer: Box<dyn Write + Send> = if to_stdout {
         Box::new(io::stdout())
     } else {
-        if let (Ok(a), Ok(b)) = (std::fs::canonicalize(input), std::fs::canonicalize(output)) {
-            if a == b {
-                anyhow::bail!(
-                    "{file}: the output is the input file; write the field table to another file"
-                );
-            }
+        if logio::same_file(input, output) {
+            anyhow::bail!(
+                "{file}: the output is the input file; write the field table to another file"
+            );
         }
         // Emptied on the writing thread's first write: the kernel's freeing
         // of a previous output overlaps the first rows' computing.

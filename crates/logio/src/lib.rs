@@ -43,7 +43,7 @@ pub use log::{
 };
 pub use params::{Params, Reference};
 pub use reader::{GpsCell, LogReader, Row};
-pub use source::SensorLogSource;
+pub use source::{same_file, SensorLogSource};
 pub use summary::{ErrorMetrics, HeadingMetrics, Summary};
 pub use unit::{infer_unit, MagUnit, EARTH_FIELD_RANGE_NT, PLAUSIBLE_RAW_MAGNITUDE_NT};
 pub use writer::{create_output, CalibratedWriter, FormattedRows, OutputFile, RecordWriter};

@@ -26,10 +26,27 @@ enum Kind {
     Memory(Arc<[u8]>),
 }
 
-/// True if `path` is neither a regular file nor a folder: a pipe, a FIFO,
-/// a socket or a device, whose bytes can be read only once.
-pub(crate) fn is_stream(path: &Path) -> bool {
-    std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir())
+/// True for neither a regular file nor a folder: a pipe, a FIFO, a socket
+/// or a device, whose bytes can be read only once.
+pub(crate) fn is_stream(meta: &std::fs::Metadata) -> bool {
+    !meta.is_file() && !meta.is_dir()
+}
+
+/// True if `a` and `b` both exist and are the same file: writing one would
+/// destroy the other.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// let a = dir.path().join("log.csv");
+/// std::fs::write(&a, "t_s,mx,my,mz\n").unwrap();
+/// assert!(logio::same_file(&a, &dir.path().join(".").join("log.csv")));
+/// assert!(!logio::same_file(&a, &dir.path().join("out.csv")));
+/// ```
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
 }
 
 impl SensorLogSource {
@@ -54,7 +71,7 @@ impl SensorLogSource {
         // stream is copied from this one opening (a FIFO's writer stops
         // when its reader closes).
         let mut file = File::open(path).map_err(|e| LogError::io(&name, e))?;
-        if is_stream(path) {
+        if file.metadata().is_ok_and(|m| is_stream(&m)) {
             return SensorLogSource::spool(name, &mut file);
         }
         Ok(SensorLogSource::new(name, Kind::File(path.to_path_buf())))
@@ -107,10 +124,7 @@ impl SensorLogSource {
         let Kind::File(input) = &self.kind else {
             return false;
         };
-        match (std::fs::canonicalize(input), std::fs::canonicalize(output)) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => false,
-        }
+        same_file(input, output)
     }
 
     /// Size in bytes, to size the column storage before reading.

@@ -77,11 +77,14 @@ impl SourceFormat {
     pub fn detect(path: &Path) -> Result<SourceFormat, SourceError> {
         // A stream (stdin, a pipe, a FIFO) is read as the CSV: its first
         // bytes cannot be looked at and then read again.
-        if path == Path::new("-") || crate::source::is_stream(path) {
+        if path == Path::new("-") {
             return Ok(SourceFormat::Csv);
         }
         let name = path.display().to_string();
         let meta = std::fs::metadata(path).map_err(|e| SourceError::io(&name, e))?;
+        if crate::source::is_stream(&meta) {
+            return Ok(SourceFormat::Csv);
+        }
         if meta.is_dir() {
             if SENSOR_LOGGER_MAG_FILES
                 .iter()
