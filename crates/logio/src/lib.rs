@@ -30,6 +30,7 @@ mod lines;
 mod log;
 mod params;
 mod reader;
+mod records;
 mod source;
 mod summary;
 mod unit;

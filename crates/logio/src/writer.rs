@@ -8,8 +8,8 @@ use std::sync::mpsc::Receiver;
 use csv::ByteRecord;
 
 use crate::error::LogError;
-use crate::lines::LineIndex;
-use crate::reader::{csv_error, csv_reader, read_header, record_line, CsvReader};
+use crate::reader::{csv_error, csv_reader, read_header};
+use crate::records::{Record, Records};
 use crate::source::SensorLogSource;
 
 /// Creates `path` for writing, as `File::create` does, except that a file
@@ -184,16 +184,36 @@ impl RecordWriter {
         }
     }
 
+    /// Writes `line`, a whole input line that csv gives back unchanged
+    /// ([`Record::Line`]), and then `suffix`: the bytes of
+    /// [`RecordWriter::write_suffix`] on its fields.
+    fn write_line_suffix(&mut self, line: &[u8], suffix: &[u8]) -> Result<(), LogError> {
+        let fields = Record::Line(line).len();
+        if fields + self.extra_len != self.width {
+            return Err(self.misuse_width(fields));
+        }
+        (|| {
+            self.out.write_all(line)?;
+            self.out.write_all(suffix)?;
+            self.out.write_all(b"\n")
+        })()
+        .map_err(|e| LogError::io(&self.name, e))
+    }
+
+    fn misuse_width(&self, fields: usize) -> LogError {
+        LogError::WriterMisuse {
+            detail: format!(
+                "a record of {} fields for a header of {}",
+                fields + self.extra_len,
+                self.width
+            ),
+        }
+    }
+
     /// Writes `input` and then `suffix`, the extra cells each after a comma.
     fn write_suffix(&mut self, input: &ByteRecord, suffix: &[u8]) -> Result<(), LogError> {
         if input.len() + self.extra_len != self.width {
-            return Err(LogError::WriterMisuse {
-                detail: format!(
-                    "a record of {} fields for a header of {}",
-                    input.len() + self.extra_len,
-                    self.width
-                ),
-            });
+            return Err(self.misuse_width(input.len()));
         }
         // Fields that hold no comma, quote or line end, not all empty, are
         // written as csv writes them: joined by commas. So are the numbers.
@@ -255,16 +275,20 @@ impl RecordWriter {
 }
 
 /// Appends `v` as `format!("{v}")` writes it (the shortest digits that read
-/// back to the same f64, never an exponent), through `ryu`, which finds
-/// the same digits several times faster than `core::fmt`.
+/// back to the same f64, never an exponent), through `zmij`: the digits
+/// `ryu` finds (which it replaced; the two agreed on 20 million values, half
+/// random bits, half a log's magnitudes), in about half the time, and
+/// several times faster than `core::fmt`. The test below holds it to
+/// `Display`.
 ///
 /// The two differ only where two shortest digit strings are equally near
-/// (ryu takes the even one, `core::fmt` the upper): that needs the exact
-/// binary value to end one decimal digit after the shortest, which only a
-/// value with about `0.7 * (52 - e)` trailing zero bits in its significand
-/// can (e its binary exponent): 0.5 with 17 significant bits, 340 with 24,
-/// any value from 2^50 up. Those, zero, subnormals and non-finite values go
-/// through `core::fmt`; measured values with full significands never do.
+/// (zmij and ryu take the even one, `core::fmt` the upper): that needs the
+/// exact binary value to end one decimal digit after the shortest, which
+/// only a value with about `0.7 * (52 - e)` trailing zero bits in its
+/// significand can (e its binary exponent): 0.5 with 17 significant bits,
+/// 340 with 24, any value from 2^50 up. Those, zero, subnormals and
+/// non-finite values go through `core::fmt`; measured values with full
+/// significands never do.
 fn shortest(v: f64, out: &mut Vec<u8>) {
     let bits = v.to_bits();
     let e = ((bits >> 52) & 0x7ff) as i32 - 1023;
@@ -275,23 +299,35 @@ fn shortest(v: f64, out: &mut Vec<u8>) {
         write!(out, "{v}").expect("writing to a Vec cannot fail");
         return;
     }
-    let mut buffer = ryu::Buffer::new();
+    let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(v).as_bytes();
-    let Some(e) = text.iter().position(|&b| b == b'e') else {
-        // ryu writes integers as "3.0", Display as "3".
+    let Some(at) = memchr::memchr(b'e', text) else {
+        // zmij writes integers as "3.0", Display as "3".
         out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
         return;
     };
-    // "-d.ddde-7" or "de16": the digits with the point moved by the exponent.
-    let exponent: i32 = std::str::from_utf8(&text[e + 1..])
-        .ok()
-        .and_then(|x| x.parse().ok())
-        .expect("ryu writes a decimal exponent");
-    let (sign, mantissa) = match text[..e].strip_prefix(b"-") {
+    // "-d.ddde-7" or "de+16": the digits with the point moved by the exponent.
+    let (sign, mantissa) = match text[..at].strip_prefix(b"-") {
         Some(m) => (true, m),
-        None => (false, &text[..e]),
+        None => (false, &text[..at]),
     };
-    let digits: Vec<u8> = mantissa.iter().copied().filter(|&b| b != b'.').collect();
+    let exponent = text[at + 1..]
+        .iter()
+        .filter(|b| b.is_ascii_digit())
+        .fold(0i32, |x, b| 10 * x + i32::from(b - b'0'));
+    let exponent = if text[at + 1] == b'-' {
+        -exponent
+    } else {
+        exponent
+    };
+    // At most 17 significant digits.
+    let mut digits = [0u8; 24];
+    let mut len = 0;
+    for &b in mantissa.iter().filter(|&&b| b != b'.') {
+        digits[len] = b;
+        len += 1;
+    }
+    let digits = &digits[..len];
     let point = 1 + exponent; // digits before the decimal point
     if sign {
         out.push(b'-');
@@ -299,9 +335,9 @@ fn shortest(v: f64, out: &mut Vec<u8>) {
     if point <= 0 {
         out.extend_from_slice(b"0.");
         out.extend(std::iter::repeat_n(b'0', (-point) as usize));
-        out.extend_from_slice(&digits);
+        out.extend_from_slice(digits);
     } else if point as usize >= digits.len() {
-        out.extend_from_slice(&digits);
+        out.extend_from_slice(digits);
         out.extend(std::iter::repeat_n(b'0', point as usize - digits.len()));
     } else {
         out.extend_from_slice(&digits[..point as usize]);
@@ -424,9 +460,7 @@ impl FormattedRows {
 /// ```
 pub struct CalibratedWriter<'a> {
     source: &'a SensorLogSource,
-    input: CsvReader<'a>,
-    lines: LineIndex,
-    record: ByteRecord,
+    input: Records<'a>,
     next_record: u64,
     next_rejected: usize,
     next_row: u64,
@@ -446,16 +480,28 @@ impl<'a> CalibratedWriter<'a> {
                 file: input.name().to_string(),
             });
         }
-        let (mut csv, lines) = csv_reader(input.reader()?);
-        let (header, _) = read_header(&mut csv, &lines, input.name())?;
-        // The line index is queried on every record below only to release
-        // the line ends it holds: memory must not grow with the rows.
+        let mut records = Records::new(input.reader()?);
+        let plain_header = match records.next_record() {
+            Ok(Some(Record::Line(line))) if !line.starts_with(b"\xEF\xBB\xBF") => Some(
+                ByteRecord::from(line.split(|&b| b == b',').collect::<Vec<_>>()),
+            ),
+            _ => None,
+        };
+        let header = match plain_header {
+            Some(header) => header,
+            None => {
+                // A header with quotes, a byte order mark or an error: as
+                // the first read took it, through csv.
+                let (mut csv, lines) = csv_reader(input.reader()?);
+                let (header, _) = read_header(&mut csv, &lines, input.name())?;
+                records = Records::from_csv(csv, lines);
+                header
+            }
+        };
         let out = RecordWriter::create(output, input.name(), &header, extra_headers)?;
         Ok(CalibratedWriter {
             source: input,
-            input: csv,
-            lines,
-            record: ByteRecord::new(),
+            input: records,
             next_record: 0,
             next_rejected: 0,
             next_row: 0,
@@ -466,38 +512,65 @@ impl<'a> CalibratedWriter<'a> {
     /// Writes kept row `row` (0-based, as in the [`crate::SensorLog`] columns)
     /// with `extra` appended. Rows must come in order, each once.
     pub fn write_row(&mut self, row: usize, extra: &[f64]) -> Result<(), LogError> {
-        self.next_kept(row)?;
-        self.out.write(&self.record, extra)?;
-        self.next_row += 1;
-        Ok(())
+        self.check_due(row)?;
+        let mut suffix = std::mem::take(&mut self.out.number);
+        suffix.clear();
+        if extra.len() != self.out.extra_len {
+            return Err(self.out.misuse_extra(extra.len()));
+        }
+        append_row(extra, &mut suffix);
+        let written = self.write_next(&suffix);
+        self.out.number = suffix;
+        written
     }
 
     /// Writes kept rows `first..first + rows.len()` with their extra columns
     /// formatted ahead; the same bytes as [`CalibratedWriter::write_row`]
     /// on each.
     pub fn write_rows(&mut self, first: usize, rows: &FormattedRows) -> Result<(), LogError> {
+        if rows.width != self.out.extra_len {
+            return Err(self.out.misuse_extra(rows.width));
+        }
         for k in 0..rows.len() {
-            self.next_kept(first + k)?;
-            self.out.write_formatted(&self.record, rows, k)?;
-            self.next_row += 1;
+            self.check_due(first + k)?;
+            self.write_next(rows.row(k))?;
         }
         Ok(())
     }
 
-    /// Reads input up to kept row `row`, which must be the next one due.
-    fn next_kept(&mut self, row: usize) -> Result<(), LogError> {
+    fn check_due(&self, row: usize) -> Result<(), LogError> {
         if row as u64 != self.next_row {
             return Err(LogError::WriterMisuse {
                 detail: format!("row {row} given where row {} was due", self.next_row),
             });
         }
-        if !self.advance()? {
-            return Err(self.changed(format!(
-                "it ended after {} rows, the first read kept {}",
-                self.next_row,
-                self.source.kept_rows()
-            )));
+        Ok(())
+    }
+
+    /// Reads the input up to the next kept record and writes it with `suffix`.
+    fn write_next(&mut self, suffix: &[u8]) -> Result<(), LogError> {
+        let (source, out) = (self.source, &mut self.out);
+        let Some(record) = next_kept(
+            &mut self.input,
+            source,
+            &mut self.next_record,
+            &mut self.next_rejected,
+        )?
+        else {
+            return Err(changed(
+                source,
+                format!(
+                    "it ended after {} rows, the first read kept {}",
+                    self.next_row,
+                    source.kept_rows()
+                ),
+            ));
+        };
+        match record {
+            Record::Line(line) => out.write_line_suffix(line, suffix)?,
+            Record::Fields(fields) => out.write_suffix(fields, suffix)?,
         }
+        self.next_row += 1;
         Ok(())
     }
 
@@ -512,41 +585,59 @@ impl<'a> CalibratedWriter<'a> {
                 ),
             });
         }
-        if self.advance()? {
-            return Err(self.changed("it has more rows than the first read".into()));
+        let more = next_kept(
+            &mut self.input,
+            self.source,
+            &mut self.next_record,
+            &mut self.next_rejected,
+        )?
+        .is_some();
+        if more {
+            return Err(changed(
+                self.source,
+                "it has more rows than the first read".into(),
+            ));
         }
         let rows = self.next_row;
         self.out.finish()?;
         Ok(rows)
     }
+}
 
-    /// Reads up to the next kept record; false at the end of the input.
-    fn advance(&mut self) -> Result<bool, LogError> {
-        let rejected = &self.source.rejected;
-        loop {
-            if !self
-                .input
-                .read_byte_record(&mut self.record)
-                .map_err(|e| csv_error(self.source.name(), e))?
-            {
-                return Ok(false);
+/// Reads up to the next kept record (the first read's rejected ones are
+/// passed over); None at the end of the input.
+fn next_kept<'r>(
+    input: &'r mut Records<'_>,
+    source: &SensorLogSource,
+    next_record: &mut u64,
+    next_rejected: &mut usize,
+) -> Result<Option<Record<'r>>, LogError> {
+    loop {
+        let index = *next_record;
+        let keep = source.rejected.get(*next_rejected) != Some(&index);
+        if keep {
+            // Borrowed for the caller only when kept.
+            let record = input
+                .next_record()
+                .map_err(|e| csv_error(source.name(), e))?;
+            *next_record += u64::from(record.is_some());
+            return Ok(record);
+        }
+        match input.next_record() {
+            Ok(Some(_)) => {
+                *next_record += 1;
+                *next_rejected += 1;
             }
-            record_line(&self.lines, &self.record);
-            let index = self.next_record;
-            self.next_record += 1;
-            if rejected.get(self.next_rejected) == Some(&index) {
-                self.next_rejected += 1;
-                continue;
-            }
-            return Ok(true);
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(csv_error(source.name(), e)),
         }
     }
+}
 
-    fn changed(&self, detail: String) -> LogError {
-        LogError::InputChanged {
-            file: self.source.name().to_string(),
-            detail,
-        }
+fn changed(source: &SensorLogSource, detail: String) -> LogError {
+    LogError::InputChanged {
+        file: source.name().to_string(),
+        detail,
     }
 }
 

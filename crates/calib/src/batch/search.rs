@@ -8,16 +8,19 @@ use super::robust::{huber_rho, median};
 use super::{BatchOptions, Data, Layout, Model};
 use crate::CalibError;
 
-/// A PSO over a box, dispatched to the swarm's const dimension.
+/// A PSO over a box, dispatched to the swarm's const dimension. The
+/// particles of an iteration are scored in parallel ([`Parallel`]): the
+/// swarm is synchronous, so the result is the same, bit for bit, with one
+/// thread or many.
 fn pso_dyn(
-    obj: &dyn Fn(&[f64]) -> f64,
+    obj: &(dyn Fn(&[f64]) -> f64 + Sync),
     lo: &[f64],
     hi: &[f64],
     settings: &swarm::Settings,
     seed: u64,
 ) -> Result<(Vec<f64>, f64), CalibError> {
     fn run<const D: usize>(
-        obj: &dyn Fn(&[f64]) -> f64,
+        obj: &(dyn Fn(&[f64]) -> f64 + Sync),
         lo: &[f64],
         hi: &[f64],
         settings: &swarm::Settings,
@@ -28,7 +31,7 @@ fn pso_dyn(
         l.copy_from_slice(lo);
         h.copy_from_slice(hi);
         let mut s = swarm::Swarm::<D>::new(settings.clone(), swarm::Bounds::new(l, h)?, seed)?;
-        let out = s.minimize(&|x: &[f64; D]| obj(x));
+        let out = s.minimize(&Parallel(obj));
         Ok((out.best_position.to_vec(), out.best_fitness))
     }
     match lo.len() {
@@ -40,6 +43,24 @@ fn pso_dyn(
             method: "batch",
             why: format!("no global search for {n} parameters"),
         }),
+    }
+}
+
+/// An objective whose particles are scored on rayon's threads, each by
+/// itself: the same values as one by one, in a fraction of the time (each
+/// particle's cost runs over the whole search subset).
+struct Parallel<'a>(&'a (dyn Fn(&[f64]) -> f64 + Sync));
+
+impl<const D: usize> swarm::Objective<D> for Parallel<'_> {
+    fn eval(&self, x: &[f64; D]) -> f64 {
+        (self.0)(x)
+    }
+
+    fn eval_batch(&self, batch: swarm::Batch<'_, D>, out: &mut [f64]) {
+        use rayon::prelude::*;
+        out.par_iter_mut()
+            .enumerate()
+            .for_each(|(i, o)| *o = (self.0)(&batch.position(i)));
     }
 }
 
