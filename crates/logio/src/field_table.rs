@@ -174,13 +174,17 @@ fn cell<'r>(
 }
 
 /// A finite number. `fast-float2` reads exactly what `str::parse` reads
-/// (same values, same rejections), about a quarter faster.
+/// (same values, same rejections), about a quarter faster; a plain decimal
+/// ([`crate::reader::plain_decimal`]) faster still, to the same bits.
 fn number(
     record: &csv::StringRecord,
     headers: &csv::StringRecord,
     column: usize,
 ) -> Result<f64, CellError> {
     let text = cell(record, headers, column)?;
+    if let Some(v) = crate::reader::plain_decimal(text.as_bytes()) {
+        return Ok(v);
+    }
     match fast_float2::parse::<f64, _>(text) {
         Ok(v) if v.is_finite() => Ok(v),
         Ok(_) => Err(CellError {

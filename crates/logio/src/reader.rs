@@ -70,6 +70,44 @@ pub(crate) fn csv_reader<'a>(input: Box<dyn Read + 'a>) -> (CsvReader<'a>, LineI
 
 pub(crate) type CsvReader<'a> = csv::Reader<Box<dyn Read + 'a>>;
 
+/// The value of a cell such as a log writes it, `-ddd.ddd` with at most 15
+/// digits, as one division of two exact numbers: `m / 10^d` (m below 2^53,
+/// d at most 22, both exact in f64) is rounded once, so it is the correctly
+/// rounded value that `str::parse` and `fast-float2` give, in a fraction of
+/// their time. None for anything else (exponents, signs `+`, more digits,
+/// text), which the general parser takes.
+#[inline]
+pub(crate) fn plain_decimal(cell: &[u8]) -> Option<f64> {
+    const POW10: [f64; 16] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+    ];
+    let (negative, digits) = match cell.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        _ => (false, cell),
+    };
+    if digits.is_empty() || digits.len() > 16 {
+        return None;
+    }
+    let (mut m, mut decimals, mut point, mut count) = (0u64, 0usize, false, 0usize);
+    for &b in digits {
+        match b {
+            b'0'..=b'9' => {
+                m = 10 * m + u64::from(b - b'0');
+                count += 1;
+                decimals += usize::from(point);
+            }
+            b'.' if !point => point = true,
+            _ => return None,
+        }
+    }
+    // 15 digits keep m below 10^15 < 2^53 and d within the table.
+    if count == 0 || count > 15 {
+        return None;
+    }
+    let v = m as f64 / POW10[decimals];
+    Some(if negative { -v } else { v })
+}
+
 pub(crate) fn csv_error(file: &str, e: csv::Error) -> LogError {
     match e.into_kind() {
         csv::ErrorKind::Io(source) => LogError::io(file, source),
@@ -764,6 +802,9 @@ impl<'r> Cells<'r> {
     fn number(&self, i: usize) -> Result<Option<f64>, LogError> {
         // A cell that parses whole as it stands is ASCII without spaces
         // around it: validating and trimming it first would change nothing.
+        if let Some(v) = plain_decimal(&self.record[i]) {
+            return Ok(Some(v));
+        }
         if let Ok(v) = fast_float2::parse::<f64, _>(&self.record[i]) {
             return Ok(Some(v));
         }
@@ -819,6 +860,78 @@ impl<'r> Cells<'r> {
         match geomag::parse_rfc3339_unix_seconds(text) {
             Ok(t) if t.is_finite() => Ok(t),
             _ => Err(self.unparsable(i, text, "an RFC 3339 UTC time such as 2015-05-25T14:00:00Z")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::plain_decimal;
+    use proptest::prelude::*;
+
+    /// What the general parser reads from `cell`, where the fast path reads anything.
+    fn check(cell: &str) {
+        if let Some(v) = plain_decimal(cell.as_bytes()) {
+            let want: f64 = cell.parse().expect("the fast path reads only numbers");
+            assert_eq!(v.to_bits(), want.to_bits(), "{cell}");
+        }
+    }
+
+    #[test]
+    fn plain_decimals_read_as_str_parse_reads_them() {
+        for cell in [
+            "0",
+            "-0",
+            "0.2527273",
+            "-73.56730399",
+            "45.50170456",
+            "5.",
+            ".5",
+            "-.5",
+            "12345",
+            "999999999999999",
+            "0.000000000000001",
+            "-9.81646",
+            "1.",
+            "",
+        ] {
+            check(cell);
+        }
+        for cell in [
+            "",
+            "-",
+            ".",
+            "-.",
+            "1e3",
+            "+1",
+            "1.2.3",
+            " 1",
+            "1 ",
+            "nan",
+            "1234567890123456",
+        ] {
+            assert_eq!(plain_decimal(cell.as_bytes()), None, "{cell:?}");
+        }
+        assert_eq!(
+            plain_decimal(b"-0").map(f64::to_bits),
+            Some((-0.0f64).to_bits())
+        );
+        assert_eq!(plain_decimal(b"0.2527273"), Some(0.2527273));
+    }
+
+    proptest! {
+        #[test]
+        fn any_decimal_reads_as_str_parse_reads_it(cell in "-?[0-9]{0,17}(\\.[0-9]{0,17})?") {
+            check(&cell);
+        }
+
+        #[test]
+        fn a_decimal_of_up_to_15_digits_takes_the_fast_path(
+            int in "[0-9]{1,7}", frac in "[0-9]{0,8}", negative: bool,
+        ) {
+            let cell = format!("{}{int}.{frac}", if negative { "-" } else { "" });
+            prop_assert!(plain_decimal(cell.as_bytes()).is_some());
+            check(&cell);
         }
     }
 }

@@ -28,7 +28,9 @@ impl Record<'_> {
     /// The number of fields.
     pub(crate) fn len(&self) -> usize {
         match self {
-            Record::Line(line) => 1 + memchr::memchr_iter(b',', line).count(),
+            // A loop the compiler vectorises: faster than memchr's search
+            // on lines of a hundred bytes with a dozen commas.
+            Record::Line(line) => 1 + line.iter().filter(|&&b| b == b',').count(),
             Record::Fields(r) => r.len(),
         }
     }
@@ -53,10 +55,16 @@ pub(crate) struct Records<'a> {
 enum State<'a> {
     Lines {
         input: Box<dyn Read + Send + 'a>,
+        /// The unread bytes are `buf[start..end]`.
         buf: Vec<u8>,
-        /// The unread bytes are `buf[start..]`.
         start: usize,
+        end: usize,
         eof: bool,
+        /// The line ends in `buf[..end]`, the next one at `ends[next]`.
+        ends: Vec<usize>,
+        next: usize,
+        /// No quote or carriage return in `buf[..clean]`.
+        clean: usize,
     },
     Csv {
         csv: CsvReader<'a>,
@@ -72,9 +80,13 @@ impl<'a> Records<'a> {
         Records {
             state: State::Lines {
                 input,
-                buf: Vec::with_capacity(CHUNK),
+                buf: vec![0; CHUNK],
                 start: 0,
+                end: 0,
                 eof: false,
+                ends: Vec::new(),
+                next: 0,
+                clean: 0,
             },
             record: ByteRecord::new(),
         }
@@ -121,50 +133,75 @@ impl<'a> Records<'a> {
             input,
             buf,
             start,
+            end,
             eof,
+            ends,
+            next,
+            clean,
         } = &mut self.state
         else {
             unreachable!("reading lines")
         };
         loop {
-            let end = match memchr::memchr(b'\n', &buf[*start..]) {
-                Some(k) => Some(*start + k),
-                None if *eof => (*start < buf.len()).then_some(buf.len()),
+            let line_end = match ends.get(*next) {
+                Some(&nl) => {
+                    *next += 1;
+                    nl
+                }
+                None if *eof => {
+                    if *start == *end {
+                        return Ok(Next::End);
+                    }
+                    *end
+                }
                 None => {
-                    // Keep the unread bytes, then read more.
-                    buf.drain(..*start);
-                    *start = 0;
-                    let len = buf.len();
-                    buf.resize(len + CHUNK, 0);
+                    // Keep the unread bytes (no line end among them), then
+                    // read more: the line ends and the first quote or
+                    // carriage return of the whole buffer at once.
+                    let kept_special = if *clean >= *start {
+                        (*clean < *end).then(|| *clean - *start)
+                    } else {
+                        memchr::memchr2(b'"', b'\r', &buf[*start..*end])
+                    };
+                    buf.copy_within(*start..*end, 0);
+                    let kept = *end - *start;
+                    (*start, *end) = (0, kept);
+                    if kept == buf.len() {
+                        buf.resize(2 * buf.len(), 0);
+                    }
                     let n = loop {
-                        match input.read(&mut buf[len..]) {
+                        match input.read(&mut buf[kept..]) {
                             Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-                            other => break other,
+                            other => break other?,
                         }
                     };
-                    let n = n.inspect_err(|_| buf.truncate(len))?;
-                    buf.truncate(len + n);
+                    *end += n;
                     *eof = n == 0;
+                    // Only the new bytes are searched for line ends: the kept
+                    // ones hold none.
+                    let fresh = &buf[kept..*end];
+                    ends.clear();
+                    ends.extend(memchr::memchr_iter(b'\n', fresh).map(|k| kept + k));
+                    *next = 0;
+                    *clean = kept_special
+                        .unwrap_or_else(|| kept + memchr::memchr2(b'"', b'\r', fresh).unwrap_or(n));
                     continue;
                 }
             };
-            let Some(end) = end else {
-                return Ok(Next::End);
-            };
             let line_start = *start;
-            let mut line_end = end;
-            if line_end > line_start && buf[line_end - 1] == b'\r' {
-                line_end -= 1;
+            let mut stop = line_end;
+            if stop > line_start && buf[stop - 1] == b'\r' {
+                stop -= 1;
             }
-            let line = &buf[line_start..line_end];
-            let plain =
-                memchr::memchr2(b'"', b'\r', line).is_none() && line.iter().any(|&b| b != b',');
+            let line = &buf[line_start..stop];
+            let plain = (stop <= *clean || memchr::memchr2(b'"', b'\r', line).is_none())
+                && line.iter().any(|&b| b != b',');
             if !plain && !line.is_empty() {
                 return Ok(Next::Csv);
             }
-            *start = (end + 1).min(buf.len());
+            *start = (line_end + 1).min(*end);
             if plain {
-                return Ok(Next::Line(line_start, line_end));
+                return Ok(Next::Line(line_start, stop));
             }
             // A blank line: csv skips it.
         }
@@ -173,12 +210,16 @@ impl<'a> Records<'a> {
     /// From the unread bytes on, csv reads the input.
     fn switch_to_csv(&mut self) {
         let State::Lines {
-            input, buf, start, ..
+            input,
+            buf,
+            start,
+            end,
+            ..
         } = std::mem::replace(&mut self.state, State::Switching)
         else {
             unreachable!("switching from lines")
         };
-        let rest = Cursor::new(buf[start..].to_vec());
+        let rest = Cursor::new(buf[start..end].to_vec());
         let (csv, lines) = csv_reader(Box::new(rest.chain(input)));
         self.state = State::Csv { csv, lines };
     }
@@ -223,6 +264,19 @@ mod tests {
             theirs.push(fields(rec));
         }
         (ours, theirs)
+    }
+
+    #[test]
+    fn lines_longer_than_the_buffer_split_as_csv_splits_them() {
+        let long = "x".repeat(3 * super::CHUNK);
+        for text in [
+            format!("t,a\n1,{long}\n2,3\n"),
+            format!("t,a\n1,{long}\"\n2,3\n"),
+            format!("t,a\n\"{long}\",1\n2,3\n"),
+        ] {
+            let (ours, theirs) = both(text.as_bytes(), 1 << 16);
+            assert_eq!(ours, theirs);
+        }
     }
 
     #[test]
