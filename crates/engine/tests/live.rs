@@ -226,13 +226,18 @@ fn a_phone_hard_iron_jump_is_declared_within_five_seconds() {
     for (late, off, after) in jumps(sim::Test::Phone, 10.0, phone_config()) {
         // The issue asks for 5 s: met, 2.0 s for all three.
         assert!((0.0..=5.0).contains(&late), "declared {late:.2} s after");
-        // 0.17 uT off (1.09 before the gravity filter measured the
-        // distances and climbs between fixes).
-        assert!(off < 0.6, "the change off by {off:.2} uT");
-        // The issue asks for 2 deg: NOT met, 3.52-3.56 deg RMS (3.75 before
-        // the distances and climbs; as without a jump: the phone's causal
-        // tilt).
-        assert!(after <= 3.6, "heading {after:.2} deg RMS");
+        // 0.67-0.69 uT off (0.17 before the fixes' height error was
+        // modelled, 1.09 before the gravity filter measured the distances
+        // and climbs between fixes): the change is the mean residual of the
+        // 2 s before it is declared, and carries the tilt's error there
+        // (seed 1's pitch 0.4-1.1 deg low at 310-312 s, where it was +0.5
+        // to -0.6 off before; the same moment for all three jumps).
+        assert!(off < 0.75, "the change off by {off:.2} uT");
+        // The issue asks for 2 deg: NOT met, 3.09 deg RMS for all three
+        // (3.52-3.56 before the fixes' height error was modelled, 3.75
+        // before the distances and climbs; as without a jump: the phone's
+        // causal tilt).
+        assert!(after <= 3.2, "heading {after:.2} deg RMS");
     }
 }
 
@@ -268,13 +273,16 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
         eprintln!(
             "phone seed {seed}: heading {rms:.2} deg RMS after 120 s; mount off by {angle:.2} deg"
         );
-        // The learnt mount is 0.3-1.3 deg from the true one (its yaw is
+        // The learnt mount is 0.97-1.54 deg from the true one (0.3-1.3
+        // before the fixes' height error was modelled; its yaw is
         // what turns the heading; roll and pitch turn gravity with it).
         assert!(angle < 3.5, "seed {seed}: mount off by {angle:.2} deg");
         worst = worst.max(rms);
     }
-    // The issue asks for 2 degrees: NOT met, 3.19, 3.18, 3.12, 3.22, 2.97
-    // (3.38, 3.25, 3.23, 3.31, 3.03 with the vector reference's course and
+    // The issue asks for 2 degrees: NOT met, 2.87, 2.84, 2.82, 2.92, 2.71
+    // with the fixes' height error modelled in the gravity filter (see
+    // below; 3.19, 3.18, 3.12, 3.22, 2.97 before; 3.38, 3.25, 3.23, 3.31,
+    // 3.03 with the vector reference's course and
     // course rate from the chords, not the lateral filter's; 3.46,
     // 3.26, 3.29, 3.30, 3.05 with the rows' noise correlated over 1 s;
     // 3.50, 3.15, 3.46, 3.23, 3.35 while the gravity filter took a speed
@@ -317,7 +325,50 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
     // roll in and after turns 0.4-0.8: the ceiling of a better turn rate;
     // the straight road's pitch (the forward acceleration from the steps
     // between fixes) is what is left.
-    assert!(worst <= 3.3, "worst heading {worst:.2} deg RMS");
+    //
+    // The fixes' heights (all the figures above before it; measured with a
+    // test that streamed each variant, seeds 1-5). Given the true heights
+    // in the fixes (the true horizontal position kept noisy): 2.21, 2.16,
+    // 2.22, 2.28, 2.11 (the pitch 0.64-0.91 off); the true horizontal
+    // position: 2.50-2.65; both: 1.99-2.08. With `sim`'s phone without its
+    // slow vertical drift (4 m, 30 s; the white 0.6 m kept): 3.18, 3.18,
+    // 3.12, 3.26, 2.92, unchanged; without the white part (the drift
+    // kept): 2.35, 2.35, 2.47, 2.46, 2.32. So the drift was not what the
+    // climbs put into the pitch: the white part was, taken as white climbs
+    // where a climb's is the difference of two fixes' (consecutive climbs'
+    // errors cancel over a run of fixes, and the filter added them up), and
+    // with a noise learnt over 30 s of rows, 25 minutes of fixes: the first
+    // fixes' innovations held the climbs' noise at 5-9 m^2 all drive (seed
+    // 2; a fix's white height error is 0.36 m^2). Tried and not kept: the distances
+    // without the climbs: 3.64, 3.25, 3.46, 3.48, 3.35; the climbs
+    // de-weighted (their noise at least 1, 3, 10 m): 3.10-3.23, 3.20-3.49,
+    // 3.25-3.55; summed over 5, 10, 30 fixes: 3.56-3.70, 3.49-3.84,
+    // 3.45-3.68. Built up: the last fix's white height error a state
+    // (`eta`: a climb is d g_x / G - eta + w, and w becomes eta) alone,
+    // 2.89-3.45 (the climbs and the distances then disagree by the
+    // accelerometer's bias and the mount's pitch error, and the learnt
+    // distance noise grew to 4 m^2); with a slow offset `c` between `g_x`
+    // and the climbs' grade, 2.95-3.29 (2.88-3.25 with the fix
+    // measurements' noise learnt over 30 s of fixes); with the fixes'
+    // height drift rate a Gauss-Markov state (0.15 m/s, 30 s), 2.83-3.18.
+    // The rest was mostly the route's 164 s tunnel (670-834 s, no fix, 8 %
+    // of the scored rows): the pitch 1.3-2.7 deg off there on every seed
+    // (before all this too: the heading 3.7-5.0 deg RMS on its rows, 2.8-3.1
+    // on the others). The acceleration a Gauss-Markov process (10 s) on a
+    // stream of positions: 2.71-2.94; with the chord's course noise learnt
+    // over 30 s of fixes too: 2.87, 2.84, 2.82, 2.92, 2.71, kept (the
+    // tunnel's rows 2.6-3.6, the others 2.71-2.90; the pitch 1.05-1.21 deg
+    // RMS off, its 30 s means 0.15-0.38 about their mean, which is the
+    // accelerometer's bias, -0.66 to +0.43 deg; the roll 0.79-0.91). Not
+    // sensitive to the constants (measured with the chord's course noise
+    // learnt over rows): the acceleration's 5 or 20 s, 2.72-2.90 and
+    // 2.76-2.97; the drift's 0.1 or 0.3 m/s, 15 or 60 s, within 0.03.
+    // The same Gauss-Markov acceleration on the route's GPS speed: 1.72,
+    // 1.67, 1.87, 1.77, 2.39 (5 s: 1.66-2.55, seed 5's tunnel rows 6.3):
+    // not there. The jerk's PSD on a stream of positions 0.3 or 3 times:
+    // 2.98-3.56, 2.79-3.01. What is left: each fix's update steps the pitch
+    // by up to 1-2 deg (as before), the accelerometer's bias, the roll.
+    assert!(worst <= 3.0, "worst heading {worst:.2} deg RMS");
 }
 
 /// Without a jump, the final online parameters applied to the whole log
@@ -437,10 +488,11 @@ struct F32Bounds {
 fn the_f32_path_follows_the_f64_path() {
     // Measured: the route 0.006-0.024 deg RMS apart (0.99 at most on a
     // row), its hard iron 1.2e-5 to 4.3e-5 of F apart, W 1.2e-5 to 5.1e-5,
-    // the mounting 0.002-0.004 deg; the phone 0.005-0.34 deg RMS apart
-    // (seed 1 0.34: 3.2 deg at most, its two paths settle differently at
-    // 420-550 s and after, equally far from the truth), its hard iron 4e-6
-    // to 1.8e-3 of F, W 7e-6 to 7.6e-4, the mount 0.004-0.09 deg.
+    // the mounting 0.002-0.004 deg; the phone 0.003-0.11 deg RMS apart
+    // (0.71 at most on a row; 0.005-0.34 and 3.2 before the fixes' height
+    // error was modelled, when seed 1's two paths settled differently at
+    // 420-550 s), its hard iron 1.7e-5 to 2.1e-3 of F, W 7e-6 to 6.2e-4,
+    // the mount 0.003-0.06 deg.
     for (test, config, bound) in [
         (
             sim::Test::Route,
@@ -536,11 +588,11 @@ fn the_f32_path_follows_the_f64_path() {
         );
     }
     // Measured: every jump declared after 2.00 s, as in f64; the heading
-    // over [t+60, t+180] the same on the route (1.61), 0.00-0.04 deg RMS
-    // above f64's on the phone (3.56 against 3.52-3.56).
+    // over [t+60, t+180] the same on the route (1.61) and on the phone
+    // (3.09; the change off by 0.67-0.69 uT, as f64's).
     for (test, size, config, max_off) in [
         (sim::Test::Route, 0.1, vehicle_config(), 0.03),
-        (sim::Test::Phone, 10.0, phone_config(), 0.6),
+        (sim::Test::Phone, 10.0, phone_config(), 0.75),
     ] {
         let j64 = jumps(test, size, config);
         for ((late, off, after), (late64, _, after64)) in

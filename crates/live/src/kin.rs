@@ -195,23 +195,54 @@ const SPEED_NOISE_MIN: f64 = 0.02;
 const COURSE_NOISE_MIN: f64 = 0.002;
 /// The grade from the climb between fixes over at least this distance, metres.
 const MIN_GRADE_DISTANCE_M: f64 = 5.0;
-/// Floor of the learnt noise of a climb between fixes, metres.
+/// Floor of the learnt noise of a fix's height (its white part), metres.
 const CLIMB_NOISE_MIN_M: f64 = 0.1;
+/// A fix's height error, white part, before it is learnt, metres: a
+/// phone's fix scatters by about half a metre to a metre from one to the next.
+const FIX_HEIGHT_NOISE_M: f64 = 1.0;
+/// The slow part of a fix's height error drifts (the receiver's own
+/// filter smooths it: it does not jump from fix to fix) at about this rate,
+/// m/s, and the rate holds for about [`FIX_HEIGHT_DRIFT_TAU_S`]: a phone's
+/// GNSS reports a height that wanders by a few metres over half a minute
+/// (4 m in 30 s, as `sim`'s phone has it, is 0.13 m/s). The rate is a
+/// first-order Gauss-Markov state of the forward channel.
+const FIX_HEIGHT_DRIFT_RATE_MPS: f64 = 0.15;
+/// The time constant of the receiver's filter, seconds.
+const FIX_HEIGHT_DRIFT_TAU_S: f64 = 30.0;
+/// The forward specific force of gravity that the climbs do not see (the
+/// accelerometer's bias along the vehicle, the learnt mounting's pitch
+/// error, the body's pitch on its suspension): at most about this, m/s^2
+/// (0.3 is 1.8 degrees).
+const GRADE_OFFSET_MPS2: f64 = 0.3;
+/// It changes slowly (a mounting learnt online), PSD, (m/s^2)^2 / s.
+const Q_GRADE_OFFSET: f64 = 1e-6;
+/// On a stream of positions (no GPS speed), the vehicle's own forward
+/// acceleration is a first-order Gauss-Markov process with this time
+/// constant, seconds: a vehicle speeds up or brakes for seconds, not for
+/// minutes. Without fixes (a tunnel) the reading's slow part is then
+/// gravity's, not an acceleration that would last the whole tunnel (as a
+/// random walk's did: the phone's pitch drifted 1.3-2.7 degrees in the
+/// route's 164 s tunnel). With GPS speed the random walk is kept (this
+/// made the route's heading worse: 1.67-2.39 deg RMS against 1.69-1.83).
+const VEHICLE_ACCEL_TAU_S: f64 = 10.0;
 /// Floor of the learnt noise of a distance between fixes, metres.
 const FIX_NOISE_MIN_M: f64 = 0.05;
 
 /// `1 / k` for `k` in `1..=5`, and `1 / k!` for `k` in `0..=2`: the
-/// constants of [`Kf::predict`] for `N <= 4`.
+/// constants of [`Kf::predict`] for a chain of at most 3 states.
 const INV: [f64; 6] = [f64::NAN, 1.0, 0.5, 1.0 / 3.0, 0.25, 0.2];
 const INV_FACT: [f64; 3] = [1.0, 1.0, 0.5];
 
-/// A small Kalman filter `[p, p', .., p^(N-2), b]`: a chain of integrals
-/// driven by white noise on its last derivative, and `b` a random walk,
-/// with scalar updates: the forward (`N = 4`: distance, speed,
-/// acceleration, `g_x`) and the lateral (`N = 3`: course, turn rate, `g_y`)
-/// channel of [`KalmanGravity`].
+/// A small Kalman filter `[p, p', .., p^(M-1), b, h_1, .., h_H]` (`M =
+/// N - 1 - H`): a chain of integrals driven by white noise on its last
+/// derivative, `b` a random walk, and `H` held states that [`Kf::predict`]
+/// keeps as they are (their owner moves them), with scalar updates: the
+/// forward (`N = 7`, `H = 3`: distance, speed, acceleration, `g_x`; the
+/// grade's offset, the fixes' height drift rate and the last fix's white
+/// height error, see [`KalmanGravity`]) and the lateral (`N = 3`: course,
+/// turn rate, `g_y`) channel of [`KalmanGravity`].
 #[derive(Debug, Clone, Copy)]
-struct Kf<F, const N: usize> {
+struct Kf<F, const N: usize, const H: usize = 0> {
     x: [F; N],
     p: [[F; N]; N],
     /// Mean square of each measurement's innovations (accelerometer, GPS
@@ -219,8 +250,8 @@ struct Kf<F, const N: usize> {
     noise: [F; 3],
 }
 
-impl<F: Real, const N: usize> Kf<F, N> {
-    const fn new() -> Kf<F, N> {
+impl<F: Real, const N: usize, const H: usize> Kf<F, N, H> {
+    const fn new() -> Kf<F, N, H> {
         Kf {
             x: [F::ZERO; N],
             p: [[F::ZERO; N]; N],
@@ -238,10 +269,12 @@ impl<F: Real, const N: usize> Kf<F, N> {
 
     /// `q_rate`: the PSD of the chain's last derivative; `q_bias`: of `b`.
     /// No division (costly in software on a single-precision FPU): the
-    /// constants' reciprocals come from [`INV`] (`N <= 4`).
+    /// constants' reciprocals come from [`INV`]. `F` is the identity but
+    /// for the chain's rows (`i < j <= m`), and only those terms are
+    /// summed (the dense product's others add zeros).
     fn predict(&mut self, dt: F, q_rate: F, q_bias: F) {
         // x_i += sum_j x_j dt^(j-i) / (j-i)! over the chain (0..=m).
-        let m = N - 2;
+        let m = N - 2 - H;
         let mut f = [[F::ZERO; N]; N];
         for i in 0..N {
             f[i][i] = F::ONE;
@@ -251,10 +284,12 @@ impl<F: Real, const N: usize> Kf<F, N> {
                 f[i][j] = term;
             }
         }
+        // The columns row i of F reaches: i..=m on the chain, i alone after it.
+        let last = |i: usize| if i <= m { m } else { i };
         let mut fx = [F::ZERO; N];
         let mut fp = [[F::ZERO; N]; N];
         for i in 0..N {
-            for k in 0..N {
+            for k in i..=last(i) {
                 fx[i] += f[i][k] * self.x[k];
                 for j in 0..N {
                     fp[i][j] += f[i][k] * self.p[k][j];
@@ -266,7 +301,7 @@ impl<F: Real, const N: usize> Kf<F, N> {
         for i in 0..N {
             for j in 0..N {
                 let mut v = F::ZERO;
-                for k in 0..N {
+                for k in j..=last(j) {
                     v += fp[i][k] * f[j][k];
                 }
                 if i <= m && j <= m {
@@ -281,10 +316,22 @@ impl<F: Real, const N: usize> Kf<F, N> {
                 self.p[i][j] = v;
             }
         }
-        self.p[N - 1][N - 1] += q_bias * dt;
+        self.p[m + 1][m + 1] += q_bias * dt;
         if F::SYMMETRIZE {
             symmetrize(&mut self.p, N);
         }
+    }
+
+    /// State `k` decays as a first-order Gauss-Markov process: by `phi`
+    /// over the step, and its variance tends to `sigma^2` (`sigma` zero: no
+    /// noise added, the chain's own drives it).
+    fn decay(&mut self, k: usize, phi: F, sigma: F) {
+        self.x[k] = self.x[k] * phi;
+        for j in 0..N {
+            self.p[k][j] = self.p[k][j] * phi;
+            self.p[j][k] = self.p[j][k] * phi;
+        }
+        self.p[k][k] += sigma * sigma * (F::ONE - phi * phi);
     }
 
     /// The scalar measurement `h x` with innovation `y`; measurement `k`'s
@@ -317,6 +364,40 @@ impl<F: Real, const N: usize> Kf<F, N> {
         }
     }
 
+    /// The last state, `eta`, is the last fix's white error in a
+    /// measurement of the difference of two fixes, `y = h x + w` with `h`'s
+    /// last entry -1 (`y` carries `w - eta`). After the update with `y`,
+    /// `eta` becomes this fix's `w = y - h x` (`h x` holds the `-eta`): a
+    /// linear map `J` of the state (its last row `-h`, +1 at `eta`), `P = J
+    /// P J^T`.
+    fn next_white(&mut self, y: F, h: [F; N]) {
+        let e = N - 1;
+        let hx: F = (0..N).map(|i| h[i] * self.x[i]).sum();
+        self.x[e] = y - hx;
+        let mut row = [F::ZERO; N];
+        for (j, r) in row.iter_mut().enumerate() {
+            for i in 0..N {
+                *r -= h[i] * self.p[i][j];
+            }
+        }
+        let pee: F = (0..N).map(|i| -h[i] * row[i]).sum();
+        for j in 0..N {
+            self.p[e][j] = row[j];
+            self.p[j][e] = row[j];
+        }
+        self.p[e][e] = pee;
+    }
+
+    /// Forgets state `k`: zero, variance `sigma^2`, uncorrelated.
+    fn forget(&mut self, k: usize, sigma: F) {
+        self.x[k] = F::ZERO;
+        for j in 0..N {
+            self.p[k][j] = F::ZERO;
+            self.p[j][k] = F::ZERO;
+        }
+        self.p[k][k] = sigma * sigma;
+    }
+
     /// Forgets state 0 (the distance of a stream that gives none): zero,
     /// with no uncertainty and no correlation.
     fn clear_first(&mut self, sigma: F) {
@@ -341,9 +422,22 @@ impl<F: Real, const N: usize> Kf<F, N> {
 /// roll 0.5, pitch 0.55 deg RMS that way). `g_z` is the low-pass of the
 /// vertical reading; without GPS speed the forward and lateral parts keep
 /// their last split.
+///
+/// On a stream of positions (a phone's: [`FixStep`]s, no GPS speed) the
+/// forward channel measures the distance and the climb between fixes, and
+/// models the fixes' height error as it is: a white part from fix to fix
+/// (state `eta`, the last fix's: a climb's white error is this fix's less
+/// the last one's, so that over a run of fixes they cancel as the heights'
+/// do, where taken as white climbs they added up) and a slow drift whose
+/// rate `u` is a first-order Gauss-Markov state; and a slow offset `c`
+/// between the accelerometer's `g_x` and the climbs' grade (the
+/// accelerometer's bias, the mounting's pitch error: without it the climbs
+/// and the distances disagreed, and the learnt noises took the difference).
+/// Its acceleration is Gauss-Markov too ([`VEHICLE_ACCEL_TAU_S`]).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct KalmanGravity<F> {
-    forward: Kf<F, 4>,
+    /// Distance, speed, acceleration, `g_x`; `c`, `u`, `eta` (held).
+    forward: Kf<F, 7, 3>,
     lateral: Kf<F, 3>,
     /// The forward channel's distance counts from the last fix of a stream
     /// of distances between fixes.
@@ -391,12 +485,38 @@ impl<F: Real> KalmanGravity<F> {
         if !fresh {
             self.started = (false, false);
         }
+        // The noise of a measurement made at each fix is learnt over
+        // NOISE_TAU_S of fixes, not of rows (50 times longer at 1 Hz: the
+        // first fixes' innovations held the climbs' 5-9 m^2 for the drive).
+        let a_fix = match step {
+            Some(s) if s.dt_s > F::ZERO && s.dt_s.is_finite() => {
+                F::ONE - (-s.dt_s / F::of(NOISE_TAU_S)).exp()
+            }
+            _ => a,
+        };
         let (fw, lat) = (&mut self.forward, &mut self.lateral);
         if self.started.0 {
             fw.predict(dt, F::of(Q_ACCEL), F::of(Q_PITCH));
+            if self.distances {
+                fw.decay(2, (-dt / F::of(VEHICLE_ACCEL_TAU_S)).exp(), F::ZERO);
+                fw.p[4][4] += F::of(Q_GRADE_OFFSET) * dt;
+                let phi = (-dt / F::of(FIX_HEIGHT_DRIFT_TAU_S)).exp();
+                fw.decay(5, phi, F::of(FIX_HEIGHT_DRIFT_RATE_MPS));
+            }
         } else if speed_mps.is_finite() {
             let (z, o) = (F::ZERO, F::ONE);
-            fw.init([z, speed_mps, z, fv[0]], [z, F::of(0.1), o, o]);
+            fw.init(
+                [z, speed_mps, z, fv[0], z, z, z],
+                [
+                    z,
+                    F::of(0.1),
+                    o,
+                    o,
+                    F::of(GRADE_OFFSET_MPS2),
+                    F::of(FIX_HEIGHT_DRIFT_RATE_MPS),
+                    F::of(FIX_HEIGHT_NOISE_M),
+                ],
+            );
             self.started.0 = true;
             self.distances = false;
         }
@@ -414,30 +534,48 @@ impl<F: Real> KalmanGravity<F> {
         let v = if self.started.0 { fw.x[1].max(z) } else { z };
         if self.started.0 {
             let y = fv[0] - fw.x[2] - fw.x[3];
-            fw.update(0, [z, z, o, o], y, a, F::of(ACCEL_NOISE_MIN));
-            match step.map(|s| s.distance_m) {
-                Some(d) if d.is_finite() && self.distances => {
-                    let climb_m = step.map_or(F::NAN, |s| s.climb_m);
+            fw.update(0, [z, z, o, o, z, z, z], y, a, F::of(ACCEL_NOISE_MIN));
+            match step {
+                Some(s) if s.distance_m.is_finite() && self.distances => {
+                    let d = s.distance_m;
                     let floor = F::of(FIX_NOISE_MIN_M);
-                    fw.update(2, [o, z, z, z], d - fw.x[0], a, floor);
-                    if climb_m.is_finite() && d >= F::of(MIN_GRADE_DISTANCE_M) {
-                        // The climb over the interval is d sin(grade) = d g_x / G.
-                        let k = d / F::of(G_MPS2);
-                        let y = climb_m - k * fw.x[3];
-                        fw.update(1, [z, z, z, k], y, a, F::of(CLIMB_NOISE_MIN_M));
+                    fw.update(2, [o, z, z, z, z, z, z], d - fw.x[0], a_fix, floor);
+                    if s.climb_m.is_finite() {
+                        // The climb is the height gained, d sin(grade) = d
+                        // (g_x - c) / G, plus the drift of the fixes' height
+                        // over the step (u dt), plus this fix's white error
+                        // less the last one's (eta, a state: the climbs'
+                        // white errors cancel over a run of fixes, as the
+                        // heights' do). Slower than MIN_GRADE_DISTANCE_M
+                        // the grade is not looked at (the distance is then
+                        // mostly the fixes' noise): the climb averages the
+                        // fixes' heights.
+                        let k = if d >= F::of(MIN_GRADE_DISTANCE_M) {
+                            d / F::of(G_MPS2)
+                        } else {
+                            z
+                        };
+                        let dt_fix = if s.dt_s.is_finite() { s.dt_s } else { z };
+                        let h = [z, z, z, k, -k, dt_fix, -o];
+                        let y = s.climb_m - (0..7).map(|i| h[i] * fw.x[i]).sum::<F>();
+                        fw.update(1, h, y, a_fix, F::of(CLIMB_NOISE_MIN_M));
+                        fw.next_white(s.climb_m, h);
+                    } else {
+                        fw.forget(6, F::of(FIX_HEIGHT_NOISE_M));
                     }
                     // The next distance counts from this fix: a shift.
                     fw.x[0] -= d;
                 }
                 Some(_) => {
                     fw.clear_first(F::of(FIX_NOISE_MIN_M));
+                    fw.forget(6, F::of(FIX_HEIGHT_NOISE_M));
                     self.distances = true;
                 }
                 None if self.distances => {}
                 None => {
                     if speed_mps.is_finite() {
                         let y = speed_mps - fw.x[1];
-                        fw.update(1, [z, o, z, z], y, a, F::of(SPEED_NOISE_MIN));
+                        fw.update(1, [z, o, z, z, z, z, z], y, a, F::of(SPEED_NOISE_MIN));
                     }
                     fw.clear_first(z);
                 }
@@ -452,7 +590,7 @@ impl<F: Real> KalmanGravity<F> {
                     let lag = F::of(0.5) * s.dt_s;
                     let then = lat.x[0] - lag * lat.x[1];
                     let y = wrap_180(s.course_deg - then.to_degrees()).to_radians();
-                    lat.update(1, [o, -lag, z], y, a, F::of(COURSE_NOISE_MIN));
+                    lat.update(1, [o, -lag, z], y, a_fix, F::of(COURSE_NOISE_MIN));
                 }
                 Some(_) => {}
                 None if turning => {
@@ -546,7 +684,9 @@ impl<F: Real> Gravity<F> {
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
+    use core::f64::consts::PI;
     use magtypes::mat3::IDENTITY;
 
     #[test]
@@ -644,5 +784,74 @@ mod tests {
             (a[0] - 0.5).abs() < 0.01 && (a[1] - 40.0 * 6f64.to_radians()).abs() < 0.02,
             "{a:?}"
         );
+    }
+
+    /// A fix's scatter, deterministic: the sum of four uniforms, scaled
+    /// to a standard deviation of `sigma`.
+    fn scatter(state: &mut u64, sigma: f64) -> f64 {
+        let mut sum = 0.0;
+        for _ in 0..4 {
+            *state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            sum += (*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        }
+        sum * sigma * 3f64.sqrt()
+    }
+
+    /// A phone's positions at 15 m/s, 1 Hz, along a road whose grade swings
+    /// by 1.5 deg over 20 s: `heights_m` the fixes' white height scatter,
+    /// `tunnel` a span of seconds without fixes. The pitch error (deg) of
+    /// the filter's gravity, RMS over `score` seconds.
+    fn phone_pitch_error(heights_m: f64, tunnel: (f64, f64), score: (f64, f64)) -> f64 {
+        let (v, amp, period) = (15.0, 1.5f64.to_radians(), 20.0);
+        let grade = |t: f64| amp * (2.0 * PI * t / period).sin();
+        // The height: the integral of v sin(grade), by the rows' sums.
+        let mut k = KalmanGravity::new(0.5);
+        let (mut h, mut last) = (0.0, None::<(f64, f64)>);
+        let (mut s, mut n, mut noise) = (0.0, 0usize, 7u64);
+        for i in 0..40_000 {
+            let t = i as f64 * 0.02;
+            h += v * grade(t).sin() * 0.02;
+            let g = ned_to_body(0.0, grade(t), 0.0, [0.0, 0.0, -G_MPS2]);
+            let in_tunnel = t >= tunnel.0 && t < tunnel.1;
+            let fix = i % 50 == 0 && !in_tunnel;
+            let step = fix.then(|| {
+                let height = h + scatter(&mut noise, heights_m);
+                let step = match last {
+                    Some((t0, h0)) if t - t0 < 1.5 => FixStep {
+                        dt_s: t - t0,
+                        distance_m: v * (t - t0),
+                        climb_m: height - h0,
+                        course_deg: 0.0,
+                    },
+                    _ => FixStep::UNKNOWN,
+                };
+                last = Some((t, height));
+                step
+            });
+            let (speed, course) = match step {
+                Some(s) if s.distance_m.is_finite() => (v, 0.0),
+                _ => (f64::NAN, f64::NAN),
+            };
+            let out = k.push(t, g, speed, course, step, &IDENTITY);
+            if t >= score.0 && t < score.1 {
+                let e = (roll_pitch(out).1 - grade(t)).to_degrees();
+                s += e * e;
+                n += 1;
+            }
+        }
+        (s / n as f64).sqrt()
+    }
+
+    #[test]
+    fn a_phone_in_a_tunnel_keeps_its_pitch() {
+        // 150 s without a fix: the grade's swings still followed, 0.74 deg
+        // RMS over the tunnel's last 100 s (1.35 while the acceleration was
+        // a random walk, which took them for the vehicle's; with fixes all
+        // along 0.59, 0.41 with exact heights: the causal filter's lag).
+        let e = phone_pitch_error(0.6, (300.0, 450.0), (350.0, 450.0));
+        std::eprintln!("pitch error in the tunnel: {e:.3} deg RMS");
+        assert!(e < 0.9, "{e:.3} deg RMS");
     }
 }

@@ -67,46 +67,49 @@
 //!
 //! | | route (vehicle) | phone (mount learnt) |
 //! |---|---|---|
-//! | heading, the two paths apart, deg RMS | 0.006-0.024 (0.99 at most on a row) | 0.005-0.34 (3.2 at most) |
-//! | heading against the truth, f32 (f64) | 1.69-1.83 (1.69-1.83) | 2.97-3.23 (2.97-3.22) |
-//! | final hard iron apart, fraction of F | 1.2e-5 to 4.3e-5 | 4e-6 to 1.8e-3 |
-//! | final `W` apart, largest entry | 1.2e-5 to 5.1e-5 | 7e-6 to 7.6e-4 |
-//! | final mounting apart, deg | 0.002-0.004 | 0.004-0.09 |
-//! | 0.1 G jumps along x, y, (1,1,1)/sqrt 3 (seed 1) | declared after 2.00 s, as f64; heading after 1.61, as f64 | 2.00 s, as f64; heading after 3.56 (f64 3.52-3.56) |
+//! | heading, the two paths apart, deg RMS | 0.006-0.024 (0.99 at most on a row) | 0.003-0.11 (0.71 at most) |
+//! | heading against the truth, f32 (f64) | 1.69-1.83 (1.69-1.83) | 2.71-2.93 (2.71-2.92) |
+//! | final hard iron apart, fraction of F | 1.2e-5 to 4.3e-5 | 1.7e-5 to 2.1e-3 |
+//! | final `W` apart, largest entry | 1.2e-5 to 5.1e-5 | 7e-6 to 6.2e-4 |
+//! | final mounting apart, deg | 0.002-0.004 | 0.003-0.06 |
+//! | 0.1 G jumps along x, y, (1,1,1)/sqrt 3 (seed 1) | declared after 2.00 s, as f64; heading after 1.61, as f64 | 2.00 s, as f64; heading after 3.09, as f64 |
 //!
-//! The phone's seed 1 is the widest: its two paths settle differently at
-//! 420-550 s and stay apart, each as far from the truth. Times are `f32`
+//! The phone's seed 1 is the widest in RMS (its final hard iron too), seed
+//! 3 on a row; each path as far from the truth. Times are `f32`
 //! too: give seconds since the start (at 2^14 s, 4.6 hours, a 50 Hz row's
 //! `dt` is rounded to 2 %; restart the estimator from [`Live::bias`] and
 //! its siblings before that).
 //!
 //! # Cost on a device
-//! - **RAM**: the whole state is one [`Live`], 2,656 bytes in `f64` and
-//!   1,344 in `f32` on `thumbv7em-none-eabihf` (2,664 and 1,360 on
+//! - **RAM**: the whole state is one [`Live`], 2,944 bytes in `f64` and
+//!   1,488 in `f32` on `thumbv7em-none-eabihf` (2,952 and 1,504 on
 //!   x86-64, which a test keeps): the 12 x 12 covariance is 1,152 (576) of
 //!   them. No heap, no allocator. On a linked firmware (`firmware/`, its
 //!   README: the estimator and the field model at each fix, LTO,
 //!   `opt-level = "s"`), `.data` and `.bss` are empty and the deepest
-//!   stack from the entry is 6.8 kB in `f64`, 3.7 kB in `f32`, the state
-//!   included (the estimator alone: 6.4 and 3.2 kB; `python3
+//!   stack from the entry is 7.6 kB in `f64`, 4.0 kB in `f32`, the state
+//!   included (the estimator alone: 7.1 and 3.5 kB; `python3
 //!   firmware/stack.py` reads it off the ELF's prologues and calls).
-//! - **Flash**, the same firmware (`llvm-size -A`): 47.0 kB in `f64`
-//!   (`.text` 40.5, `.rodata` 6.5: WMM2025's coefficients and the Legendre
-//!   table), 40.4 kB in `f32`; the estimator alone 37.0 and 25.2 kB; with
-//!   IGRF-14 (1900-2030) in place of WMM2025, 131.3 and 125.1 kB. The rows
+//! - **Flash**, the same firmware (`llvm-size -A`): 48.4 kB in `f64`
+//!   (`.text` 41.9, `.rodata` 6.5: WMM2025's coefficients and the Legendre
+//!   table), 41.5 kB in `f32`; the estimator alone 38.5 and 26.0 kB; with
+//!   IGRF-14 (1900-2030) in place of WMM2025, 132.7 and 125.8 kB. The rows
 //!   and the configuration come through `black_box`, so that every model
 //!   and path stays in: an upper bound for one configuration. At
-//!   `opt-level = 3`, 81.8 and 54.8 kB.
+//!   `opt-level = 3`, 85.8 and 57.2 kB.
 //! - **Operations per row**, counted from the code, [`Model::Sym`] (9
 //!   parameters) on a vector-reference row, everything learning: about
 //!   2,800 additions and multiplications (the gate's and the three
 //!   updates' `P h` and `P` downdates are 1,700 of them: O(n^2) each; the
-//!   gravity filter's two channels, 4 and 3 states with full `F P F^T`
-//!   predictions, about 450),
+//!   gravity filter's two channels, 7 and 3 states (3 of the 7 held: a
+//!   stream of positions' grade offset, height drift and last white height
+//!   error) with `F P F^T` predictions that sum the chain's terms only,
+//!   about 500, 40 more on a stream of positions),
 //!   12 divisions, 5 square roots, 5 sine-cosine pairs, 5 `atan2`, 4
-//!   `exp`, 2 `fmod`; `f32` adds about 250 for the symmetric covariances
-//!   (66 pairs of the 12 x 12, 9 of the gravity filter's at each of its
-//!   predictions and updates) and 100 for the mounting's return to a
+//!   `exp` (6 on a stream of positions), 2 `fmod`; `f32` adds about 300
+//!   for the symmetric covariances (66 pairs of the 12 x 12, 24 of the
+//!   gravity filter's at each of its predictions and updates) and 100 for
+//!   the mounting's return to a
 //!   rotation. A magnitude-and-dip row does two updates instead of three
 //!   (about 1,800); [`Model::Bias`] (3 parameters) about 700. In `f64` on
 //!   the Cortex-M4F these run in software: at some 50-100 cycles an
@@ -1331,15 +1334,16 @@ mod tests {
     use super::*;
 
     /// The whole state is [`Live`]: its size is the RAM the estimator
-    /// needs (2,664 bytes on x86-64 in `f64`, 1,360 in `f32`; the crate
-    /// docs quote them).
+    /// needs (2,952 bytes on x86-64 in `f64`, 1,504 in `f32`; the crate
+    /// docs quote them; 2,664 and 1,360 before the gravity filter's
+    /// forward channel had 7 states).
     #[test]
-    fn the_state_is_about_two_and_a_half_kilobytes() {
+    fn the_state_is_about_three_kilobytes() {
         let n = core::mem::size_of::<Live>();
-        assert!(n <= 2700, "{n} bytes");
+        assert!(n <= 3000, "{n} bytes");
         assert!(n >= 1152, "the 12 x 12 covariance alone is 1152 bytes; {n}");
         let n32 = core::mem::size_of::<Live<f32>>();
-        assert!(n32 <= 1450, "{n32} bytes in f32");
+        assert!(n32 <= 1550, "{n32} bytes in f32");
         assert!(
             n32 >= 576,
             "the 12 x 12 covariance alone is 576 bytes; {n32}"
