@@ -366,8 +366,15 @@ fn the_phone_streamed_learns_its_mount_and_keeps_the_heading() {
     // The same Gauss-Markov acceleration on the route's GPS speed: 1.72,
     // 1.67, 1.87, 1.77, 2.39 (5 s: 1.66-2.55, seed 5's tunnel rows 6.3):
     // not there. The jerk's PSD on a stream of positions 0.3 or 3 times:
-    // 2.98-3.56, 2.79-3.01. What is left: each fix's update steps the pitch
-    // by up to 1-2 deg (as before), the accelerometer's bias, the roll.
+    // 2.98-3.56, 2.79-3.01; the pitch's (`Q_PITCH`) 0.3, 3 or 10 times:
+    // 3.09-3.21, 2.76-3.17, 3.87-4.71. The climb as the change of a height
+    // state integrated row by row (v (g_x - c) / G + u, exact over the
+    // step where `d g_x / G` takes the grade at the fix, and no `eta`: the
+    // height counts from the last fix as the distance does): 2.88, 2.78,
+    // 2.79, 2.90, 2.69, seed 1 0.01 worse, not kept (the jumps' change off
+    // by 0.68 uT, the tunnel test 0.74 deg: the same). What is left: each
+    // fix's update steps the pitch by up to 1-2 deg (as before), the
+    // accelerometer's bias, the roll.
     assert!(worst <= 3.0, "worst heading {worst:.2} deg RMS");
 }
 
