@@ -11,7 +11,6 @@ use csv::ByteRecord;
 use crate::columns::Columns;
 use crate::error::LogError;
 use crate::lines::{LineCounter, LineIndex};
-use crate::records::{Place, Records};
 use crate::source::SensorLogSource;
 use crate::unit::MagUnit;
 
@@ -136,15 +135,6 @@ pub(crate) fn read_header(
         });
     }
     let line = record_line(lines, &record);
-    header_names(record, line, file)
-}
-
-/// The header record read at `line`, its BOM removed, and its trimmed names.
-pub(crate) fn header_names(
-    mut record: ByteRecord,
-    line: u64,
-    file: &str,
-) -> Result<(ByteRecord, Vec<String>), LogError> {
     if record
         .get(0)
         .is_some_and(|f| f.starts_with(b"\xEF\xBB\xBF"))
@@ -608,11 +598,8 @@ fn read_ahead(
     batches: SyncSender<Batch>,
     spent: Receiver<Batch>,
 ) {
-    let mut records = Records::new(input);
-    let header = records
-        .header(file)
-        .and_then(|(header, names)| Ok((header, Columns::from_header(names, file)?)));
-    let cols = match header {
+    let (mut csv, lines) = csv_reader(input);
+    let cols = match read_columns(&mut csv, &lines, file) {
         Ok((header, cols)) => {
             if header_tx.send(Ok((header, cols.clone()))).is_err() {
                 return;
@@ -634,15 +621,16 @@ fn read_ahead(
                 batch.records.push(ByteRecord::new());
             }
             let record = &mut batch.records[k];
-            match records.next_into(record) {
-                Ok(Some(Place { line, end_byte })) => {
-                    batch.places.push((line, end_byte));
+            match csv.read_byte_record(record) {
+                Ok(true) => {
+                    let (line, end) = (record_line(&lines, record), csv.position().byte());
+                    batch.places.push((line, end));
                     if parse_here {
-                        let parsed = parse_cells(record, &cols, file, line, end_byte);
+                        let parsed = parse_cells(record, &cols, file, line, end);
                         batch.parsed.push_back(parsed);
                     }
                 }
-                Ok(None) => more = false,
+                Ok(false) => more = false,
                 Err(e) => {
                     batch.failed = Some(csv_error(file, e));
                     more = false;

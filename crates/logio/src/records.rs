@@ -1,29 +1,18 @@
 //! The input's records read again for the calibrated log: split as the csv
 //! crate splits them, but a line that csv would give back unchanged (no
 //! quote, no carriage return but a final one) is handed over whole, so the
-//! second pass copies bytes instead of parsing every cell again, and the
-//! first pass splits it at its commas instead of running csv's parser on
-//! every byte. From the first line that is not such a line on, csv reads
-//! the rest.
+//! second pass copies bytes instead of parsing every cell again. From the
+//! first line that is not such a line on, csv reads the rest.
 
 use std::io::{self, Cursor, Read};
 
 use csv::ByteRecord;
 
-use crate::error::LogError;
 use crate::lines::LineIndex;
-use crate::reader::{csv_error, csv_reader, header_names, record_line, CsvReader};
+use crate::reader::{csv_reader, record_line, CsvReader};
 
 /// Bytes read from the input at a time.
 const CHUNK: usize = 1 << 20;
-
-/// Where a record is: its 1-based line, and the byte offset just past its
-/// first line-end byte (as csv's position after reading it).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Place {
-    pub line: u64,
-    pub end_byte: u64,
-}
 
 /// One record of the input.
 pub(crate) enum Record<'r> {
@@ -49,8 +38,8 @@ impl Record<'_> {
 
 /// What [`Records::next_line`] found.
 enum Next {
-    /// A line for [`Record::Line`]: `buf[start..end]`, and where it is.
-    Line(usize, usize, Place),
+    /// A line for [`Record::Line`]: `buf[start..end]`.
+    Line(usize, usize),
     /// A line that csv must read (left unread).
     Csv,
     /// The end of the input.
@@ -66,9 +55,6 @@ pub(crate) struct Records<'a> {
 enum State<'a> {
     Lines {
         input: Box<dyn Read + Send + 'a>,
-        /// The input's offset of `buf[0]`, and the lines before `buf[start]`.
-        base: u64,
-        lines: u64,
         /// The unread bytes are `buf[start..end]`.
         buf: Vec<u8>,
         start: usize,
@@ -83,9 +69,6 @@ enum State<'a> {
     Csv {
         csv: CsvReader<'a>,
         lines: LineIndex,
-        /// Where csv took over: the input's offset and the lines before.
-        base: u64,
-        lines_before: u64,
     },
     /// Between the two: never seen by a caller.
     Switching,
@@ -97,8 +80,6 @@ impl<'a> Records<'a> {
         Records {
             state: State::Lines {
                 input,
-                base: 0,
-                lines: 0,
                 buf: vec![0; CHUNK],
                 start: 0,
                 end: 0,
@@ -111,93 +92,45 @@ impl<'a> Records<'a> {
         }
     }
 
-    /// The records that `csv` reads from where it is: the reference the
-    /// tests compare with.
-    #[cfg(test)]
+    /// The records that `csv` reads from where it is (past a header that
+    /// needed csv).
     pub(crate) fn from_csv(csv: CsvReader<'a>, lines: LineIndex) -> Records<'a> {
         Records {
-            state: State::Csv {
-                csv,
-                lines,
-                base: 0,
-                lines_before: 0,
-            },
+            state: State::Csv { csv, lines },
             record: ByteRecord::new(),
         }
     }
 
-    /// The next record and where it is, None at the end of the input.
-    pub(crate) fn next_record(&mut self) -> Result<Option<(Record<'_>, Place)>, csv::Error> {
+    /// The next record, None at the end of the input.
+    pub(crate) fn next_record(&mut self) -> Result<Option<Record<'_>>, csv::Error> {
         if let State::Lines { .. } = self.state {
             match self.next_line()? {
-                Next::Line(start, end, place) => {
+                Next::Line(start, end) => {
                     let State::Lines { buf, .. } = &self.state else {
                         unreachable!("still reading lines")
                     };
-                    return Ok(Some((Record::Line(&buf[start..end]), place)));
+                    return Ok(Some(Record::Line(&buf[start..end])));
                 }
                 Next::End => return Ok(None),
                 Next::Csv => self.switch_to_csv(),
             }
         }
-        let State::Csv {
-            csv,
-            lines,
-            base,
-            lines_before,
-        } = &mut self.state
-        else {
+        let State::Csv { csv, lines } = &mut self.state else {
             unreachable!("reading through csv")
         };
         if !csv.read_byte_record(&mut self.record)? {
             return Ok(None);
         }
-        // The line index also releases the line ends before the record:
+        // The line index is queried only to release the line ends it holds:
         // memory must not grow with the rows.
-        let place = Place {
-            line: *lines_before + record_line(lines, &self.record),
-            end_byte: *base + csv.position().byte(),
-        };
-        Ok(Some((Record::Fields(&self.record), place)))
-    }
-
-    /// The next record into `out` (its fields), and where it is.
-    pub(crate) fn next_into(&mut self, out: &mut ByteRecord) -> Result<Option<Place>, csv::Error> {
-        Ok(match self.next_record()? {
-            Some((Record::Line(line), place)) => {
-                out.clear();
-                for field in line.split(|&b| b == b',') {
-                    out.push_field(field);
-                }
-                Some(place)
-            }
-            Some((Record::Fields(fields), place)) => {
-                out.clone_from(fields);
-                Some(place)
-            }
-            None => None,
-        })
-    }
-
-    /// The first record as a header: BOM removed, names trimmed and checked
-    /// ([`crate::reader::header_names`]).
-    pub(crate) fn header(&mut self, file: &str) -> Result<(ByteRecord, Vec<String>), LogError> {
-        let mut record = ByteRecord::new();
-        match self.next_into(&mut record) {
-            Ok(Some(place)) => header_names(record, place.line, file),
-            Ok(None) => Err(LogError::Empty {
-                file: file.to_string(),
-            }),
-            Err(e) => Err(csv_error(file, e)),
-        }
+        record_line(lines, &self.record);
+        Ok(Some(Record::Fields(&self.record)))
     }
 
     /// The next non-blank line, or where csv must read from.
     fn next_line(&mut self) -> Result<Next, io::Error> {
         let State::Lines {
             input,
-            base,
-            lines,
             buf,
             start,
             end,
@@ -232,7 +165,6 @@ impl<'a> Records<'a> {
                     };
                     buf.copy_within(*start..*end, 0);
                     let kept = *end - *start;
-                    *base += *start as u64;
                     (*start, *end) = (0, kept);
                     if kept == buf.len() {
                         buf.resize(2 * buf.len(), 0);
@@ -267,16 +199,9 @@ impl<'a> Records<'a> {
             if !plain && !line.is_empty() {
                 return Ok(Next::Csv);
             }
-            let terminated = line_end < *end;
-            let place = Place {
-                line: *lines + 1,
-                // Past the first line-end byte: the `\r` of a `\r\n`.
-                end_byte: *base + if terminated { stop + 1 } else { *end } as u64,
-            };
             *start = (line_end + 1).min(*end);
-            *lines += u64::from(terminated);
             if plain {
-                return Ok(Next::Line(line_start, stop, place));
+                return Ok(Next::Line(line_start, stop));
             }
             // A blank line: csv skips it.
         }
@@ -286,8 +211,6 @@ impl<'a> Records<'a> {
     fn switch_to_csv(&mut self) {
         let State::Lines {
             input,
-            base,
-            lines: lines_before,
             buf,
             start,
             end,
@@ -298,12 +221,7 @@ impl<'a> Records<'a> {
         };
         let rest = Cursor::new(buf[start..end].to_vec());
         let (csv, lines) = csv_reader(Box::new(rest.chain(input)));
-        self.state = State::Csv {
-            csv,
-            lines,
-            base: base + start as u64,
-            lines_before,
-        };
+        self.state = State::Csv { csv, lines };
     }
 }
 
@@ -336,13 +254,13 @@ mod tests {
         }
         let mut ours = Vec::new();
         let mut r = Records::new(Box::new(Dribble(text, chunk_reads)));
-        while let Some((rec, _)) = r.next_record().unwrap() {
+        while let Some(rec) = r.next_record().unwrap() {
             ours.push(fields(rec));
         }
         let mut theirs = Vec::new();
         let (csv, lines) = csv_reader(Box::new(std::io::Cursor::new(text.to_vec())));
         let mut r = Records::from_csv(csv, lines);
-        while let Some((rec, _)) = r.next_record().unwrap() {
+        while let Some(rec) = r.next_record().unwrap() {
             theirs.push(fields(rec));
         }
         (ours, theirs)

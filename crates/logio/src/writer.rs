@@ -8,7 +8,7 @@ use std::sync::mpsc::Receiver;
 use csv::ByteRecord;
 
 use crate::error::LogError;
-use crate::reader::csv_error;
+use crate::reader::{csv_error, csv_reader, read_header};
 use crate::records::{Record, Records};
 use crate::source::SensorLogSource;
 
@@ -481,7 +481,23 @@ impl<'a> CalibratedWriter<'a> {
             });
         }
         let mut records = Records::new(input.reader()?);
-        let (header, _) = records.header(input.name())?;
+        let plain_header = match records.next_record() {
+            Ok(Some(Record::Line(line))) if !line.starts_with(b"\xEF\xBB\xBF") => Some(
+                ByteRecord::from(line.split(|&b| b == b',').collect::<Vec<_>>()),
+            ),
+            _ => None,
+        };
+        let header = match plain_header {
+            Some(header) => header,
+            None => {
+                // A header with quotes, a byte order mark or an error: as
+                // the first read took it, through csv.
+                let (mut csv, lines) = csv_reader(input.reader()?);
+                let (header, _) = read_header(&mut csv, &lines, input.name())?;
+                records = Records::from_csv(csv, lines);
+                header
+            }
+        };
         let out = RecordWriter::create(output, input.name(), &header, extra_headers)?;
         Ok(CalibratedWriter {
             source: input,
@@ -603,8 +619,7 @@ fn next_kept<'r>(
             // Borrowed for the caller only when kept.
             let record = input
                 .next_record()
-                .map_err(|e| csv_error(source.name(), e))?
-                .map(|(record, _)| record);
+                .map_err(|e| csv_error(source.name(), e))?;
             *next_record += u64::from(record.is_some());
             return Ok(record);
         }
