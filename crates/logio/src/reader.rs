@@ -85,22 +85,25 @@ pub(crate) fn plain_decimal(cell: &[u8]) -> Option<f64> {
         Some((b'-', rest)) => (true, rest),
         _ => (false, cell),
     };
+    // 15 digits and a point at most: m stays below 10^15 < 2^53.
     if digits.is_empty() || digits.len() > 16 {
         return None;
     }
-    let (mut m, mut decimals, mut point, mut count) = (0u64, 0usize, false, 0usize);
-    for &b in digits {
-        match b {
-            b'0'..=b'9' => {
-                m = 10 * m + u64::from(b - b'0');
-                count += 1;
-                decimals += usize::from(point);
-            }
-            b'.' if !point => point = true,
-            _ => return None,
+    let (mut m, mut point) = (0u64, None);
+    for (i, &b) in digits.iter().enumerate() {
+        let d = b.wrapping_sub(b'0');
+        if d < 10 {
+            m = 10 * m + u64::from(d);
+        } else if b == b'.' && point.is_none() {
+            point = Some(i);
+        } else {
+            return None;
         }
     }
-    // 15 digits keep m below 10^15 < 2^53 and d within the table.
+    let (count, decimals) = match point {
+        Some(i) => (digits.len() - 1, digits.len() - 1 - i),
+        None => (digits.len(), 0),
+    };
     if count == 0 || count > 15 {
         return None;
     }

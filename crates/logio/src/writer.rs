@@ -301,7 +301,14 @@ fn shortest(v: f64, out: &mut Vec<u8>) {
     }
     let mut buffer = zmij::Buffer::new();
     let text = buffer.format_finite(v).as_bytes();
-    let Some(at) = memchr::memchr(b'e', text) else {
+    // From 2^-16 (1.5e-5) up to 2^50 the digits come without an exponent
+    // (zmij, as ryu, writes one below 1e-5 and from 1e16): no search.
+    let exponent_at = if e >= -16 {
+        None
+    } else {
+        memchr::memchr(b'e', text)
+    };
+    let Some(at) = exponent_at else {
         // zmij writes integers as "3.0", Display as "3".
         out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
         return;
