@@ -805,7 +805,12 @@ impl<'r> Cells<'r> {
     fn number(&self, i: usize) -> Result<Option<f64>, LogError> {
         // A cell that parses whole as it stands is ASCII without spaces
         // around it: validating and trimming it first would change nothing.
-        if let Some(v) = plain_decimal(&self.record[i]) {
+        // Nor for an empty one (most GPS cells of a 50 Hz log).
+        let cell = &self.record[i];
+        if cell.is_empty() {
+            return Ok(None);
+        }
+        if let Some(v) = plain_decimal(cell) {
             return Ok(Some(v));
         }
         if let Ok(v) = fast_float2::parse::<f64, _>(&self.record[i]) {
