@@ -111,9 +111,23 @@ pub fn level_heading_deg(m_cal: [f64; 3]) -> Option<f64> {
 /// assert!((h - magnetic).abs() < 1e-9);
 /// ```
 pub fn tilt_compensated_heading_deg(m_cal: [f64; 3], accel: [f64; 3]) -> Option<f64> {
-    let (roll, pitch) = roll_pitch_deg(accel)?;
-    let (sr, cr) = roll.to_radians().sin_cos();
-    let (st, ct) = pitch.to_radians().sin_cos();
+    let [fx, fy, fz] = accel;
+    let norm = (fx * fx + fy * fy + fz * fz).sqrt();
+    if !(norm.is_finite() && norm > 0.0) {
+        return None;
+    }
+    // The sines and cosines of `roll_pitch_deg`'s roll = atan2(-fy, -fz) and
+    // pitch = atan2(fx, r), taken from the reading by division: the same
+    // angles without three library calls a row (two arctangents, two
+    // sine-cosine pairs).
+    let r = (fy * fy + fz * fz).sqrt();
+    let (sr, cr) = if r > 0.0 {
+        (-fy / r, -fz / r)
+    } else {
+        // atan2(0, -fz): 0 or 180 degrees.
+        (0.0, if fz.is_sign_positive() { -1.0 } else { 1.0 })
+    };
+    let (st, ct) = (fx / norm, r / norm);
     let [mx, my, mz] = m_cal;
     let xh = mx * ct + my * sr * st + mz * cr * st;
     let yh = my * cr - mz * sr;
@@ -229,6 +243,26 @@ mod tests {
             let h = tilt_compensated_heading_deg(m, att.specific_force_at_rest()).unwrap();
             prop_assert!(wrap_180(h - magnetic_of(yaw)).abs() < TOL_DEG);
             prop_assert!((0.0..360.0).contains(&h));
+        }
+
+        /// The division form gives the heading that `roll_pitch_deg`'s angles
+        /// through sine and cosine give, on any reading and field, the axes
+        /// and both signs of zero included.
+        #[test]
+        fn the_division_form_gives_the_angles_heading(
+            a in proptest::array::uniform3(prop_oneof![-20.0f64..20.0, Just(0.0), Just(-0.0)]),
+            m in proptest::array::uniform3(-1.0f64..1.0),
+        ) {
+            let by_angles = roll_pitch_deg(a).and_then(|(roll, pitch)| {
+                let (sr, cr) = roll.to_radians().sin_cos();
+                let (st, ct) = pitch.to_radians().sin_cos();
+                let xh = m[0] * ct + m[1] * sr * st + m[2] * cr * st;
+                horizontal_heading(xh, m[1] * cr - m[2] * sr)
+            });
+            match (tilt_compensated_heading_deg(m, a), by_angles) {
+                (Some(h), Some(want)) => prop_assert!(wrap_180(h - want).abs() < 1e-7, "{} {}", h, want),
+                (got, want) => prop_assert_eq!(got.is_some(), want.is_some()),
+            }
         }
     }
 }
