@@ -152,15 +152,23 @@ impl RecordWriter {
 
     /// Writes `input` unchanged followed by `extra` (one value per extra header).
     pub fn write(&mut self, input: &ByteRecord, extra: &[f64]) -> Result<(), LogError> {
+        let suffix = self.suffix_of(extra)?;
+        let written = self.write_suffix(input, &suffix);
+        self.number = suffix;
+        written
+    }
+
+    /// `extra` (one value per extra header) as the cells after a record,
+    /// each after a comma, in the writer's reused buffer: hand it back to
+    /// `self.number` once written.
+    fn suffix_of(&mut self, extra: &[f64]) -> Result<Vec<u8>, LogError> {
         if extra.len() != self.extra_len {
             return Err(self.misuse_extra(extra.len()));
         }
         let mut suffix = std::mem::take(&mut self.number);
         suffix.clear();
         append_row(extra, &mut suffix);
-        let written = self.write_suffix(input, &suffix);
-        self.number = suffix;
-        written
+        Ok(suffix)
     }
 
     /// Writes `input` unchanged followed by row `k` of `rows`, whose numbers
@@ -520,12 +528,7 @@ impl<'a> CalibratedWriter<'a> {
     /// with `extra` appended. Rows must come in order, each once.
     pub fn write_row(&mut self, row: usize, extra: &[f64]) -> Result<(), LogError> {
         self.check_due(row)?;
-        let mut suffix = std::mem::take(&mut self.out.number);
-        suffix.clear();
-        if extra.len() != self.out.extra_len {
-            return Err(self.out.misuse_extra(extra.len()));
-        }
-        append_row(extra, &mut suffix);
+        let suffix = self.out.suffix_of(extra)?;
         let written = self.write_next(&suffix);
         self.out.number = suffix;
         written
